@@ -1,0 +1,3 @@
+"""rtneat: real-time NEAT (rtNEAT) neuroevolution."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,21 @@
+"""The exceptions a user can act on; the CLI maps each to one line and exit status 2."""
+
+
+class RtneatError(Exception):
+    """Base of every error rtneat reports to a user."""
+
+
+class ConfigError(RtneatError):
+    """A config key or value is wrong; the message names the key, the value and what is allowed."""
+
+
+class InvalidGenomeError(RtneatError):
+    """A genome breaks an invariant (cycle, duplicate pair, dangling node id, ...)."""
+
+
+class CheckpointError(RtneatError):
+    """A genome, checkpoint or results file is corrupt, truncated or of an unknown format."""
+
+
+class FitnessError(RtneatError):
+    """A task returned a fitness that proportional selection cannot use (negative or non-finite)."""

@@ -1,0 +1,233 @@
+"""The NEAT genome (direct encoding, thesis §2.8 and §4.2) and its invariants."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Literal
+
+import numpy as np
+
+from rtneat.errors import InvalidGenomeError
+from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
+from rtneat.genome.innovation import InnovationRegistry
+
+Mode = Literal["feedforward", "recurrent"]
+MODES = ("feedforward", "recurrent")
+SOURCES = (NodeType.INPUT, NodeType.BIAS)
+
+
+class Genome:
+    """Node genes in order (inputs, bias, outputs, then hidden) and connection genes by innovation.
+
+    Keying connections by innovation number also keys them by node pair, because the registry maps
+    each pair to exactly one innovation: a genome cannot hold two genes for the same pair.
+    """
+
+    __slots__ = ("nodes", "connections", "mode", "fitness")
+
+    def __init__(
+        self,
+        nodes: dict[int, NodeGene],
+        connections: dict[int, ConnectionGene],
+        mode: Mode = "feedforward",
+        fitness: float | None = None,
+    ) -> None:
+        self.nodes = nodes
+        self.connections = connections
+        self.mode = mode
+        self.fitness = fitness
+
+    def copy(self) -> Genome:
+        """A copy that shares the immutable genes; mutating the copy never touches the original."""
+        return Genome(dict(self.nodes), dict(self.connections), self.mode, self.fitness)
+
+    @property
+    def input_ids(self) -> list[int]:
+        return [n.id for n in self.nodes.values() if n.type == NodeType.INPUT]
+
+    @property
+    def output_ids(self) -> list[int]:
+        return [n.id for n in self.nodes.values() if n.type == NodeType.OUTPUT]
+
+    @property
+    def hidden_ids(self) -> list[int]:
+        return [n.id for n in self.nodes.values() if n.type == NodeType.HIDDEN]
+
+    def pairs(self) -> set[tuple[int, int]]:
+        return {(c.in_node, c.out_node) for c in self.connections.values()}
+
+    def __eq__(self, other: object) -> bool:
+        return (
+            isinstance(other, Genome)
+            and self.mode == other.mode
+            and self.nodes == other.nodes
+            and self.connections == other.connections
+            and self.fitness == other.fitness
+        )
+
+    def __repr__(self) -> str:
+        enabled = sum(c.enabled for c in self.connections.values())
+        return (
+            f"Genome({self.mode}, {len(self.nodes)} nodes, {len(self.connections)} connections "
+            f"({enabled} enabled), fitness={self.fitness})"
+        )
+
+
+def initial_genome(
+    num_inputs: int,
+    num_outputs: int,
+    registry: InnovationRegistry,
+    rng: np.random.Generator,
+    *,
+    connected: bool,
+    weight_mean: float = 0.0,
+    weight_dev: float = 1.0,
+    activation: str = "sigmoid",
+    response: float = 1.0,
+    mode: Mode = "feedforward",
+) -> Genome:
+    """A minimal genome: inputs, one bias node and outputs, empty or fully connected.
+
+    Ids are fixed by position: inputs `0..n-1`, bias `n`, outputs `n+1..n+m`, so every genome of a
+    run agrees on them. Fully connected wires every input and the bias to every output with weights
+    drawn from N(weight_mean, weight_dev).
+    """
+    nodes: dict[int, NodeGene] = {}
+    for i in range(num_inputs):
+        nodes[i] = NodeGene(i, NodeType.INPUT, "identity", 1.0)
+    bias = num_inputs
+    nodes[bias] = NodeGene(bias, NodeType.BIAS, "identity", 1.0)
+    outputs = range(num_inputs + 1, num_inputs + 1 + num_outputs)
+    for o in outputs:
+        nodes[o] = NodeGene(o, NodeType.OUTPUT, activation, response)
+    connections: dict[int, ConnectionGene] = {}
+    if connected:
+        for o in outputs:
+            for i in range(num_inputs + 1):
+                inn = registry.connection(i, o)
+                w = float(rng.normal(weight_mean, weight_dev))
+                connections[inn] = ConnectionGene(inn, i, o, w, True)
+    return Genome(nodes, connections, mode)
+
+
+def first_hidden_id(num_inputs: int, num_outputs: int) -> int:
+    return num_inputs + 1 + num_outputs
+
+
+def successors(genome: Genome) -> dict[int, list[int]]:
+    """Outgoing adjacency over *all* connection genes, enabled or not."""
+    out: dict[int, list[int]] = {n: [] for n in genome.nodes}
+    for c in genome.connections.values():
+        out[c.in_node].append(c.out_node)
+    return out
+
+
+def reaches(adjacency: dict[int, list[int]], start: int, target: int) -> bool:
+    """Whether a directed path leads from `start` to `target`."""
+    if start == target:
+        return True
+    stack, seen = [start], {start}
+    while stack:
+        for nxt in adjacency[stack.pop()]:
+            if nxt == target:
+                return True
+            if nxt not in seen:
+                seen.add(nxt)
+                stack.append(nxt)
+    return False
+
+
+def topological_order(nodes: Iterable[int], edges: Iterable[tuple[int, int]]) -> list[int] | None:
+    """Kahn's order of `nodes` under `edges` (ties broken by node order), or None if cyclic."""
+    node_list = list(nodes)
+    indegree = dict.fromkeys(node_list, 0)
+    adjacency: dict[int, list[int]] = {n: [] for n in node_list}
+    for a, b in edges:
+        adjacency[a].append(b)
+        indegree[b] += 1
+    ready = [n for n in node_list if indegree[n] == 0]
+    ready.reverse()
+    order: list[int] = []
+    while ready:
+        n = ready.pop()
+        order.append(n)
+        for m in adjacency[n]:
+            indegree[m] -= 1
+            if indegree[m] == 0:
+                ready.append(m)
+    return order if len(order) == len(node_list) else None
+
+
+def valid_new_pairs(genome: Genome) -> list[tuple[int, int]]:
+    """Every pair add-connection may join: not yet connected and legal for the genome's mode.
+
+    Feed-forward: the target is hidden or output, the source is not an output, and the new edge
+    closes no cycle over all genes. Recurrent: any target but an input or bias (self-loops too).
+    """
+    existing = genome.pairs()
+    nodes = list(genome.nodes.values())
+    targets = [n.id for n in nodes if n.type not in SOURCES]
+    if genome.mode == "recurrent":
+        sources = [n.id for n in nodes]
+        return [(a, b) for a in sources for b in targets if (a, b) not in existing]
+    sources = [n.id for n in nodes if n.type != NodeType.OUTPUT]
+    # descendants[x]: every node reachable from x; (a, b) closes a cycle iff a is reachable from b.
+    order = topological_order(genome.nodes, existing)
+    if order is None:
+        raise InvalidGenomeError("feed-forward genome has a cycle")
+    adjacency = successors(genome)
+    descendants: dict[int, set[int]] = {}
+    for n in reversed(order):
+        reach: set[int] = set()
+        for m in adjacency[n]:
+            reach.add(m)
+            reach |= descendants[m]
+        descendants[n] = reach
+    return [
+        (a, b)
+        for a in sources
+        for b in targets
+        if a != b and (a, b) not in existing and a not in descendants[b]
+    ]
+
+
+def validate_genome(genome: Genome) -> None:
+    """Raise InvalidGenomeError unless every genome invariant of SPEC §1 holds."""
+    if genome.mode not in MODES:
+        raise InvalidGenomeError(f"mode {genome.mode!r} is not one of {', '.join(MODES)}")
+    types = [n.type for n in genome.nodes.values()]
+    if types.count(NodeType.BIAS) != 1:
+        raise InvalidGenomeError(f"a genome needs exactly one bias node, found {types.count('bias')}")
+    if NodeType.OUTPUT not in types:
+        raise InvalidGenomeError("a genome needs at least one output node")
+    for key, node in genome.nodes.items():
+        if key != node.id:
+            raise InvalidGenomeError(f"node stored under id {key} has id {node.id}")
+        if node.activation not in ACTIVATIONS:
+            raise InvalidGenomeError(
+                f"node {node.id}: activation {node.activation!r} is not one of {', '.join(ACTIVATIONS)}"
+            )
+        if not np.isfinite(node.response):
+            raise InvalidGenomeError(f"node {node.id}: response {node.response} is not finite")
+    pairs: set[tuple[int, int]] = set()
+    for key, c in genome.connections.items():
+        if key != c.innovation:
+            raise InvalidGenomeError(f"connection stored under innovation {key} has {c.innovation}")
+        for end in (c.in_node, c.out_node):
+            if end not in genome.nodes:
+                raise InvalidGenomeError(f"connection {c.innovation} refers to missing node {end}")
+        pair = (c.in_node, c.out_node)
+        if pair in pairs:
+            raise InvalidGenomeError(f"two connection genes join node {pair[0]} to node {pair[1]}")
+        pairs.add(pair)
+        if genome.nodes[c.out_node].type in SOURCES:
+            raise InvalidGenomeError(f"connection {c.innovation} enters input/bias node {c.out_node}")
+        if not np.isfinite(c.weight):
+            raise InvalidGenomeError(f"connection {c.innovation}: weight {c.weight} is not finite")
+        if genome.mode == "feedforward":
+            if genome.nodes[c.in_node].type == NodeType.OUTPUT:
+                raise InvalidGenomeError(f"connection {c.innovation} leaves output node {c.in_node}")
+            if c.in_node == c.out_node:
+                raise InvalidGenomeError(f"connection {c.innovation} is a self-loop")
+    if genome.mode == "feedforward" and topological_order(genome.nodes, pairs) is None:
+        raise InvalidGenomeError("feed-forward genome has a cycle among its connection genes")
