@@ -1,0 +1,3 @@
+from rtneat.cli import main
+
+main()

@@ -1,0 +1,121 @@
+"""Speciation, fitness sharing and the dynamic compatibility threshold (thesis §2.8, fig. 11)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rtneat.config import SpeciationConfig
+
+G = TypeVar("G")
+Distance = Callable[[Any, Any], float]
+
+
+@dataclass
+class Species(Generic[G]):
+    """A niche: a representative genome (a snapshot, not a live agent) and its member slots."""
+
+    id: int
+    representative: G
+    members: set[int] = field(default_factory=set)
+
+
+class Speciation(Generic[G]):
+    """Species of a fixed-size population of slots, with the threshold held near a target."""
+
+    def __init__(self, config: SpeciationConfig, size: int, target_species: int) -> None:
+        self.config = config
+        self.target_species = target_species
+        self.threshold = config.threshold
+        self.species: dict[int, Species[G]] = {}
+        self.species_of: NDArray[np.int64] = np.full(size, -1, dtype=np.int64)
+        self.next_id = 0
+
+    def assign(self, slot: int, genome: G, distance: Distance, copy: Callable[[G], G]) -> int:
+        """The genome loop for one genome: first species within δt, else a new species."""
+        for species in self.species.values():
+            if distance(genome, species.representative) < self.threshold:
+                break
+        else:
+            species = Species(self.next_id, copy(genome))
+            self.species[species.id] = species
+            self.next_id += 1
+        species.members.add(slot)
+        self.species_of[slot] = species.id
+        return species.id
+
+    def remove(self, slot: int) -> None:
+        """Take a slot out of its species; a species left empty goes extinct."""
+        sid = int(self.species_of[slot])
+        if sid < 0:
+            return
+        species = self.species[sid]
+        species.members.discard(slot)
+        if not species.members:
+            del self.species[sid]
+        self.species_of[slot] = -1
+
+    def respeciate(
+        self,
+        genomes: Sequence[G],
+        distance: Distance,
+        copy: Callable[[G], G],
+        rng: np.random.Generator,
+    ) -> None:
+        """Whole-population genome loop against the current representatives (thesis §2.9 step 5).
+
+        Species that keep members get a fresh representative drawn from them; empty ones go.
+        """
+        for species in self.species.values():
+            species.members.clear()
+        self.species_of[:] = -1
+        for slot, genome in enumerate(genomes):
+            self.assign(slot, genome, distance, copy)
+        for sid in [sid for sid, s in self.species.items() if not s.members]:
+            del self.species[sid]
+        for species in self.species.values():
+            members = sorted(species.members)
+            species.representative = copy(genomes[members[int(rng.integers(len(members)))]])
+
+    def adjust_threshold(self) -> None:
+        """Nudge δt by one step toward the target species count, never below the floor."""
+        count = len(self.species)
+        if count < self.target_species:
+            self.threshold = max(self.config.threshold_floor, self.threshold - self.config.threshold_step)
+        elif count > self.target_species:
+            self.threshold += self.config.threshold_step
+
+    def sizes_per_slot(self) -> NDArray[np.int64]:
+        """|species(i)| for every slot i."""
+        _, inverse, counts = np.unique(self.species_of, return_inverse=True, return_counts=True)
+        return counts[inverse]
+
+    def to_dict(self, encode: Callable[[G], dict[str, Any]]) -> dict[str, Any]:
+        return {
+            "threshold": self.threshold,
+            "next_id": self.next_id,
+            "species": [
+                {"id": s.id, "representative": encode(s.representative), "members": sorted(s.members)}
+                for s in self.species.values()
+            ],
+        }
+
+    def load_dict(self, data: dict[str, Any], decode: Callable[[dict[str, Any]], G]) -> None:
+        self.threshold = float(data["threshold"])
+        self.next_id = int(data["next_id"])
+        self.species = {}
+        self.species_of[:] = -1
+        for item in data["species"]:
+            species = Species(int(item["id"]), decode(item["representative"]), set(item["members"]))
+            self.species[species.id] = species
+            for slot in species.members:
+                self.species_of[slot] = species.id
+
+
+def adjusted_fitness(fitness: NDArray[np.float64], sizes: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Explicit fitness sharing f'_i = f_i / |species(i)| (thesis eq. 10)."""
+    return fitness / sizes

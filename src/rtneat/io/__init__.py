@@ -1,0 +1,1 @@
+"""Versioned JSON for genomes and checkpoints; never pickle."""

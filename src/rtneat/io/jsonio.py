@@ -1,0 +1,156 @@
+"""Versioned JSON files: genomes (`rtneat.genome` v1) and checkpoints (`rtneat.checkpoint` v1).
+
+Loading checks the format tag, the version, the schema and the genome invariants, and refuses a
+bad or truncated file with one line naming the file and the problem. Writes are atomic (a temp
+file renamed into place), so an interrupted run never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from rtneat.errors import CheckpointError, InvalidGenomeError
+from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
+from rtneat.genome.genome import Genome, validate_genome
+
+GENOME_FORMAT = "rtneat.genome"
+CHECKPOINT_FORMAT = "rtneat.checkpoint"
+VERSION = 1
+
+
+def genome_to_dict(genome: Genome) -> dict[str, Any]:
+    return {
+        "format": GENOME_FORMAT,
+        "version": VERSION,
+        "mode": genome.mode,
+        "nodes": [
+            {"id": n.id, "type": str(n.type), "activation": n.activation, "response": n.response}
+            for n in genome.nodes.values()
+        ],
+        "connections": [
+            {
+                "innovation": c.innovation,
+                "in": c.in_node,
+                "out": c.out_node,
+                "weight": c.weight,
+                "enabled": c.enabled,
+            }
+            for c in genome.connections.values()
+        ],
+        "fitness": genome.fitness,
+    }
+
+
+def _require(data: Any, key: str, kinds: type | tuple[type, ...], where: str) -> Any:
+    if not isinstance(data, dict) or key not in data:
+        raise InvalidGenomeError(f"{where}: missing field {key!r}")
+    value = data[key]
+    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in _tuple(kinds)):
+        raise InvalidGenomeError(f"{where}.{key}: {value!r} has the wrong type")
+    return value
+
+
+def _tuple(kinds: type | tuple[type, ...]) -> tuple[type, ...]:
+    return kinds if isinstance(kinds, tuple) else (kinds,)
+
+
+def genome_from_dict(data: Any) -> Genome:
+    """Parse and validate a genome dict; raises InvalidGenomeError naming the bad field."""
+    if not isinstance(data, dict):
+        raise InvalidGenomeError("a genome must be a JSON object")
+    if data.get("format") != GENOME_FORMAT:
+        raise InvalidGenomeError(f"format is {data.get('format')!r}, expected {GENOME_FORMAT!r}")
+    if data.get("version") != VERSION:
+        raise InvalidGenomeError(f"version {data.get('version')!r} is not supported (expected 1)")
+    mode = _require(data, "mode", str, "genome")
+    nodes: dict[int, NodeGene] = {}
+    for i, item in enumerate(_require(data, "nodes", list, "genome")):
+        where = f"nodes[{i}]"
+        kind = _require(item, "type", str, where)
+        if kind not in NodeType.__members__.values():
+            raise InvalidGenomeError(f"{where}.type: {kind!r} is not input, bias, output or hidden")
+        node_id = _require(item, "id", int, where)
+        if node_id in nodes:
+            raise InvalidGenomeError(f"{where}.id: node {node_id} appears twice")
+        response = float(_require(item, "response", (int, float), where))
+        nodes[node_id] = NodeGene(
+            node_id, NodeType(kind), _require(item, "activation", str, where), response
+        )
+    connections: dict[int, ConnectionGene] = {}
+    for i, item in enumerate(_require(data, "connections", list, "genome")):
+        where = f"connections[{i}]"
+        inn = _require(item, "innovation", int, where)
+        if inn in connections:
+            raise InvalidGenomeError(f"{where}.innovation: {inn} appears twice")
+        connections[inn] = ConnectionGene(
+            inn,
+            _require(item, "in", int, where),
+            _require(item, "out", int, where),
+            float(_require(item, "weight", (int, float), where)),
+            _require(item, "enabled", bool, where),
+        )
+    fitness = data.get("fitness")
+    if fitness is not None and (
+        not isinstance(fitness, int | float) or isinstance(fitness, bool) or not math.isfinite(fitness)
+    ):
+        raise InvalidGenomeError(f"fitness: {fitness!r} is not a finite number or null")
+    genome = Genome(nodes, connections, mode, None if fitness is None else float(fitness))  # type: ignore[arg-type]
+    validate_genome(genome)
+    return genome
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write JSON atomically: readers see the old file or the new one, never half of one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(data, handle, indent=1, allow_nan=False)
+            handle.write("\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_json(path: Path, kind: str) -> Any:
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise CheckpointError(f"{path}: cannot read {kind} ({exc.strerror})") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CheckpointError(f"{path}: not a valid {kind} file (corrupt or truncated JSON: {exc})") from None
+
+
+def save_genome(path: Path, genome: Genome) -> None:
+    write_json(path, genome_to_dict(genome))
+
+
+def load_genome(path: Path) -> Genome:
+    data = read_json(path, "genome")
+    try:
+        return genome_from_dict(data)
+    except InvalidGenomeError as exc:
+        raise CheckpointError(f"{path}: not a valid rtneat genome ({exc})") from None
+
+
+def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
+    write_json(path, {"format": CHECKPOINT_FORMAT, "version": VERSION, **state})
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    data = read_json(path, "checkpoint")
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{path}: not an rtneat checkpoint (format tag missing or wrong)")
+    if data.get("version") != VERSION:
+        raise CheckpointError(f"{path}: checkpoint version {data.get('version')!r} is not supported")
+    return data
