@@ -94,7 +94,9 @@ class SpeciationConfig:
     threshold_step: float = _setting(0.05, _at_least(0), "nudge of δt toward the target")
     threshold_floor: float = _setting(0.05, _above(0), "δt never goes below this")
     threshold_every: int = _setting(5, _at_least(1), "reproductions between threshold nudges")
-    respeciate_every: int = _setting(5, _at_least(0), "reproductions between re-speciations (0 never)")
+    respeciate_every: int = _setting(
+        5, _at_least(0), "reproductions between re-speciations (0 never)"
+    )
 
 
 @dataclass(frozen=True)
@@ -160,11 +162,14 @@ class Config:
         return dataclasses.replace(self, **sections)
 
 
-
 def _describe(value: Any) -> str:
-    return repr(value) if isinstance(value, str) else json.dumps(value) if isinstance(
-        value, list
-    ) else str(value)
+    return (
+        repr(value)
+        if isinstance(value, str)
+        else json.dumps(value)
+        if isinstance(value, list)
+        else str(value)
+    )
 
 
 def _coerce(path: str, value: Any, hint: Any) -> Any:

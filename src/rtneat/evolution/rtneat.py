@@ -88,14 +88,16 @@ class RtNeat(Generic[G]):
         if not (math.isfinite(value) and value >= 0.0):
             raise FitnessError(f"agent {slot}: fitness {value!r} is not a finite number ≥ 0")
         self.fitness[slot] = value
-        setattr(self.genomes[slot], "fitness", float(value))
+        self.genomes[slot].fitness = float(value)
 
     def check_fitness(self) -> None:
         """Validate the whole fitness array after a batched write (game), naming a bad agent."""
         bad = ~(np.isfinite(self.fitness) & (self.fitness >= 0.0))
         if bad.any():
             slot = int(np.flatnonzero(bad)[0])
-            raise FitnessError(f"agent {slot}: fitness {self.fitness[slot]!r} is not a finite number ≥ 0")
+            raise FitnessError(
+                f"agent {slot}: fitness {self.fitness[slot]!r} is not a finite number ≥ 0"
+            )
 
     def adjusted_fitness(self) -> NDArray[np.float64]:
         """f' for every agent (eq. 10)."""
@@ -135,13 +137,13 @@ class RtNeat(Generic[G]):
         parent_species = self._choose_parent_species()  # steps 3-4
         parents = self._choose_parents(parent_species)
         for p in parents:  # crossover reads fitness off the genomes; batched tasks skip set_fitness
-            setattr(self.genomes[p], "fitness", float(self.fitness[p]))
+            self.genomes[p].fitness = float(self.fitness[p])
         if len(parents) == 2:
             child = self.ops.crossover(self.genomes[parents[0]], self.genomes[parents[1]], self.rng)
         else:
             child = self.ops.copy(self.genomes[parents[0]])
         self.ops.mutate(child, self.rng)
-        setattr(child, "fitness", None)
+        child.fitness = None
         self.genomes[slot] = child  # step 6: the body keeps its slot, the brain changes
         self.fitness[slot] = 0.0
         self.age[slot] = 0

@@ -85,7 +85,9 @@ class Speciation(Generic[G]):
         """Nudge δt by one step toward the target species count, never below the floor."""
         count = len(self.species)
         if count < self.target_species:
-            self.threshold = max(self.config.threshold_floor, self.threshold - self.config.threshold_step)
+            self.threshold = max(
+                self.config.threshold_floor, self.threshold - self.config.threshold_step
+            )
         elif count > self.target_species:
             self.threshold += self.config.threshold_step
 
@@ -99,7 +101,11 @@ class Speciation(Generic[G]):
             "threshold": self.threshold,
             "next_id": self.next_id,
             "species": [
-                {"id": s.id, "representative": encode(s.representative), "members": sorted(s.members)}
+                {
+                    "id": s.id,
+                    "representative": encode(s.representative),
+                    "members": sorted(s.members),
+                }
                 for s in self.species.values()
             ],
         }

@@ -45,5 +45,7 @@ def load_experiment(name_or_file: str, overrides: list[str] | None = None) -> Co
     path = resolve(name_or_file)
     config = load_config(path, overrides)
     if config.experiment.name == "custom":
-        config = config.replace(experiment=type(config.experiment)(path.stem, config.experiment.description))
+        config = config.replace(
+            experiment=type(config.experiment)(path.stem, config.experiment.description)
+        )
     return config

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -33,7 +34,14 @@ METRICS_FIELDS = (
     "best_nodes",
     "best_connections",
 )
-RUN_FILES = ("config.toml", "metrics.csv", "best.json", "checkpoint.json", "fitness.png", "summary.json")
+RUN_FILES = (
+    "config.toml",
+    "metrics.csv",
+    "best.json",
+    "checkpoint.json",
+    "fitness.png",
+    "summary.json",
+)
 
 # A hook runs after each replacement (a mutation schedule, say) and returns the slots whose
 # genomes it changed, so the runner re-scores them.
@@ -104,6 +112,8 @@ class Run:
         )
         for slot, genome in enumerate(genomes):
             self.loop.set_fitness(slot, self.problem.evaluate(genome))
+        # Scored at birth, the initial agents are fully judged: eligible for removal at once.
+        self.loop.age[:] = math.ceil(config.population.min_lifetime)
         self.hooks: list[ReplacementHook] = []
         self.best_fitness = -1.0
         self.best_genome: Any = None
@@ -133,7 +143,7 @@ class Run:
         for slot in dict.fromkeys(changed):
             loop.set_fitness(slot, self.problem.evaluate(loop.genomes[slot]))
         self._track_best(changed)
-        if loop.reproductions % self.config.run.metrics_every == 0:
+        if replacement is not None and loop.reproductions % self.config.run.metrics_every == 0:
             self._record()
 
     def advance(
@@ -220,7 +230,9 @@ class Run:
         except ConfigError as exc:
             raise CheckpointError(f"{path}: the config inside is not valid ({exc})") from None
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-            raise CheckpointError(f"{path}: checkpoint is incomplete or corrupt ({exc!r})") from None
+            raise CheckpointError(
+                f"{path}: checkpoint is incomplete or corrupt ({exc!r})"
+            ) from None
         except CheckpointError:
             raise
         except Exception as exc:  # an invalid genome inside, for instance

@@ -197,7 +197,9 @@ def validate_genome(genome: Genome) -> None:
         raise InvalidGenomeError(f"mode {genome.mode!r} is not one of {', '.join(MODES)}")
     types = [n.type for n in genome.nodes.values()]
     if types.count(NodeType.BIAS) != 1:
-        raise InvalidGenomeError(f"a genome needs exactly one bias node, found {types.count('bias')}")
+        raise InvalidGenomeError(
+            f"a genome needs exactly one bias node, found {types.count('bias')}"
+        )
     if NodeType.OUTPUT not in types:
         raise InvalidGenomeError("a genome needs at least one output node")
     for key, node in genome.nodes.items():
@@ -221,12 +223,16 @@ def validate_genome(genome: Genome) -> None:
             raise InvalidGenomeError(f"two connection genes join node {pair[0]} to node {pair[1]}")
         pairs.add(pair)
         if genome.nodes[c.out_node].type in SOURCES:
-            raise InvalidGenomeError(f"connection {c.innovation} enters input/bias node {c.out_node}")
+            raise InvalidGenomeError(
+                f"connection {c.innovation} enters input/bias node {c.out_node}"
+            )
         if not np.isfinite(c.weight):
             raise InvalidGenomeError(f"connection {c.innovation}: weight {c.weight} is not finite")
         if genome.mode == "feedforward":
             if genome.nodes[c.in_node].type == NodeType.OUTPUT:
-                raise InvalidGenomeError(f"connection {c.innovation} leaves output node {c.in_node}")
+                raise InvalidGenomeError(
+                    f"connection {c.innovation} leaves output node {c.in_node}"
+                )
             if c.in_node == c.out_node:
                 raise InvalidGenomeError(f"connection {c.innovation} is a self-loop")
     if genome.mode == "feedforward" and topological_order(genome.nodes, pairs) is None:

@@ -96,7 +96,9 @@ def genome_from_dict(data: Any) -> Genome:
         )
     fitness = data.get("fitness")
     if fitness is not None and (
-        not isinstance(fitness, int | float) or isinstance(fitness, bool) or not math.isfinite(fitness)
+        not isinstance(fitness, int | float)
+        or isinstance(fitness, bool)
+        or not math.isfinite(fitness)
     ):
         raise InvalidGenomeError(f"fitness: {fitness!r} is not a finite number or null")
     genome = Genome(nodes, connections, mode, None if fitness is None else float(fitness))  # type: ignore[arg-type]
@@ -128,7 +130,9 @@ def read_json(path: Path, kind: str) -> Any:
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise CheckpointError(f"{path}: not a valid {kind} file (corrupt or truncated JSON: {exc})") from None
+        raise CheckpointError(
+            f"{path}: not a valid {kind} file (corrupt or truncated JSON: {exc})"
+        ) from None
 
 
 def save_genome(path: Path, genome: Genome) -> None:
@@ -152,5 +156,7 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path}: not an rtneat checkpoint (format tag missing or wrong)")
     if data.get("version") != VERSION:
-        raise CheckpointError(f"{path}: checkpoint version {data.get('version')!r} is not supported")
+        raise CheckpointError(
+            f"{path}: checkpoint version {data.get('version')!r} is not supported"
+        )
     return data

@@ -1,0 +1,88 @@
+"""Versioned JSON genomes and checkpoints: round trips, and bad files refused with one line."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from rtneat.errors import CheckpointError
+from rtneat.genome import InnovationRegistry, initial_genome
+from rtneat.genome.genome import first_hidden_id
+from rtneat.io.jsonio import genome_to_dict, load_checkpoint, load_genome, save_genome
+from rtneat.mutation.neat import add_node
+
+
+@pytest.fixture
+def genome(rng):
+    registry = InnovationRegistry(next_node=first_hidden_id(3, 1))
+    g = initial_genome(3, 1, registry, rng, connected=True)
+    add_node(g, registry, rng)
+    g.fitness = 0.75
+    return g
+
+
+def test_a_genome_file_round_trips_exactly(tmp_path, genome):
+    path = tmp_path / "g.json"
+    save_genome(path, genome)
+    data = json.loads(path.read_text())
+    assert data["format"] == "rtneat.genome" and data["version"] == 1
+    assert set(data["connections"][0]) == {"innovation", "in", "out", "weight", "enabled"}
+    assert set(data["nodes"][0]) == {"id", "type", "activation", "response"}
+    assert load_genome(path) == genome
+
+
+def _write(tmp_path, data):
+    path = tmp_path / "bad.json"
+    path.write_text(data if isinstance(data, str) else json.dumps(data))
+    return path
+
+
+def test_a_truncated_genome_file_is_refused(tmp_path, genome):
+    text = json.dumps(genome_to_dict(genome))
+    with pytest.raises(CheckpointError, match="corrupt or truncated"):
+        load_genome(_write(tmp_path, text[: len(text) // 2]))
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d.update(format="other"), "format"),
+        (lambda d: d.update(version=7), "version 7"),
+        (lambda d: d["connections"][0].pop("weight"), "missing field 'weight'"),
+        (lambda d: d["connections"][0].update(out=0), "enters input/bias"),
+        (lambda d: d["connections"][0].update(out=999), "missing node 999"),
+        (
+            lambda d: d["connections"].append(dict(d["connections"][0], innovation=77)),
+            "two connection genes",
+        ),
+        (lambda d: d["nodes"][0].update(type="banana"), "banana"),
+    ],
+)
+def test_a_genome_file_that_breaks_the_schema_or_an_invariant_is_refused(
+    tmp_path, genome, change, message
+):
+    data = genome_to_dict(genome)
+    change(data)
+    with pytest.raises(CheckpointError, match=message):
+        load_genome(_write(tmp_path, data))
+
+
+def test_a_cycle_in_a_feedforward_genome_file_is_refused(tmp_path, genome):
+    data = genome_to_dict(genome)
+    hidden = next(n["id"] for n in data["nodes"] if n["type"] == "hidden")
+    into = next(c for c in data["connections"] if c["out"] == hidden)
+    out_of = next(c for c in data["connections"] if c["in"] == hidden)
+    data["connections"].append(
+        {"innovation": 500, "in": out_of["out"], "out": hidden, "weight": 1.0, "enabled": False}
+    )
+    assert into  # the new gene closes output -> hidden, itself refused as leaving an output
+    with pytest.raises(CheckpointError):
+        load_genome(_write(tmp_path, data))
+
+
+def test_a_checkpoint_with_the_wrong_format_or_garbage_is_refused(tmp_path):
+    with pytest.raises(CheckpointError, match="not an rtneat checkpoint"):
+        load_checkpoint(_write(tmp_path, {"format": "rtneat.genome"}))
+    with pytest.raises(CheckpointError, match="corrupt or truncated"):
+        load_checkpoint(_write(tmp_path, '{"format": "rtneat.checkpoint", "ver'))
