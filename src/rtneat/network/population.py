@@ -1,0 +1,413 @@
+"""Whole-population batched evaluation: every agent's network in flat arrays (SPEC §8, DESIGN).
+
+All N agents' networks live in one value buffer and a few flat tables, grouped by
+`(depth level, activation)`. One call to `PopulationNetwork.activate(inputs[N, k])` evaluates
+every agent's network one step, level by level across the whole population: per group, one gather
+of source values, one multiply by the weights and one `np.bincount` sums the weighted inputs of
+every node of that level, then one activation call. The semantics are `compile_genome`'s
+(SPEC §1): inputs and bias (1.0) take their values, every other node is
+`act(response · Σ w·value(src))` over its enabled incoming connections; in recurrent mode back
+edges (as `node_order` classifies them) read the previous step's values.
+
+A brain swap (rtNEAT step 6, thesis §2.9) frees the old genome's table rows and writes the new
+genome's rows into free ones: O(size of one genome), independent of N. Tables grow by doubling
+when they run out of free rows, so growth is amortised.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import DTypeLike, NDArray
+
+from rtneat.genome.genes import NodeType
+from rtneat.genome.genome import MODES, Genome, Mode
+from rtneat.network.activations import ACTIVATION_FUNCTIONS
+from rtneat.network.phenotype import node_order
+
+Index = NDArray[np.intp]
+
+# Reserved cells of the value buffer: ZERO always holds 0.0 and is what free connection rows read;
+# SINK takes the writes of free node rows and is never read by a live connection.
+ZERO = 0
+SINK = 1
+RESERVED = 2
+
+
+def sigmoid_fast(z: NDArray[np.floating]) -> NDArray[np.floating]:
+    """`activations.sigmoid` bit for bit (same operations on the same numbers), in fewer passes.
+
+    Overwrites `z`'s temporaries only; `z` itself is left unchanged.
+    """
+    e = np.abs(z)
+    np.negative(e, out=e)
+    np.exp(e, out=e)
+    numerator = np.where(z >= 0, 1.0, e)
+    e += 1.0
+    numerator /= e
+    return numerator
+
+
+FAST_ACTIVATIONS: dict[str, Callable[[NDArray[np.floating]], NDArray[np.floating]]] = {
+    "sigmoid": sigmoid_fast
+}
+
+
+class _Table:
+    """A growable struct-of-arrays with a stack of free rows; a freed row holds inert fill values."""
+
+    def __init__(self, columns: dict[str, tuple[DTypeLike, float]], capacity: int) -> None:
+        self.fills = {name: fill for name, (_, fill) in columns.items()}
+        self.columns = {
+            name: np.full(capacity, fill, dtype=dtype) for name, (dtype, fill) in columns.items()
+        }
+        self.free: list[int] = list(range(capacity - 1, -1, -1))  # pop() yields ascending rows
+
+    @property
+    def capacity(self) -> int:
+        return len(next(iter(self.columns.values())))
+
+    @property
+    def live(self) -> int:
+        return self.capacity - len(self.free)
+
+    def allocate(self, count: int) -> list[int]:
+        """`count` free rows, ascending (so a node's sum runs in the order its rows were written)."""
+        if count > len(self.free):
+            self._grow(max(self.capacity, count - len(self.free)))
+        rows = self.free[-count:] if count else []
+        del self.free[len(self.free) - count :]
+        rows.sort()
+        return rows
+
+    def release(self, rows: Sequence[int]) -> None:
+        if not rows:
+            return
+        for name, column in self.columns.items():
+            column[rows] = self.fills[name]
+        self.free.extend(sorted(rows, reverse=True))
+
+    def _grow(self, extra: int) -> None:
+        old = self.capacity
+        for name, column in self.columns.items():
+            tail = np.full(extra, self.fills[name], dtype=column.dtype)
+            self.columns[name] = np.concatenate([column, tail])
+        # New rows go under the existing free rows' pop order: the lowest new row pops first.
+        self.free[:0] = range(old + extra - 1, old - 1, -1)
+
+
+@dataclass
+class _Group:
+    """The nodes at one depth level with one activation, and the connections that enter them.
+
+    Node row 0 is a permanent dummy: free connection rows add their 0·value(ZERO) to it, and it
+    writes to SINK, so free rows never touch a live node.
+    """
+
+    level: int
+    activation: str
+    function: Callable[[NDArray[np.floating]], NDArray[np.floating]]
+    nodes: _Table
+    forward: _Table
+    back: _Table
+    scaled: bool = False  # whether any node ever written here had a response other than 1
+
+
+@dataclass
+class _Brain:
+    """What one slot owns, so a swap can free exactly it."""
+
+    hidden: list[int] = field(default_factory=list)  # value-buffer cells of the hidden nodes
+    rows: list[tuple[_Group, list[int], list[int], list[int]]] = field(default_factory=list)
+
+
+def node_levels(genome: Genome, order: list[int], back: set[int]) -> dict[int, int]:
+    """Depth of every node: inputs and bias 0, any other node 1 + its deepest forward source.
+
+    Nodes of one level never feed each other, so a whole level is evaluated at once.
+    """
+    sources: dict[int, list[int]] = {n: [] for n in genome.nodes}
+    for c in genome.connections.values():
+        if c.enabled and c.innovation not in back:
+            sources[c.out_node].append(c.in_node)
+    level: dict[int, int] = {}
+    for n in order:
+        if genome.nodes[n].type in (NodeType.INPUT, NodeType.BIAS):
+            level[n] = 0
+        else:
+            level[n] = 1 + max((level[s] for s in sources[n]), default=0)
+    return level
+
+
+class PopulationNetwork:
+    """All agents' phenotypes in flat arrays, evaluated one input row per agent in one call.
+
+    Slots `0..N-1` each hold one agent's brain; `set_genome(slot, genome)` swaps it in O(genome).
+    An empty slot outputs zeros. `dtype` is float64 (default) or float32 (for the game).
+    """
+
+    def __init__(
+        self,
+        num_agents: int,
+        num_inputs: int,
+        num_outputs: int,
+        *,
+        mode: Mode = "feedforward",
+        dtype: DTypeLike = np.float64,
+    ) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode {mode!r} is not one of {', '.join(MODES)}")
+        self.dtype = np.dtype(dtype)
+        if self.dtype not in (np.dtype(np.float64), np.dtype(np.float32)):
+            raise ValueError(f"dtype {self.dtype} is not float64 or float32")
+        self.num_agents = num_agents
+        self.num_inputs = num_inputs
+        self.num_outputs = num_outputs
+        self.mode: Mode = mode
+        n, k, m = num_agents, num_inputs, num_outputs
+        # Layout: [ZERO, SINK | inputs N·k | bias N | outputs N·m | hidden ...]; fixed regions make
+        # writing the inputs and reading the outputs one contiguous copy each.
+        self._input_start = RESERVED
+        self._output_start = RESERVED + n * (k + 1)
+        self._hidden_start = self._output_start + n * m
+        size = self._hidden_start + max(16, 8 * n)
+        self._values = np.zeros(size, dtype=self.dtype)
+        self._previous = np.zeros(size, dtype=self.dtype)
+        for buffer in (self._values, self._previous):
+            buffer[RESERVED + n * k : self._output_start] = 1.0
+        self._free_hidden: list[int] = list(range(size - 1, self._hidden_start - 1, -1))
+        self._groups: dict[tuple[int, str], _Group] = {}
+        self._schedule: list[_Group] = []
+        self._brains = [_Brain() for _ in range(n)]
+
+    @classmethod
+    def from_genomes(
+        cls, genomes: Sequence[Genome], *, dtype: DTypeLike = np.float64
+    ) -> PopulationNetwork:
+        """A population with `genomes[i]` in slot i; the first genome fixes the shape and mode."""
+        if not genomes:
+            raise ValueError("from_genomes needs at least one genome")
+        first = genomes[0]
+        population = cls(
+            len(genomes),
+            len(first.input_ids),
+            len(first.output_ids),
+            mode=first.mode,
+            dtype=dtype,
+        )
+        for slot, genome in enumerate(genomes):
+            population.set_genome(slot, genome)
+        return population
+
+    @property
+    def recurrent(self) -> bool:
+        return self.mode == "recurrent"
+
+    def activate(self, inputs: NDArray[np.floating]) -> NDArray[np.floating]:
+        """One step for every agent: `inputs[N, k]` (row i for slot i) → `outputs[N, m]`.
+
+        Recurrent mode advances each agent's persistent state; back edges read the previous step.
+        """
+        x = np.asarray(inputs)
+        if x.shape != (self.num_agents, self.num_inputs):
+            raise ValueError(
+                f"expected inputs of shape ({self.num_agents}, {self.num_inputs}), got {x.shape}"
+            )
+        if self.recurrent:
+            # The buffer holding the last step becomes `previous`; every cell a live connection
+            # reads this step is rewritten before it is read, so the old contents never leak.
+            self._values, self._previous = self._previous, self._values
+        values, previous = self._values, self._previous
+        values[self._input_start : self._input_start + x.size] = x.reshape(-1)
+        for group in self._schedule:
+            self._evaluate_group(group, values, previous)
+        n, m = self.num_agents, self.num_outputs
+        return values[self._output_start : self._output_start + n * m].reshape(n, m).copy()
+
+    def _evaluate_group(
+        self, group: _Group, values: NDArray[np.floating], previous: NDArray[np.floating]
+    ) -> None:
+        nodes, forward = group.nodes.columns, group.forward.columns
+        if group.nodes.live <= 1:  # only the dummy row
+            return
+        size = group.nodes.capacity
+        contribution = np.take(values, forward["source"])
+        contribution *= forward["weight"]
+        total = np.bincount(forward["target"], contribution, minlength=size)
+        if self.recurrent and group.back.live:
+            back = group.back.columns
+            delayed = np.take(previous, back["source"])
+            delayed *= back["weight"]
+            total += np.bincount(back["target"], delayed, minlength=size)
+        if group.scaled:  # skipping `1.0 · x` changes no bit
+            total *= nodes["response"]
+        values[nodes["cell"]] = group.function(total)
+
+    def set_genome(self, slot: int, genome: Genome) -> None:
+        """Brain swap: put `genome`'s network into `slot`, in O(size of the genome).
+
+        The slot's recurrent state starts at zero, as a newborn's does.
+        """
+        self._check_genome(genome)
+        self.clear(slot)
+        order, back = node_order(genome)
+        level = node_levels(genome, order, back)
+        brain = self._brains[slot]
+        cell = self._assign_cells(slot, genome, brain)
+        by_group: dict[tuple[int, str], list[int]] = {}
+        for n in order:
+            node = genome.nodes[n]
+            if level[n] > 0:
+                by_group.setdefault((level[n], node.activation), []).append(n)
+        incoming: dict[int, list[tuple[int, float, bool]]] = {}
+        for c in genome.connections.values():
+            if c.enabled:
+                is_back = c.innovation in back
+                incoming.setdefault(c.out_node, []).append((cell[c.in_node], c.weight, is_back))
+        for key, members in by_group.items():
+            group = self._group(*key)
+            brain.rows.append(self._write_group(group, genome, members, cell, incoming))
+        self._zero_state(brain, slot)
+
+    def _check_genome(self, genome: Genome) -> None:
+        shape = (len(genome.input_ids), len(genome.output_ids))
+        if shape != (self.num_inputs, self.num_outputs) or genome.mode != self.mode:
+            raise ValueError(
+                f"genome has {shape[0]} inputs, {shape[1]} outputs, mode {genome.mode!r}; this "
+                f"population needs {self.num_inputs}, {self.num_outputs}, {self.mode!r}"
+            )
+
+    def _assign_cells(self, slot: int, genome: Genome, brain: _Brain) -> dict[int, int]:
+        """Value-buffer cell of every node: fixed cells for inputs, bias, outputs; free cells else."""
+        k, m = self.num_inputs, self.num_outputs
+        cell = {n: self._input_start + slot * k + i for i, n in enumerate(genome.input_ids)}
+        bias = next(n.id for n in genome.nodes.values() if n.type == NodeType.BIAS)
+        cell[bias] = self._input_start + self.num_agents * k + slot
+        for j, n in enumerate(genome.output_ids):
+            cell[n] = self._output_start + slot * m + j
+        hidden = genome.hidden_ids
+        brain.hidden = self._allocate_hidden(len(hidden))
+        cell.update(zip(hidden, brain.hidden, strict=True))
+        return cell
+
+    def _allocate_hidden(self, count: int) -> list[int]:
+        if count > len(self._free_hidden):
+            old = len(self._values)
+            extra = max(old, count)
+            grown = [
+                np.concatenate([b, np.zeros(extra, b.dtype)])
+                for b in (self._values, self._previous)
+            ]
+            self._values, self._previous = grown
+            self._free_hidden[:0] = range(old + extra - 1, old - 1, -1)
+        cells = self._free_hidden[len(self._free_hidden) - count :]
+        del self._free_hidden[len(self._free_hidden) - count :]
+        return cells
+
+    def _write_group(
+        self,
+        group: _Group,
+        genome: Genome,
+        members: list[int],
+        cell: dict[int, int],
+        incoming: dict[int, list[tuple[int, float, bool]]],
+    ) -> tuple[_Group, list[int], list[int], list[int]]:
+        node_rows = group.nodes.allocate(len(members))
+        forward: list[tuple[int, int, int, float]] = []
+        back: list[tuple[int, int, int, float]] = []
+        for n, row in zip(members, node_rows, strict=True):
+            fwd_rank = back_rank = 0
+            for source, weight, is_back in incoming.get(n, ()):
+                if is_back:
+                    back.append((back_rank, row, source, weight))
+                    back_rank += 1
+                else:
+                    forward.append((fwd_rank, row, source, weight))
+                    fwd_rank += 1
+        # Rank-major order: each node's sum still runs in its incoming order, but neighbouring
+        # rows feed different nodes, so bincount's `+=` never waits on the previous row's store.
+        forward.sort()
+        back.sort()
+        nodes = group.nodes.columns
+        nodes["cell"][node_rows] = [cell[n] for n in members]
+        responses = [genome.nodes[n].response for n in members]
+        nodes["response"][node_rows] = responses
+        group.scaled = group.scaled or any(r != 1.0 for r in responses)
+        return (
+            group,
+            node_rows,
+            _write_edges(group.forward, forward),
+            _write_edges(group.back, back),
+        )
+
+    def _group(self, level: int, activation: str) -> _Group:
+        group = self._groups.get((level, activation))
+        if group is None:
+            group = self._new_group(level, activation)
+            self._groups[(level, activation)] = group
+            self._schedule = [self._groups[key] for key in sorted(self._groups)]
+        return group
+
+    def _new_group(self, level: int, activation: str) -> _Group:
+        capacity = max(4, self.num_agents)
+        edge_columns = {
+            "source": (np.intp, ZERO),
+            "target": (np.intp, 0),
+            "weight": (self.dtype, 0.0),
+        }
+        nodes = _Table({"cell": (np.intp, SINK), "response": (self.dtype, 0.0)}, capacity)
+        nodes.allocate(1)  # the dummy row 0
+        return _Group(
+            level,
+            activation,
+            FAST_ACTIVATIONS.get(activation, ACTIVATION_FUNCTIONS[activation]),
+            nodes,
+            _Table(edge_columns, capacity),
+            _Table(edge_columns, capacity if self.recurrent else 1),
+        )
+
+    def clear(self, slot: int) -> None:
+        """Empty `slot`: free its rows and cells; it outputs zeros until the next `set_genome`."""
+        brain = self._brains[slot]
+        for group, node_rows, forward_rows, back_rows in brain.rows:
+            group.nodes.release(node_rows)
+            group.forward.release(forward_rows)
+            group.back.release(back_rows)
+        self._free_hidden.extend(reversed(brain.hidden))
+        self._zero_state(brain, slot)
+        self._brains[slot] = _Brain()
+
+    def reset(self, slot: int) -> None:
+        """Zero one agent's recurrent state (a new episode for that agent only)."""
+        self._zero_state(self._brains[slot], slot)
+
+    def reset_all(self) -> None:
+        """Zero every agent's recurrent state."""
+        for buffer in (self._values, self._previous):
+            buffer[self._output_start :] = 0.0
+            buffer[self._input_start : self._input_start + self.num_agents * self.num_inputs] = 0.0
+
+    def _zero_state(self, brain: _Brain, slot: int) -> None:
+        m = self.num_outputs
+        start = self._output_start + slot * m
+        for buffer in (self._values, self._previous):
+            buffer[start : start + m] = 0.0
+            buffer[brain.hidden] = 0.0
+
+    @property
+    def num_connections(self) -> int:
+        """Enabled connections of all agents together (the work of one `activate`)."""
+        return sum(g.forward.live + (g.back.live if self.recurrent else 0) for g in self._schedule)
+
+
+def _write_edges(table: _Table, edges: list[tuple[int, int, int, float]]) -> list[int]:
+    """Write `(rank, target row, source cell, weight)` edges into free rows, in list order."""
+    rows = table.allocate(len(edges))
+    if rows:
+        _, targets, sources, weights = zip(*edges, strict=True)
+        table.columns["source"][rows] = sources
+        table.columns["weight"][rows] = weights
+        table.columns["target"][rows] = targets
+    return rows

@@ -1,0 +1,187 @@
+"""Whole-population evaluation agrees with `compile_genome(g).activate`, agent by agent."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rtneat.config import MutationConfig
+from rtneat.genome import ACTIVATIONS, Genome, InnovationRegistry, initial_genome
+from rtneat.genome.genome import Mode, first_hidden_id
+from rtneat.mutation import NEATMutator
+from rtneat.network import PopulationNetwork, compile_genome
+
+INPUTS, OUTPUTS = 3, 2
+# Summation order may differ from the BLAS dot product of the single-genome evaluator, so
+# outputs agree to rounding: relative for the large sums identity and relu nodes can reach.
+TOLERANCE = 1e-12
+GROWTH = MutationConfig(
+    add_connection_prob=0.6,
+    remove_connection_prob=0.1,
+    add_node_prob=0.3,
+    mutate_state_prob=0.1,
+    mutate_weight_prob=0.8,
+)
+
+
+class GenomeSource:
+    """Random genomes grown by the NEAT mutator, with mixed activations and responses."""
+
+    def __init__(self, mode: Mode, rng: np.random.Generator) -> None:
+        self.mode = mode
+        self.rng = rng
+        self.registry = InnovationRegistry(next_node=first_hidden_id(INPUTS, OUTPUTS))
+
+    def genome(self) -> Genome:
+        rng = self.rng
+        activation = str(rng.choice(ACTIVATIONS))
+        genome = initial_genome(
+            INPUTS,
+            OUTPUTS,
+            self.registry,
+            rng,
+            connected=bool(rng.random() < 0.8),
+            activation=activation,
+            response=float(rng.choice([1.0, 0.5, 4.9])),
+            mode=self.mode,
+        )
+        mutator = NEATMutator(
+            GROWTH,
+            self.registry,
+            hidden_activation=str(rng.choice(ACTIVATIONS)),
+            hidden_response=float(rng.choice([1.0, 2.0])),
+        )
+        for _ in range(int(rng.integers(0, 40))):
+            mutator.mutate(genome, rng)
+        return genome
+
+
+class Reference:
+    """The single-genome evaluator run agent by agent, keeping each agent's state."""
+
+    def __init__(self, genomes: list[Genome]) -> None:
+        self.networks = [compile_genome(g) for g in genomes]
+        self.states: list[np.ndarray | None] = [None] * len(genomes)
+
+    def swap(self, slot: int, genome: Genome) -> None:
+        self.networks[slot] = compile_genome(genome)
+        self.states[slot] = None
+
+    def activate(self, inputs: np.ndarray) -> np.ndarray:
+        rows = []
+        for i, network in enumerate(self.networks):
+            out, values = network.activate(inputs[i : i + 1], self.states[i])
+            if network.recurrent:
+                self.states[i] = values
+            rows.append(out[0])
+        return np.array(rows)
+
+
+def _assert_agrees(population: PopulationNetwork, reference: Reference, inputs: np.ndarray) -> None:
+    got = population.activate(inputs)
+    want = reference.activate(inputs)
+    assert got.shape == want.shape
+    np.testing.assert_allclose(got, want, rtol=TOLERANCE, atol=TOLERANCE)
+
+
+@pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), agents=st.integers(1, 12))
+def test_population_matches_single_genome_evaluator(mode: Mode, seed: int, agents: int) -> None:
+    rng = np.random.default_rng(seed)
+    source = GenomeSource(mode, rng)
+    genomes = [source.genome() for _ in range(agents)]
+    population = PopulationNetwork.from_genomes(genomes)
+    reference = Reference(genomes)
+    for _ in range(4):  # several steps: recurrent state carries over
+        _assert_agrees(population, reference, rng.normal(0.0, 2.0, size=(agents, INPUTS)))
+
+
+@pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
+def test_population_matches_after_many_random_swaps(mode: Mode) -> None:
+    rng = np.random.default_rng(7)
+    source = GenomeSource(mode, rng)
+    agents = 16
+    genomes = [source.genome() for _ in range(agents)]
+    population = PopulationNetwork.from_genomes(genomes)
+    reference = Reference(genomes)
+    for _ in range(150):
+        for _ in range(int(rng.integers(0, 4))):
+            slot = int(rng.integers(agents))
+            genome = source.genome()
+            population.set_genome(slot, genome)
+            reference.swap(slot, genome)
+        _assert_agrees(population, reference, rng.normal(0.0, 2.0, size=(agents, INPUTS)))
+
+
+def test_reset_zeroes_only_that_agents_state() -> None:
+    rng = np.random.default_rng(3)
+    source = GenomeSource("recurrent", rng)
+    genomes = [source.genome() for _ in range(6)]
+    population = PopulationNetwork.from_genomes(genomes)
+    reference = Reference(genomes)
+    for _ in range(3):
+        _assert_agrees(population, reference, rng.normal(size=(6, INPUTS)))
+    population.reset(2)
+    reference.states[2] = None
+    for _ in range(3):
+        _assert_agrees(population, reference, rng.normal(size=(6, INPUTS)))
+    population.reset_all()
+    reference.states = [None] * 6
+    _assert_agrees(population, reference, rng.normal(size=(6, INPUTS)))
+
+
+def test_float32_population_is_close_to_float64() -> None:
+    rng = np.random.default_rng(5)
+    source = GenomeSource("feedforward", rng)
+    genomes = [source.genome() for _ in range(20)]
+    inputs = rng.normal(size=(20, INPUTS))
+    wide = PopulationNetwork.from_genomes(genomes).activate(inputs)
+    narrow = PopulationNetwork.from_genomes(genomes, dtype=np.float32).activate(inputs)
+    assert narrow.dtype == np.float32
+    np.testing.assert_allclose(narrow, wide, rtol=1e-4, atol=1e-4)
+
+
+def test_empty_and_cleared_slots_output_zeros() -> None:
+    rng = np.random.default_rng(11)
+    source = GenomeSource("feedforward", rng)
+    population = PopulationNetwork(3, INPUTS, OUTPUTS)
+    genome = source.genome()
+    population.set_genome(1, genome)
+    inputs = rng.normal(size=(3, INPUTS))
+    out = population.activate(inputs)
+    assert np.array_equal(out[[0, 2]], np.zeros((2, OUTPUTS)))
+    np.testing.assert_allclose(out[1], compile_genome(genome).evaluate(inputs[1:2])[0], atol=1e-12)
+    population.clear(1)
+    assert np.array_equal(population.activate(inputs), np.zeros((3, OUTPUTS)))
+    assert population.num_connections == 0
+
+
+def test_mismatched_genome_or_inputs_are_rejected() -> None:
+    rng = np.random.default_rng(0)
+    population = PopulationNetwork(2, INPUTS, OUTPUTS)
+    wrong_shape = initial_genome(2, OUTPUTS, InnovationRegistry(5), rng, connected=True)
+    with pytest.raises(ValueError, match="inputs"):
+        population.set_genome(0, wrong_shape)
+    recurrent = GenomeSource("recurrent", rng).genome()
+    with pytest.raises(ValueError, match="mode"):
+        population.set_genome(0, recurrent)
+    with pytest.raises(ValueError, match="shape"):
+        population.activate(np.zeros((3, INPUTS)))
+
+
+def test_tables_and_value_buffer_grow_past_their_first_capacity() -> None:
+    rng = np.random.default_rng(13)
+    source = GenomeSource("feedforward", rng)
+    population = PopulationNetwork(2, INPUTS, OUTPUTS)
+    genomes = []
+    for slot in range(2):
+        genome = source.genome()
+        mutator = NEATMutator(GROWTH, source.registry)
+        while len(genome.hidden_ids) < 40:  # more hidden cells than the buffer starts with
+            mutator.mutate(genome, rng)
+        population.set_genome(slot, genome)
+        genomes.append(genome)
+    _assert_agrees(population, Reference(genomes), rng.normal(size=(2, INPUTS)))
