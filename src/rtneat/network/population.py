@@ -56,7 +56,7 @@ FAST_ACTIVATIONS: dict[str, Callable[[NDArray[np.floating]], NDArray[np.floating
 
 
 class _Table:
-    """A growable struct-of-arrays with a stack of free rows; a freed row holds inert fill values."""
+    """A growable struct-of-arrays with a stack of free rows; freed rows hold inert fill values."""
 
     def __init__(self, columns: dict[str, tuple[DTypeLike, float]], capacity: int) -> None:
         self.fills = {name: fill for name, (_, fill) in columns.items()}
@@ -74,7 +74,7 @@ class _Table:
         return self.capacity - len(self.free)
 
     def allocate(self, count: int) -> list[int]:
-        """`count` free rows, ascending (so a node's sum runs in the order its rows were written)."""
+        """`count` free rows, ascending, so a node sums in the order its rows were written."""
         if count > len(self.free):
             self._grow(max(self.capacity, count - len(self.free)))
         rows = self.free[-count:] if count else []
@@ -280,7 +280,7 @@ class PopulationNetwork:
             )
 
     def _assign_cells(self, slot: int, genome: Genome, brain: _Brain) -> dict[int, int]:
-        """Value-buffer cell of every node: fixed cells for inputs, bias, outputs; free cells else."""
+        """Value cell of each node: fixed for inputs, bias, outputs; free-stack cells for hidden."""
         k, m = self.num_inputs, self.num_outputs
         cell = {n: self._input_start + slot * k + i for i, n in enumerate(genome.input_ids)}
         bias = next(n.id for n in genome.nodes.values() if n.type == NodeType.BIAS)
