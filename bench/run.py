@@ -1,0 +1,272 @@
+"""Benchmarks against baselines measured in the same process; prints one table.
+
+Run as `python bench/run.py [--quick]`. A benchmark is a function registered with `@benchmark`
+that takes the shared `Context` and returns `Row`s; more (XOR replacement cost, game ticks) can be
+added by registering them here or in a module imported below.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from rtneat.config import MutationConfig
+from rtneat.genome import Genome, InnovationRegistry, initial_genome
+from rtneat.genome.genome import first_hidden_id
+from rtneat.mutation import NEATMutator
+from rtneat.network import PopulationNetwork, compile_genome
+
+try:  # the `bench` extra
+    from neat.aggregations import sum_aggregation
+    from neat.nn import FeedForwardNetwork
+except ImportError:  # pragma: no cover - depends on the environment
+    FeedForwardNetwork = None
+
+INPUTS, OUTPUTS, CONNECTIONS = 4, 2, 40
+
+
+class Row(NamedTuple):
+    name: str
+    figure: float
+    unit: str
+    baseline_name: str
+    baseline: float | None
+    higher_is_better: bool = False
+
+    @property
+    def ratio(self) -> float | None:
+        """How many times better than the baseline (>1: rtneat wins)."""
+        if self.baseline is None:
+            return None
+        return self.figure / self.baseline if self.higher_is_better else self.baseline / self.figure
+
+
+@dataclass
+class Context:
+    quick: bool
+    seed: int = 0
+    notes: list[str] = field(default_factory=list)
+    cache: dict[str, Any] = field(default_factory=dict)
+
+    def rng(self, stream: int) -> np.random.Generator:
+        return np.random.default_rng([self.seed, stream])
+
+    def genome_pool(self) -> list[Genome]:
+        """Distinct feed-forward genomes grown by the NEAT mutator to ~40 enabled connections."""
+        if "pool" not in self.cache:
+            self.cache["pool"] = grow_genomes(100 if self.quick else 300, self.rng(0))
+        return self.cache["pool"]
+
+    def population_genomes(self, agents: int) -> list[Genome]:
+        pool = self.genome_pool()
+        return [pool[i % len(pool)] for i in range(agents)]
+
+
+Benchmark = Callable[[Context], list[Row]]
+REGISTRY: list[Benchmark] = []
+
+
+def benchmark(fn: Benchmark) -> Benchmark:
+    REGISTRY.append(fn)
+    return fn
+
+
+def grow_genomes(count: int, rng: np.random.Generator) -> list[Genome]:
+    registry = InnovationRegistry(next_node=first_hidden_id(INPUTS, OUTPUTS))
+    params = MutationConfig(add_connection_prob=0.6, add_node_prob=0.2, remove_connection_prob=0.05)
+    mutator = NEATMutator(params, registry)
+    genomes = []
+    for _ in range(count):
+        genome = initial_genome(INPUTS, OUTPUTS, registry, rng, connected=True)
+        while sum(c.enabled for c in genome.connections.values()) < CONNECTIONS:
+            mutator.mutate(genome, rng)
+        genomes.append(genome)
+    return genomes
+
+
+def seconds_per_call(fn: Callable[[], object], repeats: int, number: int = 1) -> float:
+    """Median over `repeats` timings of `number` calls (after one warm-up call)."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - start) / number)
+    return statistics.median(times)
+
+
+def neat_sigmoid(z: float) -> float:
+    """neat-python's own sigmoid is sigmoid(5z) clamped; this is the house sigmoid as a scalar."""
+    if z >= 0:
+        return 1.0 / (1.0 + math.exp(-z))
+    e = math.exp(z)
+    return e / (1.0 + e)
+
+
+def neat_network(genome: Genome) -> Any:
+    """A neat-python 2.0 FeedForwardNetwork computing the same function as `genome`.
+
+    The node evaluations (order, links, weights, responses, zero bias) come from the compiled
+    genome; the bias node becomes one more input, fed 1.0, so connection counts are identical.
+    """
+    net = compile_genome(genome)
+    evals = [
+        (
+            s.slot,
+            neat_sigmoid,
+            sum_aggregation,
+            0.0,
+            s.response,
+            list(zip(s.sources.tolist(), s.weights.tolist(), strict=True)),
+        )
+        for s in net.steps
+        if s.activation == "sigmoid"
+    ]
+    if len(evals) != len(net.steps):
+        raise ValueError("the neat-python baseline maps sigmoid nodes only")
+    inputs = list(range(net.num_inputs + 1))
+    return FeedForwardNetwork(inputs, [int(o) for o in net.output_slots], evals)
+
+
+def neat_population_seconds(ctx: Context, genomes: list[Genome], inputs: np.ndarray) -> float:
+    """One activate of every agent's neat-python network, one Python call per agent."""
+    pool = ctx.genome_pool()
+    if "neat" not in ctx.cache:
+        ctx.cache["neat"] = {id(g): neat_network(g) for g in pool}
+    networks = [ctx.cache["neat"][id(g)] for g in genomes]
+    rows = [[*map(float, x), 1.0] for x in inputs]
+    check = np.array([n.activate(r) for n, r in zip(networks[:50], rows[:50], strict=True)])
+    ours = PopulationNetwork.from_genomes(genomes[:50]).activate(inputs[:50])
+    ctx.notes.append(
+        f"neat-python baseline max |Δ output| vs rtneat: {np.abs(check - ours).max():.1e}"
+    )
+
+    def run() -> None:
+        for network, row in zip(networks, rows, strict=True):
+            network.activate(row)
+
+    return seconds_per_call(run, 3 if ctx.quick else 5)
+
+
+def population_rows(ctx: Context, agents: int) -> list[Row]:
+    genomes = ctx.population_genomes(agents)
+    inputs = ctx.rng(agents).normal(size=(agents, INPUTS))
+    population = PopulationNetwork.from_genomes(genomes)
+    ours = seconds_per_call(lambda: population.activate(inputs), 10 if ctx.quick else 30)
+    connections = population.num_connections
+    neat = None if FeedForwardNetwork is None else neat_population_seconds(ctx, genomes, inputs)
+    networks = [compile_genome(g) for g in genomes]
+    batches = [inputs[i : i + 1] for i in range(agents)]
+
+    def loop() -> None:
+        for network, x in zip(networks, batches, strict=True):
+            network.activate(x)
+
+    loop_seconds = seconds_per_call(loop, 2 if ctx.quick else 3)
+    label = f"population eval N={agents:,}"
+    rows = [
+        Row(f"{label}: ms/population", ours * 1e3, "ms", "neat-python FFN loop", _ms(neat)),
+        Row(f"{label}: ms/population", ours * 1e3, "ms", "compile_genome loop", loop_seconds * 1e3),
+        Row(
+            f"{label}: conn-evals/s",
+            connections / ours / 1e6,
+            "M/s",
+            "neat-python FFN loop",
+            None if neat is None else connections / neat / 1e6,
+            higher_is_better=True,
+        ),
+    ]
+    ctx.notes.append(
+        f"N={agents:,}: {connections:,} enabled connections ({connections / agents:.1f}/agent)"
+    )
+    return rows
+
+
+def _ms(seconds: float | None) -> float | None:
+    return None if seconds is None else seconds * 1e3
+
+
+@benchmark
+def population_1000(ctx: Context) -> list[Row]:
+    return population_rows(ctx, 1_000)
+
+
+@benchmark
+def population_10000(ctx: Context) -> list[Row]:
+    return population_rows(ctx, 10_000)
+
+
+@benchmark
+def swap_cost(ctx: Context) -> list[Row]:
+    """Brain swap (rtNEAT step 6) into a random slot of a full population."""
+    pool = ctx.genome_pool()
+    rows = []
+    for agents in (1_000, 10_000):
+        population = PopulationNetwork.from_genomes(ctx.population_genomes(agents))
+        rng = ctx.rng(99)
+        swaps = 200 if ctx.quick else 1000
+        slots = rng.integers(agents, size=swaps)
+        population.activate(np.zeros((agents, INPUTS)))
+        start = time.perf_counter()
+        for i, slot in enumerate(slots):
+            population.set_genome(int(slot), pool[i % len(pool)])
+        ours = (time.perf_counter() - start) / swaps
+        compile_seconds = seconds_per_call(
+            lambda: [compile_genome(g) for g in pool[:50]], 3 if ctx.quick else 10
+        )
+        rows.append(
+            Row(
+                f"swap N={agents:,}: ms/swap",
+                ours * 1e3,
+                "ms",
+                "compile_genome (1 genome)",
+                compile_seconds / 50 * 1e3,
+            )
+        )
+    return rows
+
+
+def print_table(rows: list[Row], notes: list[str]) -> None:
+    header = ("benchmark", "rtneat", "baseline", "baseline figure", "ratio")
+    lines = [
+        (
+            r.name,
+            f"{r.figure:,.3f} {r.unit}",
+            r.baseline_name,
+            "skipped" if r.baseline is None else f"{r.baseline:,.3f} {r.unit}",
+            "-" if r.ratio is None else f"{r.ratio:,.1f}x",
+        )
+        for r in rows
+    ]
+    widths = [max(len(x) for x in column) for column in zip(header, *lines, strict=True)]
+    for line in (header, tuple("-" * w for w in widths), *lines):
+        print("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)).rstrip())
+    for note in notes:
+        print(f"note: {note}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats (under a minute)")
+    args = parser.parse_args(argv)
+    ctx = Context(quick=args.quick)
+    if FeedForwardNetwork is None:
+        ctx.notes.append("neat-python is not importable (pip install '.[bench]'): baseline skipped")
+    rows: list[Row] = []
+    for fn in REGISTRY:
+        rows.extend(fn(ctx))
+    print_table(rows, ctx.notes)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
