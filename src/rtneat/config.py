@@ -134,6 +134,26 @@ class TaskConfig:
 
 
 @dataclass(frozen=True)
+class GameConfig:
+    """The 2D real-time game world (thesis §4.3, §5.2); lengths in pixels, y pointing up."""
+
+    width: float = _setting(800.0, _above(0), "world width")
+    height: float = _setting(600.0, _above(0), "world height")
+    tick_rate: int = _setting(60, _at_least(1), "simulation ticks per simulated second")
+    max_speed: float = _setting(150.0, _above(0), "speed at |tanh(output)| = 1, pixels per second")
+    objective: Literal["circle", "frame"] = _setting("circle", None, "circle (eq. 14) or fig. 18")
+    radius: float = _setting(100.0, _above(0), "circle radius R of eq. 14 (100, 60, 20)")
+    centre_x: float = _setting(460.0, None, "objective centre, a little right of the middle")
+    centre_y: float = _setting(360.0, None, "objective centre, a little above the middle")
+    frame_half_width: float = _setting(200.0, _above(0), "frame: half width of its centre line")
+    frame_half_height: float = _setting(130.0, _above(0), "frame: half height of its centre line")
+    frame_half_thickness: float = _setting(20.0, _above(0), "frame: half the band's thickness")
+    spawn_x: float = _setting(50.0, None, "centre of the spawn cluster (bottom-left)")
+    spawn_y: float = _setting(50.0, None, "centre of the spawn cluster (bottom-left)")
+    spawn_radius: float = _setting(40.0, _at_least(0), "agents spawn uniformly in this disc")
+
+
+@dataclass(frozen=True)
 class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     run: RunConfig = field(default_factory=RunConfig)
@@ -142,6 +162,7 @@ class Config:
     mutation: MutationConfig = field(default_factory=MutationConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
+    game: GameConfig = field(default_factory=GameConfig)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         return dataclasses.asdict(self)
