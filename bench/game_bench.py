@@ -1,0 +1,88 @@
+"""Game benchmarks: headless `World.step` ticks/s, with brains, and renderer frame time.
+
+`benchmarks(quick)` returns rows `(name, value, unit)`; higher is better for `ticks/s`, lower for
+`ms/frame`. Run `PYTHONPATH=src python bench/game_bench.py [--quick]` to print them.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from rtneat.game.render import render_frame
+from rtneat.game.session import evaluate_per_agent, evaluate_shared, random_game_networks
+from rtneat.game.world import World
+
+Row = tuple[str, float, str]
+
+
+def rate(step: Callable[[], object], seconds: float) -> float:
+    """Calls per second of `step`, the best of three runs of about `seconds / 3` each."""
+    step()  # warm-up
+    best = 0.0
+    for _ in range(3):
+        count, start = 0, time.perf_counter()
+        while (elapsed := time.perf_counter() - start) < seconds / 3:
+            step()
+            count += 1
+        best = max(best, count / elapsed)
+    return best
+
+
+def world_only(n: int, seconds: float, dtype: type = np.float64) -> float:
+    world = World(n, dtype=dtype)
+    world.reset(seed=0)
+    actions = np.random.default_rng(0).normal(0.0, 0.3, (n, 2))
+    return rate(lambda: world.step(actions), seconds)
+
+
+def world_with_shared_brains(n: int, seconds: float, brains: int = 8) -> float:
+    """Each tick: `brains` batched network calls (agents grouped by brain) plus the world step."""
+    rng = np.random.default_rng(0)
+    networks = random_game_networks(brains, rng, 0.5)
+    brain_of = rng.integers(brains, size=n)
+    world = World(n)
+    world.reset(seed=0)
+    return rate(lambda: world.step(evaluate_shared(networks, brain_of, world.observe())), seconds)
+
+
+def world_with_per_agent_brains(n: int, seconds: float) -> float:
+    """Each tick: one network call per agent (a Python loop) plus the world step."""
+    networks = random_game_networks(n, np.random.default_rng(0), 0.5)
+    world = World(n)
+    world.reset(seed=0)
+    return rate(lambda: world.step(evaluate_per_agent(networks, world.observe())), seconds)
+
+
+def render_ms(n: int, seconds: float) -> float:
+    world = World(n)
+    world.reset(seed=0)
+    world.positions[:] = np.random.default_rng(0).uniform(0, 1, (n, 2)) * world.size
+    return 1000.0 / rate(lambda: render_frame(world, hud="t=0.00s"), seconds)
+
+
+def benchmarks(quick: bool) -> list[Row]:
+    """All game benchmark rows `(name, value, unit)`."""
+    seconds = 0.3 if quick else 1.5
+    rows: list[Row] = []
+    for n in (50, 1_000, 10_000):
+        rows.append((f"world.step N={n}", world_only(n, seconds), "ticks/s"))
+    rows.append(("world.step N=10000 float32", world_only(10_000, seconds, np.float32), "ticks/s"))
+    for n in (50, 1_000, 10_000):
+        rows.append(
+            (f"world+8 shared brains N={n}", world_with_shared_brains(n, seconds), "ticks/s")
+        )
+    for n in (50,) if quick else (50, 1_000):
+        rows.append(
+            (f"world+per-agent brains N={n}", world_with_per_agent_brains(n, seconds), "ticks/s")
+        )
+    rows.append(("render_frame N=10000", render_ms(10_000, seconds), "ms/frame"))
+    return rows
+
+
+if __name__ == "__main__":
+    for name, value, unit in benchmarks(quick="--quick" in sys.argv):
+        print(f"{name:36s} {value:12.1f} {unit}")
