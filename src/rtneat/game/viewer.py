@@ -31,6 +31,7 @@ from rtneat.game.session import GameSession, RandomBrainSession, SessionStats
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
 MAX_TICKS_PER_FRAME = 64
+SCRIPTED_TICKS_PER_FRAME = 8  # `run_viewer(ticks=T)`: T ticks as fast as frames allow
 BACKGROUND, OUTSIDE, INSIDE, OUTLINE, TEXT = PALETTE_RGB
 
 POINT_VERTEX_SHADER = """
@@ -90,20 +91,19 @@ class AgentPoints:
         self.program["inside_colour"] = _unit_rgb(INSIDE)
         self.program["outside_colour"] = _unit_rgb(OUTSIDE)
         self.capacity = 0
-        self.buffer: arcade.gl.Buffer | None = None
-        self.geometry: arcade.gl.Geometry | None = None
+        self.buffer, self.geometry = self._reserve(1)
 
-    def _reserve(self, count: int) -> None:
+    def _reserve(self, count: int) -> tuple[arcade.gl.Buffer, arcade.gl.Geometry]:
+        """A vertex buffer for `count` agents (growing by doubling) and its point geometry."""
         self.capacity = max(count, 2 * self.capacity)
-        self.buffer = self.ctx.buffer(reserve=self.capacity * 12)  # 3 float32 per agent
-        description = arcade.gl.BufferDescription(self.buffer, "2f 1f", ["in_pos", "in_inside"])
-        self.geometry = self.ctx.geometry([description], mode=self.ctx.POINTS)
+        buffer = self.ctx.buffer(reserve=self.capacity * 12)  # 3 float32 per agent
+        description = arcade.gl.BufferDescription(buffer, "2f 1f", ["in_pos", "in_inside"])
+        return buffer, self.ctx.geometry([description], mode=self.ctx.POINTS)
 
     def draw(self, positions: NDArray[np.floating], inside: NDArray[np.bool_], radius: int) -> None:
         count = len(positions)
         if count > self.capacity:
-            self._reserve(count)
-        assert self.buffer is not None and self.geometry is not None
+            self.buffer, self.geometry = self._reserve(count)
         data = np.empty((count, 3), dtype=np.float32)
         data[:, :2] = positions
         data[:, 2] = inside
@@ -187,7 +187,7 @@ class GameWindow(arcade.Window):
         if self.paused:
             return
         if self.ticks_left is not None:
-            count = min(self.ticks_left, MAX_TICKS_PER_FRAME // 8)
+            count = min(self.ticks_left, SCRIPTED_TICKS_PER_FRAME)
             self.ticks_left -= count
         else:
             dt = self.session.world.dt
