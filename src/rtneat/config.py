@@ -126,7 +126,9 @@ class NetworkConfig:
 
 @dataclass(frozen=True)
 class TaskConfig:
-    type: Literal["truth_table", "vector_agents"] = _setting("truth_table")
+    type: Literal["truth_table", "vector_agents", "game"] = _setting(
+        "truth_table", None, "game: the real-time world of [game], run by `rtneat game`"
+    )
     inputs: list[list[float]] = _setting([], None, "truth table: input rows")
     outputs: list[list[float]] = _setting([], None, "truth table: expected output rows")
     radius: float = _setting(10.0, _above(0), "vector agents: radius of the target circle")
