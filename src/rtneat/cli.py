@@ -108,6 +108,8 @@ def run(
         config = load_experiment(experiment, set_ or [])
     except RtneatError as exc:
         fail(str(exc))
+    if config.task.type == "game":
+        fail(f"{experiment} is a real-time game experiment; run it with `rtneat game {experiment}`")
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
     existing = [f for f in RUN_FILES if (target / f).exists()]
     if existing and not overwrite:
@@ -205,6 +207,157 @@ def show(
     target = out_file or genome_file.with_suffix(".png")
     draw_network(genome, target, title=genome_file.name)
     typer.echo(str(target))
+
+
+class GameProgress:
+    """A rich progress bar over simulation ticks, with the share of agents inside."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.progress: Progress | None = None
+        self.task = None
+
+    def start(self, total: int) -> None:
+        self.progress = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("inside {task.fields[inside]:.0%}"),
+            TimeElapsedColumn(),
+            console=console,
+            transient=True,
+        )
+        self.progress.start()
+        self.task = self.progress.add_task(self.label, total=total, inside=0.0)
+
+    def update(self, tick: int, fraction_inside: float) -> None:
+        if self.progress is not None:
+            self.progress.update(self.task, completed=tick, inside=fraction_inside)
+
+    def finish(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+            self.progress = None
+
+
+def _game_summary_line(summary, target: Path) -> str:
+    reached = (
+        f"≥90% inside first at tick {summary.first_tick_90}"
+        if summary.first_tick_90 is not None
+        else "never ≥90% inside"
+    )
+    return (
+        f"{summary.experiment} seed {summary.seed}, {summary.agents} agents: {summary.ticks} ticks "
+        f"({summary.simulated_s:.0f} s simulated), {summary.reproductions} reproductions, "
+        f"{summary.fraction_inside:.0%} inside, {reached}, {summary.ticks_per_s or 0:.0f} ticks/s "
+        f"-> {target}"
+    )
+
+
+def _check_game_options(
+    headless: bool, ticks: int | None, screenshot: Path | None, gif: Path | None, gif_every: int
+) -> None:
+    """Option combinations that cannot work, refused before any work starts."""
+    if ticks is not None and ticks < 0:
+        fail(f"--ticks: {ticks} must be ≥ 0")
+    if gif_every < 1:
+        fail(f"--gif-every: {gif_every} must be ≥ 1")
+    if headless and ticks is None:
+        fail("--headless needs --ticks T (a run without a window must know when to stop)")
+    if screenshot is not None and (headless or ticks is None):
+        fail("--screenshot needs the window and --ticks T (headless runs write final.png in --out)")
+    if gif is not None and not headless:
+        fail("--gif records headless runs; add --headless --ticks T")
+
+
+@app.command()
+def game(
+    experiment: Annotated[
+        str, typer.Argument(help="A shipped game experiment name or a TOML file.")
+    ] = "game-circle-100",
+    agents: Annotated[
+        Optional[int],  # noqa: UP045
+        typer.Option(help="Number of agents [default: the config's population.size]."),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of every random choice in the run.")] = 1,
+    set_: SetOption = None,
+    headless: Annotated[bool, typer.Option(help="Run without a window (needs --ticks).")] = False,
+    ticks: Annotated[
+        Optional[int],  # noqa: UP045
+        typer.Option(help="Simulation ticks to run (60 a simulated second), then stop."),
+    ] = None,
+    out_dir: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--out", help="Headless output directory [default: runs/NAME-seedN]."),
+    ] = None,
+    gif: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option(help="Headless: record an animated GIF to this file."),
+    ] = None,
+    gif_every: Annotated[int, typer.Option(help="Keep every K-th tick in the GIF.")] = 6,
+    screenshot: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option(help="Window: save the last frame after --ticks T ticks, then exit."),
+    ] = None,
+) -> None:
+    """Evolve agents in the real-time game: in a window, or headless with metrics and a frame."""
+    from rtneat.experiments.game import EvolvingGame, require_game
+    from rtneat.experiments.registry import load_experiment
+
+    _check_game_options(headless, ticks, screenshot, gif, gif_every)
+    if agents is not None and agents < 2:
+        fail(f"--agents: {agents}; rtNEAT needs at least 2 agents")
+    try:
+        config = load_experiment(experiment, set_ or [])
+        require_game(config)
+        if not headless:
+            session = EvolvingGame(config, seed=seed, num_agents=agents)
+    except RtneatError as exc:
+        fail(str(exc))
+    if headless:
+        _run_game_headless(config, seed, agents, ticks or 0, out_dir, gif, gif_every)
+    else:
+        _run_game_window(session, ticks, screenshot)
+
+
+def _run_game_headless(config, seed, agents, ticks, out_dir, gif, gif_every) -> None:
+    from rtneat.experiments.game import run_headless
+    from rtneat.game.render import GifRecorder
+
+    target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
+    recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
+    try:
+        run_ = run_headless(
+            config,
+            seed=seed,
+            ticks=ticks,
+            out_dir=target,
+            num_agents=agents,
+            reporter=GameProgress(f"{config.experiment.name} seed {seed}"),
+            gif=recorder,
+        )
+    except RtneatError as exc:
+        fail(str(exc))
+    typer.echo(_game_summary_line(run_.summary(), target))
+
+
+def _run_game_window(session, ticks: int | None, screenshot: Path | None) -> None:
+    try:
+        from rtneat.game.viewer import run_viewer
+
+        saved = run_viewer(session, ticks=ticks, screenshot=screenshot)
+    except ImportError as exc:
+        fail(f"the window needs Arcade ({exc}); install arcade==3.3.3 or use --headless")
+    except Exception as exc:  # pyglet's NoSuchDisplayException and friends: no screen here
+        if "display" not in f"{type(exc).__name__} {exc}".lower():
+            raise
+        fail(f"no display to open a window on ({exc}); run under xvfb-run or use --headless")
+    stats = session.stats()
+    shot = f" -> {saved}" if saved is not None else ""
+    typer.echo(
+        f"{session.config.experiment.name} seed {session.seed}: {stats.tick} ticks, "
+        f"{stats.reproductions} reproductions, {stats.fraction_inside:.0%} inside{shot}"
+    )
 
 
 def main() -> None:  # pragma: no cover - console script entry for `python -m rtneat`

@@ -227,6 +227,7 @@ class GameSummary:
     seed: int
     agents: int
     ticks: int
+    simulated_s: float
     reproductions: int
     fraction_inside: float
     first_tick_90: int | None
@@ -318,6 +319,7 @@ class HeadlessRun:
             seed=self.game.seed,
             agents=self.game.num_agents,
             ticks=stats.tick,
+            simulated_s=stats.simulated_time,
             reproductions=stats.reproductions,
             fraction_inside=stats.fraction_inside,
             first_tick_90=self.first_tick_90,
