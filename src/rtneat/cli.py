@@ -5,7 +5,7 @@ from __future__ import annotations
 import shutil
 import sys
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import TYPE_CHECKING, Annotated, Optional
 
 import typer
 from rich.console import Console
@@ -13,6 +13,10 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from rtneat.errors import RtneatError
+
+if TYPE_CHECKING:
+    from rtneat.config import Config
+    from rtneat.experiments.game import EvolvingGame, GameSummary
 
 app = typer.Typer(
     add_completion=False,
@@ -240,7 +244,7 @@ class GameProgress:
             self.progress = None
 
 
-def _game_summary_line(summary, target: Path) -> str:
+def _game_summary_line(summary: GameSummary, target: Path) -> str:
     reached = (
         f"≥90% inside first at tick {summary.first_tick_90}"
         if summary.first_tick_90 is not None
@@ -320,7 +324,15 @@ def game(
         _run_game_window(session, ticks, screenshot)
 
 
-def _run_game_headless(config, seed, agents, ticks, out_dir, gif, gif_every) -> None:
+def _run_game_headless(
+    config: Config,
+    seed: int,
+    agents: int | None,
+    ticks: int,
+    out_dir: Path | None,
+    gif: Path | None,
+    gif_every: int,
+) -> None:
     from rtneat.experiments.game import run_headless
     from rtneat.game.render import GifRecorder
 
@@ -341,7 +353,7 @@ def _run_game_headless(config, seed, agents, ticks, out_dir, gif, gif_every) -> 
     typer.echo(_game_summary_line(run_.summary(), target))
 
 
-def _run_game_window(session, ticks: int | None, screenshot: Path | None) -> None:
+def _run_game_window(session: EvolvingGame, ticks: int | None, screenshot: Path | None) -> None:
     try:
         from rtneat.game.viewer import run_viewer
 
