@@ -1,4 +1,4 @@
-"""Game benchmarks: headless `World.step` ticks/s, with brains, and renderer frame time.
+"""Game benchmarks: headless `World.step` ticks/s, with brains, with evolution, and render time.
 
 `benchmarks(quick)` returns rows `(name, value, unit)`; higher is better for `ticks/s`, lower for
 `ms/frame`. Run `PYTHONPATH=src python bench/game_bench.py [--quick]` to print them.
@@ -12,6 +12,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from rtneat.experiments.game import EvolvingGame, min_lifetime_ticks
+from rtneat.experiments.registry import load_experiment
 from rtneat.game.render import render_frame
 from rtneat.game.session import evaluate_per_agent, evaluate_shared, random_game_networks
 from rtneat.game.world import World
@@ -57,6 +59,16 @@ def world_with_per_agent_brains(n: int, seconds: float) -> float:
     return rate(lambda: world.step(evaluate_per_agent(networks, world.observe())), seconds)
 
 
+def evolving_game(n: int, seconds: float, overrides: tuple[str, ...] = ()) -> float:
+    """`EvolvingGame.step` ticks/s in steady state (after 3.0 s, replacements running): one
+    batched brain call, the world step and eq. 11's replacements with their brain swaps."""
+    config = load_experiment("game-circle-100", list(overrides))
+    game = EvolvingGame(config, seed=1, num_agents=n)
+    for _ in range(min_lifetime_ticks(config)):
+        game.step()
+    return rate(game.step, seconds)
+
+
 def render_ms(n: int, seconds: float) -> float:
     world = World(n)
     world.reset(seed=0)
@@ -78,6 +90,17 @@ def benchmarks(quick: bool) -> list[Row]:
     for n in (50,) if quick else (50, 1_000):
         rows.append(
             (f"world+per-agent brains N={n}", world_with_per_agent_brains(n, seconds), "ticks/s")
+        )
+    for n in (50, 1_000):
+        rows.append((f"evolving game N={n}", evolving_game(n, seconds), "ticks/s"))
+    if not quick:  # re-speciating 10,000 genomes every 5 replacements dominates: switch it off
+        no_respeciation = ("speciation.respeciate_every=0",)
+        rows.append(
+            (
+                "evolving game N=10000 no respeciation",
+                evolving_game(10_000, seconds, no_respeciation),
+                "ticks/s",
+            )
         )
     rows.append(("render_frame N=10000", render_ms(10_000, seconds), "ms/frame"))
     return rows
