@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -145,3 +146,30 @@ def test_bad_game_input_is_one_line_and_exit_2_before_any_work(tmp_path: Path) -
         assert result.exit_code == 2, (args, result.output)
         assert result.output.count("\n") == 1 and result.output.startswith("error:"), result.output
     assert not out.exists()
+
+
+def test_a_schedule_hook_re_sets_the_mutated_brains_and_restarts_their_lives() -> None:
+    """Hooks run after each replacement; a mutated slot gets its new brain and is a newborn again."""
+    mutated: list[int] = []
+
+    def hook(loop, rng):  # a stand-in schedule: perturb the oldest agent's first weight
+        slot = int(np.argmax(loop.age))
+        connections = loop.genomes[slot].connections
+        key = next(iter(connections))
+        connections[key] = dataclasses.replace(connections[key], weight=connections[key].weight + 1)
+        mutated.append(slot)
+        return [slot]
+
+    config = load_experiment("game-circle-100")
+    game = EvolvingGame(config, seed=3, num_agents=40, hooks=lambda c, r: [hook])
+    for _ in range(200):
+        replacements = game.step()
+        if replacements:
+            break
+    slot = mutated[-1]
+    assert game.world.ages[slot] == 0 and game.loop.age[slot] == 0
+    from rtneat.network.population import PopulationNetwork
+
+    obs = game.world.observe()
+    fresh = PopulationNetwork.from_genomes(game.loop.genomes).activate(obs)
+    np.testing.assert_allclose(game.brains.activate(obs), fresh)

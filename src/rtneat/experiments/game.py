@@ -11,9 +11,9 @@ simulation tick:
    `world.respawn_brain(slot)` restarts its age and fitness while the body stays where it is
    (§2.9 step 6, §4.3 "NEATAgent");
 3. after each replacement the schedule hooks (SPEC §5) mutate rank ranges; each slot they change
-   gets its new brain. A mutated agent keeps its body, age and lifetime fitness (the schedule's
-   convention): it is the same agent with a changed brain, which is what makes unprotected young
-   agents "twitch" (§6.2.2).
+   gets its new brain and, like a brain swap, restarts its age and lifetime fitness with the body
+   in place. Unprotected (`protect_young = false`), agents are mutated again before their new
+   brain has lived 3.0 s: they "twitch" and never get judged (§6.2.2).
 
 The loop's ages and the world's ages count the same ticks (both start at 0, both advance once a
 tick, both restart at a replacement), so `min_lifetime` means 3.0 simulated seconds in both.
@@ -127,8 +127,17 @@ class GameGenomes:
 
 
 def schedule_hooks(config: Config, registry: InnovationRegistry) -> list[ReplacementHook]:
-    """The mutation schedule hooks `config` asks for (none until schedules are available)."""
-    return []
+    """The mutation schedule `config.schedule` asks for (SPEC §5), sharing the run's registry.
+
+    `protect_young` reads the loop's ages, which are the world's, so agents younger than 3.0
+    simulated seconds (newborn or freshly mutated) are spared unless it is switched off (§6.2.2).
+    """
+    try:
+        from rtneat.evolution.schedules import make_schedule
+    except ImportError:  # until the schedules branch is merged: no config can ask for one
+        return []
+    schedule = make_schedule(config, registry)
+    return [] if schedule is None else [schedule]
 
 
 class EvolvingGame:
@@ -204,11 +213,19 @@ class EvolvingGame:
         self._world.respawn_brain(slot)
 
     def _apply_hooks(self) -> None:
-        """Schedule mutations after a replacement (SPEC §5); only changed brains are re-set."""
+        """Schedule mutations after a replacement (SPEC §5): each changed brain is re-set and its
+        life restarts, body in place, exactly as a brain swap (§2.9 step 6).
+
+        Its lifetime fitness was earned by the old brain, so the new one is judged afresh, and its
+        age restarts so that `protect_young` and the minimum lifetime protect it as a newborn:
+        the lesson of §6.2.2 ("the minimum lifespan is crucial in protecting newborn agents").
+        """
         for hook in self.hooks:
             changed = dict.fromkeys(hook(self.loop, self.schedule_rng))
             for slot in changed:
                 self.brains.set_genome(slot, self.loop.genomes[slot])
+                self._world.respawn_brain(slot)
+                self.loop.age[slot] = 0  # the loop's ages stay the world's
             self.schedule_mutations += len(changed)
 
     def move_objective(self, x: float, y: float) -> None:
