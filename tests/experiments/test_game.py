@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 from pathlib import Path
 
@@ -156,7 +155,7 @@ def test_a_schedule_hook_re_sets_the_mutated_brains_and_restarts_their_lives() -
         slot = int(np.argmax(loop.age))
         connections = loop.genomes[slot].connections
         key = next(iter(connections))
-        connections[key] = dataclasses.replace(connections[key], weight=connections[key].weight + 1)
+        connections[key] = connections[key]._replace(weight=connections[key].weight + 1.0)
         mutated.append(slot)
         return [slot]
 
