@@ -16,6 +16,7 @@ import types
 import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, Literal, get_args, get_origin
 
@@ -116,6 +117,71 @@ class MutationConfig:
 
 
 @dataclass(frozen=True)
+class ExploitMutationConfig(MutationConfig):
+    """The exploitative schedule's NEAT parameters (thesis table 3); the rest as in table 2."""
+
+    add_connection_prob: float = _probability_setting(0.02)
+    remove_connection_prob: float = _probability_setting(0.01)
+    add_node_prob: float = _probability_setting(0.0)
+    mutate_weight_prob: float = _probability_setting(0.05)
+    perturb_weight_prob: float = _probability_setting(0.9)
+    perturb_weight_dev: float = _setting(0.1, _at_least(0))
+
+
+def _positive_fraction(value: Any) -> str | None:
+    return None if 0.0 < value <= 1.0 else "must be in (0, 1]"
+
+
+def _rank_range(value: Any) -> str | None:
+    if len(value) == 2 and 0.0 <= value[0] <= value[1] <= 1.0:
+        return None
+    return "must be [a, b] with 0 <= a <= b <= 1 (fractions of |P| from the top)"
+
+
+@dataclass(frozen=True)
+class ScheduleConfig:
+    """Mutation schedules applied after each replacement, ranked by f' (thesis §5.1.2-5.1.5).
+
+    Ranks count from the top (best f') from 1; ties in f' go to the lower slot index. The range
+    [a, b] is ranks floor(a·|P|)+1 .. floor(b·|P|), and the worst x% is the last floor(x·|P|)
+    ranks, each fraction read as the decimal written (so 0.29 of 100 is 29, not 28).
+    """
+
+    kind: Literal["none", "explore", "exploit", "combined", "eda"] = _setting(
+        "none", None, "explore: worst x%; exploit and eda: the rank range; combined: both"
+    )
+    explore_fraction: float = _probability_setting(
+        0.1, "x: the worst x of the population get [explore_mutation] (explore, combined)"
+    )
+    exploit_range: list[float] = _setting(
+        [0.0, 0.1], _rank_range, "[a, b] from the top get [exploit_mutation] or the EDA mutator"
+    )
+    protect_young: bool = _setting(
+        True, None, "agents younger than the minimum lifetime are skipped (the range shrinks)"
+    )
+
+
+@dataclass(frozen=True)
+class EdaConfig:
+    """The EDA mutator of the `eda` schedule (thesis §2.11, §4.4, fig. 19)."""
+
+    power: float = _probability_setting(
+        0.5, "0 leaves a genome exactly as it is; 1 samples the model (fig. 19)"
+    )
+    model_fraction: float = _setting(
+        0.2,
+        _positive_fraction,
+        "the model is built from the top floor(fraction·|P|) agents by f' (at least one)",
+    )
+    reset: bool = _setting(
+        True, None, "rebuild the model at every replacement; false adds to the running model"
+    )
+    structure: bool = _setting(
+        True, None, "add and remove connections by existence probability scaled by power"
+    )
+
+
+@dataclass(frozen=True)
 class NetworkConfig:
     mode: Literal["feedforward", "recurrent"] = _setting("feedforward")
     activation: Literal["sigmoid", "tanh", "identity", "relu", "gauss"] = _setting("sigmoid")
@@ -140,6 +206,11 @@ class Config:
     population: PopulationConfig = field(default_factory=PopulationConfig)
     speciation: SpeciationConfig = field(default_factory=SpeciationConfig)
     mutation: MutationConfig = field(default_factory=MutationConfig)
+    schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
+    # The explorative schedule's parameters: table 2 by default, table 7 for xor3-explore-40.
+    explore_mutation: MutationConfig = field(default_factory=MutationConfig)
+    exploit_mutation: ExploitMutationConfig = field(default_factory=ExploitMutationConfig)
+    eda: EdaConfig = field(default_factory=EdaConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
 
@@ -266,11 +337,31 @@ def validate(config: Config) -> None:
             widths = {len(r) for r in rows}
             if len(widths) != 1 or 0 in widths:
                 raise ConfigError(f"task.{key}: rows must all have the same non-zero length")
+    _validate_schedule(config)
     if config.speciation.threshold < config.speciation.threshold_floor:
         raise ConfigError(
             f"speciation.threshold: {config.speciation.threshold} is below "
             f"speciation.threshold_floor ({config.speciation.threshold_floor})"
         )
+
+
+def _validate_schedule(config: Config) -> None:
+    schedule = config.schedule
+    if schedule.kind == "none":
+        return
+    if config.task.type != "truth_table":
+        raise ConfigError(
+            f"schedule.kind: {schedule.kind!r} mutates NEAT networks, but task.type is "
+            f'{config.task.type!r} (use "none")'
+        )
+    if schedule.kind == "combined":
+        # x + b <= 1 keeps the worst x% and the range [a, b] apart at every |P| (floors add up).
+        top, worst = schedule.exploit_range[1], schedule.explore_fraction
+        if Fraction(str(top)) + Fraction(str(worst)) > 1:
+            raise ConfigError(
+                f"schedule.explore_fraction: {worst} overlaps schedule.exploit_range "
+                f"{_describe(schedule.exploit_range)} (need explore_fraction + b <= 1)"
+            )
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
