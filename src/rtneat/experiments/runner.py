@@ -21,7 +21,8 @@ from rtneat import __version__
 from rtneat.config import Config, config_from_dict
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.evolution.rtneat import RtNeat
-from rtneat.experiments.problems import Problem, make_problem
+from rtneat.evolution.schedules import Schedule, make_schedule
+from rtneat.experiments.problems import Problem, TruthTableProblem, make_problem
 from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
 
 METRICS_FIELDS = (
@@ -104,7 +105,10 @@ class Run:
         )
         for slot, genome in enumerate(genomes):
             self.loop.set_fitness(slot, self.problem.evaluate(genome))
-        self.hooks: list[ReplacementHook] = []
+        # A mutation schedule (SPEC §5) is the first hook; rebuilt from the config on resume.
+        registry = self.problem.registry if isinstance(self.problem, TruthTableProblem) else None
+        self.schedule: Schedule | None = make_schedule(config, registry)
+        self.hooks: list[ReplacementHook] = [self.schedule] if self.schedule is not None else []
         self.best_fitness = -1.0
         self.best_genome: Any = None
         self._track_best(range(self.loop.size))
@@ -124,15 +128,22 @@ class Run:
         return self.best_fitness >= self.config.run.stop_fitness
 
     def step(self) -> None:
-        """One replacement: remove the worst, breed a child into its slot, score it."""
+        """One replacement: remove the worst, breed a child into its slot, score it, run hooks.
+
+        The child is scored before the hooks, so a schedule ranks it by its real f'.
+        """
         loop = self.loop
         replacement = loop.reproduce()
         changed = [] if replacement is None else [replacement.slot]
-        for hook in self.hooks:
-            changed.extend(hook(loop, self.schedule_rng))
-        for slot in dict.fromkeys(changed):
+        for slot in changed:
             loop.set_fitness(slot, self.problem.evaluate(loop.genomes[slot]))
         self._track_best(changed)
+        hooked: list[int] = []
+        for hook in self.hooks:
+            hooked.extend(hook(loop, self.schedule_rng))
+        for slot in dict.fromkeys(hooked):
+            loop.set_fitness(slot, self.problem.evaluate(loop.genomes[slot]))
+        self._track_best(hooked)
         if loop.reproductions % self.config.run.metrics_every == 0:
             self._record()
 
@@ -198,6 +209,7 @@ class Run:
             "problem": self.problem.state(),
             "population": self.loop.to_dict(self.problem.encode),
             "schedule_rng": self.schedule_rng.bit_generator.state,
+            "schedule": self.schedule.state() if self.schedule is not None else {},
             "best_fitness": self.best_fitness,
             "best_genome": self.problem.encode(self.best_genome),
             "metrics": self.metrics,
@@ -213,6 +225,8 @@ class Run:
             run.problem.load_state(data["problem"])
             run.loop.load_dict(data["population"], run.problem.decode)
             run.schedule_rng.bit_generator.state = data["schedule_rng"]
+            if run.schedule is not None:
+                run.schedule.load_state(data.get("schedule", {}))
             run.best_fitness = float(data["best_fitness"])
             run.best_genome = run.problem.decode(data["best_genome"])
             run.metrics = list(data["metrics"])

@@ -1,0 +1,393 @@
+"""Mutation schedules (SPEC §5, thesis §5.1.2-5.1.5): rank ranges, protect_young, configs, runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rtneat.config import (
+    Config,
+    ExploitMutationConfig,
+    MutationConfig,
+    RunConfig,
+    config_from_dict,
+)
+from rtneat.errors import ConfigError
+from rtneat.evolution.schedules import (
+    Schedule,
+    SchedulePass,
+    range_positions,
+    rank_order,
+    select_slots,
+    worst_positions,
+)
+from rtneat.experiments.registry import load_experiment
+from rtneat.experiments.runner import Run
+from rtneat.mutation.eda import EDAMutator
+
+SCHEDULE_EXPERIMENTS = {
+    "xor3-explore-10": ("explore", 0.1, None),
+    "xor3-explore-20": ("explore", 0.2, None),
+    "xor3-explore-40": ("explore", 0.4, None),
+    "xor3-exploit-0-10": ("exploit", None, [0.0, 0.1]),
+    "xor3-exploit-10-30": ("exploit", None, [0.1, 0.3]),
+    "xor3-exploit-20-60": ("exploit", None, [0.2, 0.6]),
+    "xor3-combined-1": ("combined", 0.1, [0.0, 0.1]),
+    "xor3-combined-2": ("combined", 0.2, [0.1, 0.3]),
+    "xor3-combined-3": ("combined", 0.4, [0.2, 0.6]),
+    "xor3-eda-0-10": ("eda", None, [0.0, 0.1]),
+    "xor3-eda-10-30": ("eda", None, [0.1, 0.3]),
+    "xor3-eda-20-60": ("eda", None, [0.2, 0.6]),
+}
+
+
+def xor3_run(size: int = 50, seed: int = 1, **schedule) -> Run:
+    """An xor3 run of `size` agents in one species (so f' orders as f), with a schedule."""
+    data = load_experiment("xor3").to_dict()
+    data["population"]["size"] = size
+    data["speciation"]["threshold"] = 1e6
+    data["schedule"].update(schedule)
+    return Run(config_from_dict(data), seed, None)
+
+
+def set_ranking(run: Run, rng: np.random.Generator) -> list[int]:
+    """Give every agent a distinct fitness, all of age ≥ m; return the slots best first."""
+    loop = run.loop
+    by_rank = [int(s) for s in rng.permutation(loop.size)]
+    for rank, slot in enumerate(by_rank):
+        loop.fitness[slot] = 1.0 - rank / (2 * loop.size)
+    loop.age[:] = 100
+    return by_rank
+
+
+class Recorder:
+    """A mutator that changes nothing and remembers whom it was given."""
+
+    def __init__(self) -> None:
+        self.seen: list[int] = []
+
+    def mutate(self, genome, rng) -> list[str]:
+        self.seen.append(id(genome))
+        return ["recorded"]
+
+
+def recorded_slots(run: Run, recorder: Recorder) -> list[int]:
+    slot_of = {id(g): s for s, g in enumerate(run.loop.genomes)}
+    return [slot_of[i] for i in recorder.seen]
+
+
+# -- the rank-range rule -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("size", "a", "b", "first", "last"),
+    [
+        (50, 0.0, 0.1, 1, 5),
+        (50, 0.1, 0.3, 6, 15),
+        (50, 0.2, 0.6, 11, 30),
+        (20, 0.1, 0.3, 3, 6),
+        (33, 0.1, 0.3, 4, 9),  # floor(3.3)+1 .. floor(9.9)
+        (7, 0.2, 0.6, 2, 4),  # floor(1.4)+1 .. floor(4.2)
+        (100, 0.29, 0.3, 30, 30),  # 0.29 read as the decimal 29/100, not 28.99…
+        (10, 0.0, 1.0, 1, 10),
+    ],
+)
+def test_range_positions_are_ranks_floor_a_p_plus_1_to_floor_b_p(size, a, b, first, last):
+    assert list(range_positions(size, a, b)) == list(range(first - 1, last))
+
+
+@pytest.mark.parametrize(("size", "a", "b"), [(50, 0.3, 0.3), (7, 0.0, 0.1), (4, 0.1, 0.2)])
+def test_range_too_narrow_for_the_population_is_empty(size, a, b):
+    assert list(range_positions(size, a, b)) == []
+
+
+@pytest.mark.parametrize(
+    ("size", "x", "first"),
+    [(50, 0.1, 46), (50, 0.2, 41), (50, 0.4, 31), (33, 0.2, 28), (7, 0.4, 6), (7, 0.1, 8)],
+)
+def test_worst_fraction_is_the_last_floor_x_p_ranks(size, x, first):
+    assert list(worst_positions(size, x)) == list(range(first - 1, size))
+
+
+def test_neighbouring_ranges_tile_the_population_at_every_size():
+    for size in range(2, 120):
+        cuts = [0.0, 0.1, 0.3, 0.6, 1.0]
+        covered = [p for a, b in itertools.pairwise(cuts) for p in range_positions(size, a, b)]
+        assert covered == list(range(size))
+
+
+def test_ties_in_adjusted_fitness_go_to_the_lower_slot():
+    adjusted = np.array([0.5, 0.9, 0.5, 0.9, 0.1, 0.5])
+    assert rank_order(adjusted).tolist() == [1, 3, 0, 2, 5, 4]
+
+
+def test_select_slots_skips_protected_agents_without_filling_in():
+    order = np.array([4, 2, 0, 1, 3])
+    protected = np.array([True, False, False, False, False])  # slot 0, at rank 3
+    assert select_slots(order, range(1, 4), protected) == [2, 1]
+
+
+# -- the schedule on a population ----------------------------------------------------------------
+
+
+def test_exploit_range_10_30_mutates_ranks_6_to_15_of_50():
+    run = xor3_run(50)
+    by_rank = set_ranking(run, np.random.default_rng(0))
+    recorder = Recorder()
+    schedule = Schedule(
+        [SchedulePass("exploit", partial(range_positions, start=0.1, stop=0.3), recorder)]
+    )
+    changed = schedule(run.loop, np.random.default_rng(1))
+    assert recorded_slots(run, recorder) == by_rank[5:15]
+    assert changed == by_rank[5:15]
+
+
+@pytest.mark.parametrize("size", [50, 33, 12])
+@pytest.mark.parametrize("kind", ["explore", "exploit", "combined", "eda"])
+@pytest.mark.parametrize("pairing", [(0.1, [0.0, 0.1]), (0.2, [0.1, 0.3]), (0.4, [0.2, 0.6])])
+def test_every_kind_selects_exactly_its_ranks(size, kind, pairing):
+    x, (a, b) = pairing
+    run = xor3_run(size, kind=kind, explore_fraction=x, exploit_range=[a, b])
+    by_rank = set_ranking(run, np.random.default_rng(size))
+    run.schedule(run.loop, np.random.default_rng(2))
+    explored = by_rank[size - int(round(x * 100)) * size // 100 :]
+    exploited = by_rank[int(round(a * 100)) * size // 100 : int(round(b * 100)) * size // 100]
+    expected = {
+        "explore": {"explore": explored},
+        "exploit": {"exploit": exploited},
+        "combined": {"exploit": exploited, "explore": explored},
+        "eda": {"eda": exploited},
+    }[kind]
+    assert run.schedule.last == expected
+    assert list(run.schedule.last) == list(expected)  # exploitation runs first
+
+
+def test_protect_young_skips_young_agents_and_the_range_shrinks():
+    run = xor3_run(50)
+    by_rank = set_ranking(run, np.random.default_rng(3))
+    young = [by_rank[6], by_rank[9], by_rank[15]]  # ranks 7 and 10 inside [10%, 30%], 16 outside
+    run.loop.age[young] = 0
+    recorder = Recorder()
+    positions = partial(range_positions, start=0.1, stop=0.3)
+    Schedule([SchedulePass("exploit", positions, recorder)])(run.loop, np.random.default_rng(4))
+    assert recorded_slots(run, recorder) == [s for s in by_rank[5:15] if s not in young]
+
+
+def test_protect_young_uses_the_minimum_lifetime():
+    run = xor3_run(50, kind="explore", explore_fraction=0.2)
+    by_rank = set_ranking(run, np.random.default_rng(5))
+    m = run.loop.min_lifetime
+    run.loop.age[by_rank[-1]] = int(m) - 1  # one tick short: protected
+    run.loop.age[by_rank[-2]] = int(m)  # exactly m: old enough
+    run.schedule(run.loop, np.random.default_rng(6))
+    assert run.schedule.last["explore"] == by_rank[40:49]
+
+
+def test_protect_young_off_mutates_young_agents_too():
+    run = xor3_run(50, kind="explore", explore_fraction=0.2, protect_young=False)
+    by_rank = set_ranking(run, np.random.default_rng(7))
+    run.loop.age[:] = 0
+    run.schedule(run.loop, np.random.default_rng(8))
+    assert run.schedule.last["explore"] == by_rank[40:]
+
+
+def test_eda_schedule_builds_its_model_from_the_top_20_percent():
+    run = xor3_run(50, kind="eda", exploit_range=[0.2, 0.6])
+    by_rank = set_ranking(run, np.random.default_rng(9))
+    expected = EDAMutator(power=0.5).build_model(run.loop.genomes[s].copy() for s in by_rank[:10])
+    run.schedule(run.loop, np.random.default_rng(10))
+    assert run.schedule.eda.model.to_dict() == expected.to_dict()
+
+
+def test_incremental_eda_schedule_accumulates_its_model_across_replacements():
+    data = load_experiment("xor3-eda-10-30").to_dict()
+    data["eda"]["reset"] = False
+    run = Run(config_from_dict(data), 1, None)
+    run.loop.age[:] = 100
+    for _ in range(3):
+        run.schedule(run.loop, np.random.default_rng(11))
+    assert run.schedule.eda.model.genomes == 30
+
+
+def test_schedule_mutates_with_its_own_parameters_and_the_runs_registry():
+    run = xor3_run(50, kind="combined", explore_fraction=0.2, exploit_range=[0.1, 0.3])
+    explore, exploit = run.schedule.passes[1].mutator, run.schedule.passes[0].mutator
+    assert explore.params == MutationConfig() and exploit.params == ExploitMutationConfig()
+    assert explore.registry is run.problem.registry and exploit.registry is run.problem.registry
+
+
+def test_no_schedule_by_default():
+    run = xor3_run(50)
+    assert run.schedule is None and run.hooks == []
+
+
+def test_mutated_agents_are_rescored_after_each_replacement():
+    config = load_experiment("xor3-combined-3")
+    run = Run(config.replace(run=RunConfig(reproductions=60)), 2, None)
+    run.advance(60)
+    for slot, genome in enumerate(run.loop.genomes):
+        assert run.loop.fitness[slot] == run.problem.evaluate(genome)
+
+
+# -- config --------------------------------------------------------------------------------------
+
+
+def test_exploit_mutation_defaults_are_table_3_and_explore_defaults_table_2():
+    config = Config()
+    assert config.explore_mutation == config.mutation == MutationConfig()
+    table3 = dict(
+        add_node_prob=0.0,
+        add_connection_prob=0.02,
+        remove_connection_prob=0.01,
+        mutate_weight_prob=0.05,
+        perturb_weight_dev=0.1,
+        perturb_weight_prob=0.9,
+    )
+    exploit = dataclasses.asdict(config.exploit_mutation)
+    assert {k: exploit[k] for k in table3} == table3
+    assert config.schedule.kind == "none" and config.schedule.protect_young is True
+    assert (config.eda.model_fraction, config.eda.reset) == (0.2, True)
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "value", "shown"),
+    [
+        ("schedule", "kind", "sometimes", "'sometimes'"),
+        ("schedule", "kind", 3, "3"),
+        ("schedule", "explore_fraction", 1.5, "1.5"),
+        ("schedule", "explore_fraction", -0.1, "-0.1"),
+        ("schedule", "explore_fraction", "a", "'a'"),
+        ("schedule", "exploit_range", [0.3, 0.1], "[0.3, 0.1]"),
+        ("schedule", "exploit_range", [0.1], "[0.1]"),
+        ("schedule", "exploit_range", [0.1, 0.2, 0.3], "[0.1, 0.2, 0.3]"),
+        ("schedule", "exploit_range", [-0.1, 0.2], "[-0.1, 0.2]"),
+        ("schedule", "exploit_range", [0.1, 1.2], "[0.1, 1.2]"),
+        ("schedule", "exploit_range", 0.2, "0.2"),
+        ("schedule", "protect_young", "yes", "'yes'"),
+        ("schedule", "protect_young", 1, "1"),
+        ("schedule", "rate", 0.1, "unknown key"),
+        ("explore_mutation", "add_node_prob", 1.7, "1.7"),
+        ("explore_mutation", "mutate_weight_dev", -1.0, "-1.0"),
+        ("explore_mutation", "nope", 1, "unknown key"),
+        ("exploit_mutation", "mutate_weight_prob", -1, "-1"),
+        ("exploit_mutation", "perturb_weight_dev", "big", "'big'"),
+        ("exploit_mutation", "nope", 1, "unknown key"),
+        ("eda", "power", 1.5, "1.5"),
+        ("eda", "power", -0.1, "-0.1"),
+        ("eda", "model_fraction", 0.0, "0.0"),
+        ("eda", "model_fraction", 1.5, "1.5"),
+        ("eda", "reset", 1, "1"),
+        ("eda", "structure", "no", "'no'"),
+        ("eda", "nope", 1, "unknown key"),
+    ],
+)
+def test_bad_schedule_values_name_their_key_and_value(section, key, value, shown):
+    data = load_experiment("xor3").to_dict()
+    data[section][key] = value
+    with pytest.raises(ConfigError) as info:
+        config_from_dict(data)
+    message = str(info.value)
+    assert message.startswith(f"{section}.{key}") and shown in message
+
+
+def test_bad_range_element_names_its_index():
+    data = load_experiment("xor3").to_dict()
+    data["schedule"]["exploit_range"] = ["a", 0.2]
+    with pytest.raises(ConfigError, match=r"^schedule\.exploit_range\[0\]: 'a'"):
+        config_from_dict(data)
+
+
+def test_combined_ranges_that_would_overlap_are_rejected():
+    data = load_experiment("xor3").to_dict()
+    data["schedule"].update(kind="combined", explore_fraction=0.5, exploit_range=[0.2, 0.6])
+    with pytest.raises(ConfigError, match=r"^schedule\.explore_fraction: 0\.5 overlaps"):
+        config_from_dict(data)
+
+
+def test_a_schedule_needs_a_neat_task():
+    data = load_experiment("vector-agents").to_dict()
+    data["schedule"]["kind"] = "explore"
+    with pytest.raises(ConfigError, match=r"^schedule\.kind: 'explore'"):
+        config_from_dict(data)
+
+
+# -- shipped experiments -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", sorted(SCHEDULE_EXPERIMENTS))
+def test_shipped_schedule_experiment_is_the_xor3_baseline_plus_its_schedule(name):
+    kind, x, rank_range = SCHEDULE_EXPERIMENTS[name]
+    config = load_experiment(name)
+    baseline = load_experiment("xor3")
+    assert config.experiment.name == name and config.experiment.description
+    assert config.run == dataclasses.replace(baseline.run, reproductions=5000)
+    for section in ("population", "speciation", "mutation", "network", "task"):
+        assert getattr(config, section) == getattr(baseline, section)
+    assert config.schedule.kind == kind and config.schedule.protect_young
+    if x is not None:
+        assert config.schedule.explore_fraction == x
+    if rank_range is not None:
+        assert config.schedule.exploit_range == rank_range
+    if kind in ("exploit", "combined"):
+        assert config.exploit_mutation == ExploitMutationConfig()
+    if kind == "eda":
+        assert config.eda.model_fraction == 0.2
+
+
+@pytest.mark.parametrize("name", ["xor3-explore-40", "xor3-combined-3"])
+def test_40_percent_exploration_uses_table_7(name):
+    explore = load_experiment(name).explore_mutation
+    table7 = dict(
+        add_node_prob=0.01,
+        add_connection_prob=0.1,
+        remove_connection_prob=0.06,
+        mutate_weight_prob=0.6,
+        mutate_weight_dev=5.0,
+    )
+    assert explore == dataclasses.replace(MutationConfig(), **table7)
+
+
+def short(name: str, reproductions: int = 80, **eda) -> Config:
+    config = load_experiment(name)
+    config = config.replace(run=RunConfig(reproductions=reproductions, checkpoint_every=40))
+    if eda:
+        config = config.replace(eda=dataclasses.replace(config.eda, **eda))
+    return config
+
+
+@pytest.mark.parametrize("name", sorted(SCHEDULE_EXPERIMENTS))
+def test_short_run_of_each_experiment_completes_and_is_deterministic(name):
+    first, second = Run(short(name), 3, None), Run(short(name), 3, None)
+    first.advance(80)
+    second.advance(80)
+    assert first.loop.reproductions == 80 or first.solved
+    assert first.metrics == second.metrics
+    assert first.problem.encode(first.best_genome) == second.problem.encode(second.best_genome)
+
+
+@pytest.mark.parametrize(
+    ("name", "eda"), [("xor3-combined-2", {}), ("xor3-eda-10-30", {"reset": False})]
+)
+def test_resume_from_a_checkpoint_continues_bit_for_bit(tmp_path: Path, name, eda):
+    config = short(name, 120, **eda)
+    straight = Run(config, 4, None)
+    straight.advance(120)
+    first = Run(config, 4, tmp_path)
+    first.advance(60)
+    first.write_checkpoint()
+    resumed = Run.from_checkpoint(tmp_path / "checkpoint.json")
+    resumed.advance(120)
+
+    def state(run: Run) -> dict:
+        data = run.checkpoint_state()
+        data.pop("wall_s")
+        return data
+
+    assert state(resumed) == state(straight)
+    if eda:
+        assert state(straight)["schedule"]["eda_model"]["genomes"] > 0
