@@ -135,7 +135,7 @@ def _positive_fraction(value: Any) -> str | None:
 def _rank_range(value: Any) -> str | None:
     if len(value) == 2 and 0.0 <= value[0] <= value[1] <= 1.0:
         return None
-    return "must be [a, b] with 0 <= a <= b <= 1 (fractions of |P| from the top)"
+    return "must be two fractions a <= b of |P|, counted from the top, each within 0..1"
 
 
 @dataclass(frozen=True)
