@@ -14,7 +14,7 @@ def configs_dir() -> Path:
 
 
 def shipped() -> dict[str, Path]:
-    return {p.stem: p for p in sorted(configs_dir().glob("*.toml"))}
+    return {p.stem: p for p in sorted(configs_dir().glob("*.toml"), key=lambda p: p.stem)}
 
 
 def descriptions() -> dict[str, str]:
