@@ -9,7 +9,14 @@ from typing import Annotated, Optional
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from rtneat.errors import RtneatError
 
@@ -204,6 +211,105 @@ def show(
     target = out_file or genome_file.with_suffix(".png")
     draw_network(genome, target, title=genome_file.name)
     typer.echo(str(target))
+
+
+class SweepProgressBar:
+    """A rich progress bar over a sweep's runs: done / total, and how many solved."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+        self.progress: Progress | None = None
+        self.task = None
+        self.solved = 0
+
+    def start(self, total: int, done: int, solved: int) -> None:
+        if self.quiet:
+            return
+        self.solved = solved
+        self.progress = Progress(
+            TextColumn("[bold]sweep"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("runs, {task.fields[solved]} solved"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=console,
+            transient=True,
+        )
+        self.progress.start()
+        self.task = self.progress.add_task("sweep", total=total, completed=done, solved=solved)
+
+    def advance(self, solved: bool) -> None:
+        self.solved += solved
+        if self.progress is not None:
+            self.progress.update(self.task, advance=1, solved=self.solved)
+
+    def finish(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+            self.progress = None
+
+
+@app.command()
+def sweep(
+    experiments: Annotated[
+        list[str], typer.Argument(help="Shipped experiment names or TOML files.")
+    ],
+    seeds: Annotated[int, typer.Option(min=1, help="Seeds per experiment.")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Directory of results.sqlite.")],
+    first_seed: Annotated[int, typer.Option(min=0, help="The first seed.")] = 1,
+    workers: Annotated[
+        Optional[int],  # noqa: UP045
+        typer.Option(min=1, help="Local worker processes [default: one per core]."),
+    ] = None,
+    scheduler: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option(help="Run on the Dask cluster of this scheduler (tcp://HOST:PORT)."),
+    ] = None,
+    set_: SetOption = None,
+    quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
+) -> None:
+    """Run every experiment over many seeds in parallel; rerun the same command to continue."""
+    from rtneat.experiments.sweep import LocalPool, plan_sweep, run_sweep
+
+    try:
+        tasks = plan_sweep(experiments, seeds, first_seed, set_ or [])
+        if scheduler is not None and workers is not None:
+            fail("--workers sets the local pool; a Dask cluster has the workers started on it")
+        if scheduler is not None:
+            from rtneat.experiments.cluster import DaskCluster
+
+            backend = DaskCluster(scheduler)
+        else:
+            backend = LocalPool(workers)
+        outcome = run_sweep(tasks, out_dir, backend, SweepProgressBar(quiet))
+    except KeyboardInterrupt:
+        console.print(
+            f"interrupted: finished runs are recorded in {out_dir}; "
+            "run the same command again to continue"
+        )
+        raise typer.Exit(130) from None
+    except RtneatError as exc:
+        fail(str(exc))
+    typer.echo(outcome.line())
+
+
+@app.command()
+def report(
+    results_dir: Annotated[Path, typer.Argument(help="A sweep's --out directory.")],
+    baseline: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option(help="Experiment to test the others against [default: xor3, or first]."),
+    ] = None,
+) -> None:
+    """Write report.md and plots from a sweep's results: success, medians, rank tests."""
+    from rtneat.experiments.report import write_report
+
+    try:
+        path = write_report(results_dir, baseline)
+    except RtneatError as exc:
+        fail(str(exc))
+    typer.echo(str(path))
 
 
 def main() -> None:  # pragma: no cover - console script entry for `python -m rtneat`
