@@ -19,7 +19,7 @@ from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.report import write_report
 from rtneat.experiments.results import RESULTS_FILE, ResultsDB
 from rtneat.experiments.runner import run_experiment
-from rtneat.experiments.sweep import plan_sweep
+from rtneat.experiments.sweep import SweepError, execute_run, plan_sweep
 
 SRC = Path(rtneat.__file__).resolve().parents[1]
 EXPERIMENTS = ["xor2-connected", "vector-agents"]
@@ -196,3 +196,18 @@ def test_a_corrupt_results_file_is_a_clear_error(tmp_path: Path) -> None:
         timeout=60,
     )
     assert result.returncode == 2 and "not a readable rtneat results file" in result.stderr
+
+
+def test_a_worker_of_another_version_refuses_the_run() -> None:
+    config = load_experiment("vector-agents").to_dict()
+    with pytest.raises(SweepError, match="this worker has rtneat"):
+        execute_run(config, 1, expected_version="0.0-other")
+
+
+def test_scheduler_without_dask_installed_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    from rtneat.experiments.cluster import DaskCluster
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    with pytest.raises(SweepError, match=r"rtneat\[dask\]"):
+        with DaskCluster("tcp://127.0.0.1:1"):
+            pass

@@ -39,7 +39,7 @@ def check_worker_versions(client: Any, expected: str = __version__) -> dict[str,
     if broken:
         addr, error = next(iter(broken.items()))
         raise SweepError(
-            f"Dask worker {addr} cannot run rtneat ({type(error).__name__}: {error}); "
+            f"Dask worker {addr} cannot run rtneat ({error}); "
             f"install rtneat {expected} on every worker (or set PYTHONPATH for them)"
         )
     wrong = {addr: v for addr, v in answers.items() if v != expected}
@@ -65,7 +65,7 @@ class DaskCluster:
         self,
         address: str,
         retries: int = 3,
-        connect_timeout: float = 30.0,
+        connect_timeout: float = 10.0,
         worker_timeout: float = 60.0,
     ) -> None:
         self.address = address
@@ -117,7 +117,7 @@ class DaskCluster:
             ): task
             for task in tasks
         }
-        for future in as_completed(futures):
+        for future in as_completed(futures, loop=self.client.loop):
             task = futures[future]
             try:
                 outcome: Any = future.result()
