@@ -211,3 +211,14 @@ def test_scheduler_without_dask_installed_is_a_clear_error(monkeypatch: pytest.M
     with pytest.raises(SweepError, match=r"rtneat\[dask\]"):
         with DaskCluster("tcp://127.0.0.1:1"):
             pass
+
+
+def test_a_scheduler_address_without_a_port_is_a_config_error() -> None:
+    from rtneat.errors import ConfigError
+    from rtneat.experiments.cluster import check_address
+
+    assert check_address("tcp://127.0.0.1:8786") == "tcp://127.0.0.1:8786"
+    assert check_address("10.0.0.5:8786") == "10.0.0.5:8786"
+    for bad in ("foo", "tcp://host", "tcp://127.0.0.1:99999", ":8786"):
+        with pytest.raises(ConfigError, match="--scheduler"):
+            check_address(bad)

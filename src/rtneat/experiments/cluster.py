@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from typing import Any
+from urllib.parse import urlsplit
 
 from rtneat import __version__
+from rtneat.errors import ConfigError
 from rtneat.experiments.sweep import SweepError, SweepTask, execute_run
 
 INSTALL_HINT = "install it with `pip install 'rtneat[dask]'`"
@@ -52,6 +54,18 @@ def check_worker_versions(client: Any, expected: str = __version__) -> dict[str,
     return answers
 
 
+def check_address(address: str) -> str:
+    """`address` if it reads as SCHEME://HOST:PORT or HOST:PORT, else ConfigError."""
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if not parts.hostname or port is None:
+        raise ConfigError(f"--scheduler: {address!r} is not an address like tcp://HOST:PORT")
+    return address
+
+
 def task_key(task: SweepTask) -> str:
     """A stable Dask key: a resumed sweep re-attaches to a run still held by the scheduler."""
     experiment, seed, config_hash = task.key
@@ -68,7 +82,7 @@ class DaskCluster:
         connect_timeout: float = 10.0,
         worker_timeout: float = 60.0,
     ) -> None:
-        self.address = address
+        self.address = check_address(address)
         self.retries = retries
         self.connect_timeout = connect_timeout
         self.worker_timeout = worker_timeout

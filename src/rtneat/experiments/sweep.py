@@ -203,16 +203,15 @@ def run_sweep(
                             progress.advance(False)
                             continue
                         check_outcome(task, outcome)
-                        if db.record(
+                        summary = outcome["summary"]
+                        new += db.record(
                             task.key,
                             task.config,
-                            outcome["summary"],
+                            summary,
                             outcome["metrics"],
                             outcome["rtneat_version"],
-                        ):
-                            new += 1
-                        solved += bool(outcome["summary"]["solved"])
-                        progress.advance(bool(outcome["summary"]["solved"]))
+                        )
+                        progress.advance(bool(summary["solved"]))
                 finally:
                     progress.finish()
         recorded = db.recorded_keys()
