@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SEED ?= 1
 
-.PHONY: demo test bench lint clean
+.PHONY: demo test bench lint clean results
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -38,3 +38,16 @@ lint: $(VENV)/.installed-test
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .hypothesis
+
+# The thesis's XOR3 experiments (§5.1) over 30 seeds, with statistics: writes docs/results/xor3/.
+XOR3_EXPERIMENTS := xor3 xor3-explore-10 xor3-explore-20 xor3-explore-40 \
+	xor3-exploit-0-10 xor3-exploit-10-30 xor3-exploit-20-60 \
+	xor3-combined-1 xor3-combined-2 xor3-combined-3 \
+	xor3-eda-0-10 xor3-eda-10-30 xor3-eda-20-60 xor3-tuned
+SEEDS ?= 30
+results: $(VENV)/.installed
+	$(BIN)/rtneat sweep $(XOR3_EXPERIMENTS) --seeds $(SEEDS) --set run.reproductions=5000 --out runs/results-xor3
+	$(BIN)/rtneat report runs/results-xor3 --baseline xor3
+	mkdir -p docs/results/xor3
+	cp runs/results-xor3/report.md runs/results-xor3/*.png docs/results/xor3/
+	@echo "docs/results/xor3/report.md"
