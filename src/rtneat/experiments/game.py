@@ -40,6 +40,7 @@ from rtneat.config import Config
 from rtneat.errors import ConfigError
 from rtneat.evolution.protocol import NeatOps
 from rtneat.evolution.rtneat import Replacement, RtNeat
+from rtneat.evolution.schedules import make_schedule
 from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
@@ -132,10 +133,6 @@ def schedule_hooks(config: Config, registry: InnovationRegistry) -> list[Replace
     `protect_young` reads the loop's ages, which are the world's, so agents younger than 3.0
     simulated seconds (newborn or freshly mutated) are spared unless it is switched off (§6.2.2).
     """
-    try:
-        from rtneat.evolution.schedules import make_schedule
-    except ImportError:  # until the schedules branch is merged: no config can ask for one
-        return []
     schedule = make_schedule(config, registry)
     return [] if schedule is None else [schedule]
 
