@@ -156,3 +156,35 @@ def test_the_console_script_reports_errors_without_a_traceback(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == ["error: speciation.c3: -1 must be at least 0"]
     assert not (tmp_path / "runs").exists()
+
+
+def test_ctrl_c_keeps_a_consistent_checkpoint_and_resume_finishes_the_run_exactly(tmp_path):
+    import signal
+    import time
+
+    env = {**os.environ, "PYTHONPATH": str(Path(rtneat.__file__).parents[1])}
+    args = ["--set", "run.stop_fitness=2", "--set", "run.reproductions=4000", "--quiet"]
+    straight = tmp_path / "straight"
+    assert invoke("run", "xor2-connected", "--out", str(straight), *args).exit_code == 0
+    out = tmp_path / "interrupted"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "rtneat", "run", "xor2-connected", "--out", str(out), *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while not (out / "checkpoint.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    if process.returncode == 0:  # finished before the signal arrived: nothing to resume
+        pytest.skip("the run finished before it could be interrupted")
+    assert process.returncode == 130 and "rtneat resume" in stderr
+    done = json.loads((out / "summary.json").read_text())["reproductions"]
+    assert 0 < done < 4000
+    assert invoke("resume", str(out), "--quiet").exit_code == 0
+    for name in ("metrics.csv", "best.json"):
+        assert (out / name).read_bytes() == (straight / name).read_bytes()

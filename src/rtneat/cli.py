@@ -38,6 +38,11 @@ SetOption = Annotated[
 ]
 
 
+def note(message: str) -> None:
+    """A line for the user on stderr, never wrapped or styled."""
+    console.print(escape(message), highlight=False, soft_wrap=True)
+
+
 def fail(message: str, code: int = 2) -> None:
     console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
@@ -134,9 +139,7 @@ def run(
             config, seed, target, ProgressReporter(f"{config.experiment.name} seed {seed}", quiet)
         )
     except KeyboardInterrupt:
-        console.print(
-            f"interrupted: what was done is saved in {target}; continue with `rtneat resume {target}`"
-        )
+        note(f"interrupted: what was done is saved in {target}; continue: rtneat resume {target}")
         raise typer.Exit(130) from None
     except RtneatError as exc:
         if created:
@@ -169,7 +172,7 @@ def resume(
         run_.advance(budget, ProgressReporter(label, quiet), on_checkpoint=run_.write_checkpoint)
     except KeyboardInterrupt:
         run_.write_outputs()
-        console.print(f"interrupted: saved in {run_dir}; continue with `rtneat resume {run_dir}`")
+        note(f"interrupted: saved in {run_dir}; continue: rtneat resume {run_dir}")
         raise typer.Exit(130) from None
     except RtneatError as exc:
         fail(str(exc))
@@ -291,7 +294,7 @@ def sweep(
             backend = LocalPool(workers)
         outcome = run_sweep(tasks, out_dir, backend, SweepProgressBar(quiet))
     except KeyboardInterrupt:
-        console.print(
+        note(
             f"interrupted: finished runs are recorded in {out_dir}; "
             "run the same command again to continue"
         )

@@ -10,8 +10,11 @@ from __future__ import annotations
 import csv
 import io
 import math
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -93,6 +96,24 @@ def format_value(value: Any) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
+@contextmanager
+def interrupt_between_steps() -> Iterator[Callable[[], bool]]:
+    """Defer SIGINT: the loop polls the returned callable and stops at a consistent state.
+
+    A checkpoint written after Ctrl-C then holds a whole number of replacements, so a resumed
+    run continues exactly. Outside the main thread (no signal handlers there) it never fires.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    pending: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
+    try:
+        yield lambda: bool(pending)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class Run:
     """An experiment in progress; `advance()` evolves it, `write_outputs()` saves everything."""
 
@@ -168,19 +189,22 @@ class Run:
         every = self.config.run.checkpoint_every
         reporter.start(budget, self.loop.reproductions)
         started = time.perf_counter()
-        try:
-            while self.loop.reproductions < budget and not self.solved:
-                self.step()
-                if self.loop.reproductions % 25 == 0:
-                    reporter.update(self.loop.reproductions, self.best_fitness)
-                if every and self.loop.reproductions % every == 0 and on_checkpoint:
-                    self.wall_s += time.perf_counter() - started
-                    started = time.perf_counter()
-                    on_checkpoint()
-        finally:
-            self.wall_s += time.perf_counter() - started
-            reporter.update(self.loop.reproductions, self.best_fitness)
-            reporter.finish()
+        with interrupt_between_steps() as interrupted:
+            try:
+                while self.loop.reproductions < budget and not self.solved:
+                    if interrupted():  # Ctrl-C lands between replacements, never inside one
+                        raise KeyboardInterrupt
+                    self.step()
+                    if self.loop.reproductions % 25 == 0:
+                        reporter.update(self.loop.reproductions, self.best_fitness)
+                    if every and self.loop.reproductions % every == 0 and on_checkpoint:
+                        self.wall_s += time.perf_counter() - started
+                        started = time.perf_counter()
+                        on_checkpoint()
+            finally:
+                self.wall_s += time.perf_counter() - started
+                reporter.update(self.loop.reproductions, self.best_fitness)
+                reporter.finish()
         if self.metrics[-1]["reproduction"] != self.loop.reproductions:
             self._record()
 
