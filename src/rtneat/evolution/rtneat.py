@@ -13,10 +13,30 @@ from numpy.typing import NDArray
 
 from rtneat.config import PopulationConfig, SpeciationConfig
 from rtneat.errors import FitnessError
-from rtneat.evolution.protocol import GenomeOps
+from rtneat.evolution.packed import PackedGenomeLoop
+from rtneat.evolution.protocol import GenomeOps, NeatOps
 from rtneat.evolution.species import Speciation, adjusted_fitness
+from rtneat.jit import warm_up
 
 G = TypeVar("G")
+
+
+def roulette(probabilities: NDArray[np.float64], rng: np.random.Generator) -> int:
+    """`rng.choice(len(p), p=p)` exactly (same single uniform draw, same cdf), without its checks.
+
+    `probabilities` must already be valid (non-negative, summing to 1), as eq. 12's are.
+    """
+    cdf = np.cumsum(probabilities)
+    cdf /= cdf[-1]
+    return int(np.searchsorted(cdf, rng.random(), side="right"))
+
+
+def compiled_genome_loop(ops: GenomeOps[Any], size: int) -> PackedGenomeLoop | None:
+    """The compiled genome loop for NEAT genomes when numba is available (compiling off-thread)."""
+    if not isinstance(ops, NeatOps) or not warm_up():
+        return None
+    s = ops.speciation
+    return PackedGenomeLoop(s.c1, s.c2, s.c3, size)
 
 
 def replacement_interval(min_lifetime: float, size: int, ineligible_fraction: float) -> float:
@@ -72,7 +92,9 @@ class RtNeat(Generic[G]):
         )
         self.ticks = 0
         self.reproductions = 0
-        self.speciation: Speciation[G] = Speciation(speciation, size, population.target_species)
+        self.speciation: Speciation[G] = Speciation(
+            speciation, size, population.target_species, compiled_genome_loop(ops, size)
+        )
         for slot, genome in enumerate(self.genomes):
             self.speciation.assign(slot, genome, ops.distance, ops.copy)
 
@@ -160,22 +182,20 @@ class RtNeat(Generic[G]):
     def _choose_parent_species(self) -> int:
         """Roulette over species by average raw fitness, Pr(S_k) = F̄_k / ΣF̄ (thesis eq. 12)."""
         ids = list(self.speciation.species)
-        means = np.array(
-            [self.fitness[list(self.speciation.species[sid].members)].mean() for sid in ids]
-        )
+        means = self.speciation.mean_fitness(self.fitness, ids)
         total = means.sum()
         if total > 0:
-            index = int(self.rng.choice(len(ids), p=means / total))
+            index = roulette(means / total, self.rng)
         else:
             index = int(self.rng.integers(len(ids)))
         return ids[index]
 
     def _choose_parents(self, species_id: int) -> tuple[int, ...]:
         """One or two parents from the top `survival_threshold` of the species by raw fitness."""
-        members = sorted(self.speciation.species[species_id].members)
-        order = sorted(members, key=lambda s: -self.fitness[s])
+        members = np.flatnonzero(self.species_of == species_id)  # ascending slots
+        order = members[np.argsort(-self.fitness[members], kind="stable")]  # ties: lower slot
         keep = max(1, math.ceil(self.population.survival_threshold * len(order)))
-        pool = order[:keep]
+        pool = order[:keep].tolist()
         first = pool[int(self.rng.integers(len(pool)))]
         if len(pool) >= 2 and self.rng.random() < self.population.crossover_prob:
             rest = [s for s in pool if s != first]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,6 +13,17 @@ from rtneat.config import SpeciationConfig
 
 G = TypeVar("G")
 Distance = Callable[[Any, Any], float]
+
+
+class GenomeLoop(Protocol):
+    """A compiled genome loop (`evolution.packed.PackedGenomeLoop`), exact like the Python one."""
+
+    @property
+    def ready(self) -> bool: ...
+
+    def labels(
+        self, genomes: Sequence[Any], representatives: Sequence[Any], threshold: float
+    ) -> NDArray[np.int64]: ...
 
 
 @dataclass
@@ -27,8 +38,15 @@ class Species(Generic[G]):
 class Speciation(Generic[G]):
     """Species of a fixed-size population of slots, with the threshold held near a target."""
 
-    def __init__(self, config: SpeciationConfig, size: int, target_species: int) -> None:
+    def __init__(
+        self,
+        config: SpeciationConfig,
+        size: int,
+        target_species: int,
+        genome_loop: GenomeLoop | None = None,
+    ) -> None:
         self.config = config
+        self.genome_loop = genome_loop  # used whenever compiled: same labels, far fewer µs
         self.target_species = target_species
         self.threshold = config.threshold
         self.species: dict[int, Species[G]] = {}
@@ -37,16 +55,27 @@ class Speciation(Generic[G]):
 
     def assign(self, slot: int, genome: G, distance: Distance, copy: Callable[[G], G]) -> int:
         """The genome loop for one genome: first species within δt, else a new species."""
-        for species in self.species.values():
-            if distance(genome, species.representative) < self.threshold:
-                break
+        loop = self.genome_loop
+        if loop is not None and loop.ready:
+            existing = list(self.species.values())
+            reps = [s.representative for s in existing]
+            label = int(loop.labels([genome], reps, self.threshold)[0])
+            species = existing[label] if label < len(existing) else self._found(genome, copy)
         else:
-            species = Species(self.next_id, copy(genome))
-            self.species[species.id] = species
-            self.next_id += 1
+            for species in self.species.values():
+                if distance(genome, species.representative) < self.threshold:
+                    break
+            else:
+                species = self._found(genome, copy)
         species.members.add(slot)
         self.species_of[slot] = species.id
         return species.id
+
+    def _found(self, genome: G, copy: Callable[[G], G]) -> Species[G]:
+        species = Species(self.next_id, copy(genome))
+        self.species[species.id] = species
+        self.next_id += 1
+        return species
 
     def remove(self, slot: int) -> None:
         """Take a slot out of its species; a species left empty goes extinct."""
@@ -73,13 +102,39 @@ class Speciation(Generic[G]):
         for species in self.species.values():
             species.members.clear()
         self.species_of[:] = -1
-        for slot, genome in enumerate(genomes):
-            self.assign(slot, genome, distance, copy)
+        loop = self.genome_loop
+        if loop is not None and loop.ready:
+            self._assign_all(genomes, loop, copy)
+        else:
+            for slot, genome in enumerate(genomes):
+                self.assign(slot, genome, distance, copy)
         for sid in [sid for sid, s in self.species.items() if not s.members]:
             del self.species[sid]
+        order = np.argsort(self.species_of, kind="stable")  # slots grouped by species, ascending
+        ids, starts = np.unique(self.species_of[order], return_index=True)
+        bounds = dict(
+            zip(
+                ids.tolist(),
+                zip(starts.tolist(), [*starts[1:].tolist(), len(order)], strict=True),
+                strict=True,
+            )
+        )
         for species in self.species.values():
-            members = sorted(species.members)
-            species.representative = copy(genomes[members[int(rng.integers(len(members)))]])
+            start, end = bounds[species.id]  # members, sorted, are order[start:end]
+            chosen = int(order[start + int(rng.integers(end - start))])
+            species.representative = copy(genomes[chosen])
+
+    def _assign_all(self, genomes: Sequence[G], loop: GenomeLoop, copy: Callable[[G], G]) -> None:
+        """The whole genome loop in one compiled call, then the same species bookkeeping."""
+        existing = list(self.species.values())
+        labels = loop.labels(genomes, [s.representative for s in existing], self.threshold)
+        for label in np.unique(labels[labels >= len(existing)]).tolist():  # founders, in order
+            founder = int(np.argmax(labels == label))
+            existing.append(self._found(genomes[founder], copy))
+        ids = np.array([s.id for s in existing], dtype=np.int64)
+        self.species_of[: len(genomes)] = ids[labels]
+        for slot, label in enumerate(labels.tolist()):
+            existing[label].members.add(slot)
 
     def adjust_threshold(self) -> None:
         """Nudge δt by one step toward the target species count, never below the floor."""
@@ -92,9 +147,18 @@ class Speciation(Generic[G]):
             self.threshold += self.config.threshold_step
 
     def sizes_per_slot(self) -> NDArray[np.int64]:
-        """|species(i)| for every slot i."""
-        _, inverse, counts = np.unique(self.species_of, return_inverse=True, return_counts=True)
-        return counts[inverse]
+        """|species(i)| for every slot i (unassigned slots count the unassigned)."""
+        shifted = self.species_of + 1
+        return np.bincount(shifted)[shifted]
+
+    def mean_fitness(self, fitness: NDArray[np.float64], ids: list[int]) -> NDArray[np.float64]:
+        """F̄_k of each species in `ids` (thesis §2.9 step 3): the members' raw fitness, summed in
+        slot order, over their count."""
+        shifted = self.species_of + 1
+        sums = np.bincount(shifted, weights=fitness)
+        counts = np.bincount(shifted)
+        index = np.array(ids, dtype=np.int64) + 1
+        return sums[index] / counts[index]
 
     def to_dict(self, encode: Callable[[G], dict[str, Any]]) -> dict[str, Any]:
         return {

@@ -2,7 +2,42 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rtneat.genome.genes import ConnectionGene
 from rtneat.genome.genome import Genome
+
+
+class GeneArrays(NamedTuple):
+    """A genome's connection genes as arrays, for the compiled genome loop (genome/kernels.py).
+
+    `genes` is the tuple of gene objects they were built from: genes are immutable, so the arrays
+    are valid exactly while `tuple(genome.connections.values()) == genes`.
+    """
+
+    genes: tuple[ConnectionGene, ...]
+    innovations: NDArray[np.int64]  # in gene (dict) order, the order eq. 9's weight sum runs in
+    weights: NDArray[np.float64]
+    sorted_innovations: NDArray[np.int64]
+    sorted_weights: NDArray[np.float64]
+
+
+def gene_arrays(genome: Genome) -> GeneArrays:
+    """The genome's `GeneArrays`, cached on it and rebuilt whenever any gene changed."""
+    genes = tuple(genome.connections.values())
+    cached = genome.gene_arrays_cache
+    if isinstance(cached, GeneArrays) and cached.genes == genes:
+        return cached
+    count = len(genes)
+    innovations = np.fromiter(genome.connections, np.int64, count)
+    weights = np.fromiter((g.weight for g in genes), np.float64, count)
+    order = np.argsort(innovations, kind="stable")
+    arrays = GeneArrays(genes, innovations, weights, innovations[order], weights[order])
+    genome.gene_arrays_cache = arrays
+    return arrays
 
 
 def compatibility_distance(a: Genome, b: Genome, c1: float, c2: float, c3: float) -> float:

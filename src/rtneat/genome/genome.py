@@ -23,7 +23,7 @@ class Genome:
     each pair to exactly one innovation: a genome cannot hold two genes for the same pair.
     """
 
-    __slots__ = ("nodes", "connections", "mode", "fitness")
+    __slots__ = ("nodes", "connections", "mode", "fitness", "gene_arrays_cache")
 
     def __init__(
         self,
@@ -36,10 +36,14 @@ class Genome:
         self.connections = connections
         self.mode = mode
         self.fitness = fitness
+        # Packed gene arrays for compiled speciation (`distance.gene_arrays`), validated on use.
+        self.gene_arrays_cache: object = None
 
     def copy(self) -> Genome:
         """A copy that shares the immutable genes; mutating the copy never touches the original."""
-        return Genome(dict(self.nodes), dict(self.connections), self.mode, self.fitness)
+        copy = Genome(dict(self.nodes), dict(self.connections), self.mode, self.fitness)
+        copy.gene_arrays_cache = self.gene_arrays_cache  # validated against the genes on use
+        return copy
 
     @property
     def input_ids(self) -> list[int]:

@@ -1,0 +1,107 @@
+"""The genome loop through the compiled kernel, for NEAT genomes (thesis fig. 11, eq. 9).
+
+`PackedGenomeLoop` keeps every slot's genes in padded 2D arrays, rewriting a row only when that
+slot's genes changed, and answers the genome loop with one kernel call. Its labels equal the
+sequential dict-based loop's exactly (same distances, bit for bit), so `Speciation` may use either.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rtneat.genome.distance import GeneArrays, gene_arrays
+from rtneat.genome.genome import Genome
+from rtneat.genome.kernels import genome_loop
+
+
+class PackedRows:
+    """Padded rows of gene arrays; a row is rewritten only when handed a different GeneArrays."""
+
+    def __init__(self, rows: int, width: int = 16) -> None:
+        self._allocate(rows, width)
+
+    def _allocate(self, rows: int, width: int) -> None:
+        self.innovations = np.zeros((rows, width), dtype=np.int64)
+        self.weights = np.zeros((rows, width), dtype=np.float64)
+        self.sorted_innovations = np.zeros((rows, width), dtype=np.int64)
+        self.sorted_weights = np.zeros((rows, width), dtype=np.float64)
+        self.length = np.zeros(rows, dtype=np.int64)
+        self.owner: list[GeneArrays | None] = [None] * rows
+
+    @property
+    def width(self) -> int:
+        return int(self.innovations.shape[1])
+
+    def _widen(self, width: int) -> None:
+        """Keep every row's contents, with room for `width` genes per row."""
+        for name in ("innovations", "weights", "sorted_innovations", "sorted_weights"):
+            old = getattr(self, name)
+            wide = np.zeros((old.shape[0], width), dtype=old.dtype)
+            wide[:, : old.shape[1]] = old
+            setattr(self, name, wide)
+
+    def set(self, row: int, arrays: GeneArrays) -> None:
+        if self.owner[row] is arrays:
+            return
+        n = len(arrays.genes)
+        if n > self.width:
+            self._widen(max(n, 2 * self.width))
+        self.innovations[row, :n] = arrays.innovations
+        self.weights[row, :n] = arrays.weights
+        self.sorted_innovations[row, :n] = arrays.sorted_innovations
+        self.sorted_weights[row, :n] = arrays.sorted_weights
+        self.length[row] = n
+        self.owner[row] = arrays
+
+    def fill(self, genomes: Sequence[Genome]) -> PackedRows:
+        """Rows 0..len-1 hold `genomes` (the row count follows the number of genomes)."""
+        if len(genomes) != len(self.owner):
+            self._allocate(len(genomes), self.width)
+        for row, genome in enumerate(genomes):
+            self.set(row, gene_arrays(genome))
+        return self
+
+    def columns(
+        self,
+    ) -> tuple[
+        NDArray[np.int64],
+        NDArray[np.float64],
+        NDArray[np.int64],
+        NDArray[np.float64],
+        NDArray[np.int64],
+    ]:
+        return (
+            self.innovations,
+            self.weights,
+            self.sorted_innovations,
+            self.sorted_weights,
+            self.length,
+        )
+
+
+class PackedGenomeLoop:
+    """Compiled genome loop over NEAT genomes with eq. 9's coefficients."""
+
+    def __init__(self, c1: float, c2: float, c3: float, size: int) -> None:
+        self.coefficients = (float(c1), float(c2), float(c3))
+        self.slots = PackedRows(size)
+        self.child = PackedRows(1)
+        self.representatives = PackedRows(0)
+
+    @property
+    def ready(self) -> bool:
+        return genome_loop.compiled is not None
+
+    def labels(
+        self, genomes: Sequence[Genome], representatives: Sequence[Genome], threshold: float
+    ) -> NDArray[np.int64]:
+        """The genome loop's label of each genome: representative index, or R + k for new ones."""
+        kernel = genome_loop.compiled
+        assert kernel is not None, "check `ready` first"
+        rows = self.child if len(genomes) == 1 else self.slots
+        rows.fill(genomes)
+        reps = self.representatives.fill(representatives)
+        return kernel(*rows.columns(), *reps.columns(), float(threshold), *self.coefficients)

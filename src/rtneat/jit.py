@@ -1,0 +1,102 @@
+"""Optional numba kernels, compiled off the critical path, with pure-Python/numpy fallbacks.
+
+A kernel is declared with `@kernel(signature)` around a plain Python function. `numba` is an
+optional dependency (the `fast` extra): without it, or with `RTNEAT_NO_NUMBA=1`, every caller uses
+its fallback. With it, `warm_up()` compiles all declared kernels on one background thread (loaded
+from numba's on-disk cache after the first time, `cache=True`), and `Kernel.compiled` stays None
+until that is done, so no caller ever waits for the JIT. Callers must give bit-identical results
+on both paths (tests check), so switching path mid-run changes nothing.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable
+from typing import Any
+
+_KERNELS: list[Kernel] = []
+_LOCK = threading.Lock()
+_THREAD: threading.Thread | None = None
+_DONE = threading.Event()
+
+
+def numba_enabled() -> bool:
+    """Whether numba kernels may be used (installed and not disabled by RTNEAT_NO_NUMBA)."""
+    if os.environ.get("RTNEAT_NO_NUMBA", "") not in ("", "0"):
+        return False
+    try:
+        import importlib.util
+
+        return importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):  # pragma: no cover - broken environments
+        return False
+
+
+class Kernel:
+    """A Python function and, once compiled, its numba version (`compiled`, else None)."""
+
+    def __init__(self, fn: Callable[..., Any], signature: str, helpers: tuple[str, ...]) -> None:
+        self.py_func = fn
+        self.signature = signature
+        self.helpers = helpers
+        self.compiled: Callable[..., Any] | None = None
+        self.__doc__ = fn.__doc__
+        self.__name__ = fn.__name__
+
+    def compile(self) -> None:
+        import numba
+
+        namespace = self.py_func.__globals__
+        for name in self.helpers:  # plain functions the kernel calls: compiled alongside it
+            if not isinstance(namespace[name], numba.core.registry.CPUDispatcher):
+                namespace[name] = numba.njit(cache=True, nogil=True)(namespace[name])
+        self.compiled = numba.njit(self.signature, cache=True, nogil=True)(self.py_func)
+
+
+def kernel(signature: str, helpers: tuple[str, ...] = ()) -> Callable[[Callable[..., Any]], Kernel]:
+    """Declare a numba kernel with an explicit signature (so it compiles eagerly, off-thread).
+
+    `helpers` names module-level plain functions the kernel calls; they are compiled with it.
+    """
+
+    def wrap(fn: Callable[..., Any]) -> Kernel:
+        k = Kernel(fn, signature, helpers)
+        _KERNELS.append(k)
+        return k
+
+    return wrap
+
+
+# Modules that declare kernels: imported by the compile thread so every kernel gets compiled.
+KERNEL_MODULES = ("rtneat.genome.kernels",)
+
+
+def _compile_all() -> None:
+    import importlib
+
+    try:
+        for name in KERNEL_MODULES:
+            importlib.import_module(name)
+        for k in list(_KERNELS):
+            if k.compiled is None:
+                k.compile()
+    finally:
+        _DONE.set()
+
+
+def warm_up(*, wait: bool = False) -> bool:
+    """Start compiling every declared kernel on a background thread (once); True if numba is used.
+
+    `wait=True` blocks until compiled (tests and benchmarks that must measure the fast path).
+    """
+    global _THREAD
+    if not numba_enabled():
+        return False
+    with _LOCK:
+        if _THREAD is None:
+            _THREAD = threading.Thread(target=_compile_all, name="rtneat-jit", daemon=True)
+            _THREAD.start()
+    if wait:
+        _DONE.wait()
+    return True
