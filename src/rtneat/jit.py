@@ -36,7 +36,9 @@ def numba_enabled() -> bool:
 class Kernel:
     """A Python function and, once compiled, its numba version (`compiled`, else None)."""
 
-    def __init__(self, fn: Callable[..., Any], signature: str, helpers: tuple[str, ...]) -> None:
+    def __init__(
+        self, fn: Callable[..., Any], signature: str | list[str], helpers: tuple[str, ...]
+    ) -> None:
         self.py_func = fn
         self.signature = signature
         self.helpers = helpers
@@ -69,7 +71,7 @@ def kernel(signature: str, helpers: tuple[str, ...] = ()) -> Callable[[Callable[
 
 
 # Modules that declare kernels: imported by the compile thread so every kernel gets compiled.
-KERNEL_MODULES = ("rtneat.genome.kernels",)
+KERNEL_MODULES = ("rtneat.genome.kernels", "rtneat.network.kernels")
 
 
 def _compile_all() -> None:

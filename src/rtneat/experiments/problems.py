@@ -13,7 +13,6 @@ from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.innovation import InnovationRegistry
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
 from rtneat.mutation.neat import NEATMutator
-from rtneat.network.phenotype import compile_genome
 from rtneat.tasks.truth_table import TruthTable
 from rtneat.tasks.vector_agents import circle_edge_fitness
 
@@ -67,7 +66,7 @@ class TruthTableProblem:
         ]
 
     def evaluate(self, genome: Genome) -> float:
-        return self.table.fitness(compile_genome(genome))
+        return self.table.genome_fitness(genome)
 
     def encode(self, genome: Genome) -> dict[str, Any]:
         return genome_to_dict(genome)
