@@ -11,7 +11,15 @@ from rtneat.config import MutationConfig
 from rtneat.genome import ACTIVATIONS, Genome, InnovationRegistry, initial_genome
 from rtneat.genome.genome import Mode, first_hidden_id
 from rtneat.mutation import NEATMutator
+from rtneat.jit import numba_enabled, warm_up
 from rtneat.network import PopulationNetwork, compile_genome
+
+BACKENDS = [
+    "numpy",
+    pytest.param(
+        "numba", marks=pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
+    ),
+]
 
 INPUTS, OUTPUTS = 3, 2
 # Summation order may differ from the BLAS dot product of the single-genome evaluator, so
@@ -86,26 +94,30 @@ def _assert_agrees(population: PopulationNetwork, reference: Reference, inputs: 
     np.testing.assert_allclose(got, want, rtol=TOLERANCE, atol=TOLERANCE)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), agents=st.integers(1, 12))
-def test_population_matches_single_genome_evaluator(mode: Mode, seed: int, agents: int) -> None:
+def test_population_matches_single_genome_evaluator(
+    backend: str, mode: Mode, seed: int, agents: int
+) -> None:
     rng = np.random.default_rng(seed)
     source = GenomeSource(mode, rng)
     genomes = [source.genome() for _ in range(agents)]
-    population = PopulationNetwork.from_genomes(genomes)
+    population = PopulationNetwork.from_genomes(genomes, backend=backend)
     reference = Reference(genomes)
     for _ in range(4):  # several steps: recurrent state carries over
         _assert_agrees(population, reference, rng.normal(0.0, 2.0, size=(agents, INPUTS)))
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
-def test_population_matches_after_many_random_swaps(mode: Mode) -> None:
+def test_population_matches_after_many_random_swaps(backend: str, mode: Mode) -> None:
     rng = np.random.default_rng(7)
     source = GenomeSource(mode, rng)
     agents = 16
     genomes = [source.genome() for _ in range(agents)]
-    population = PopulationNetwork.from_genomes(genomes)
+    population = PopulationNetwork.from_genomes(genomes, backend=backend)
     reference = Reference(genomes)
     for _ in range(150):
         for _ in range(int(rng.integers(0, 4))):
@@ -116,11 +128,12 @@ def test_population_matches_after_many_random_swaps(mode: Mode) -> None:
         _assert_agrees(population, reference, rng.normal(0.0, 2.0, size=(agents, INPUTS)))
 
 
-def test_reset_zeroes_only_that_agents_state() -> None:
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_reset_zeroes_only_that_agents_state(backend: str) -> None:
     rng = np.random.default_rng(3)
     source = GenomeSource("recurrent", rng)
     genomes = [source.genome() for _ in range(6)]
-    population = PopulationNetwork.from_genomes(genomes)
+    population = PopulationNetwork.from_genomes(genomes, backend=backend)
     reference = Reference(genomes)
     for _ in range(3):
         _assert_agrees(population, reference, rng.normal(size=(6, INPUTS)))
@@ -133,21 +146,25 @@ def test_reset_zeroes_only_that_agents_state() -> None:
     _assert_agrees(population, reference, rng.normal(size=(6, INPUTS)))
 
 
-def test_float32_population_is_close_to_float64() -> None:
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_float32_population_is_close_to_float64(backend: str) -> None:
     rng = np.random.default_rng(5)
     source = GenomeSource("feedforward", rng)
     genomes = [source.genome() for _ in range(20)]
     inputs = rng.normal(size=(20, INPUTS))
-    wide = PopulationNetwork.from_genomes(genomes).activate(inputs)
-    narrow = PopulationNetwork.from_genomes(genomes, dtype=np.float32).activate(inputs)
+    wide = PopulationNetwork.from_genomes(genomes, backend=backend).activate(inputs)
+    narrow = PopulationNetwork.from_genomes(genomes, dtype=np.float32, backend=backend).activate(
+        inputs
+    )
     assert narrow.dtype == np.float32
     np.testing.assert_allclose(narrow, wide, rtol=1e-4, atol=1e-4)
 
 
-def test_empty_and_cleared_slots_output_zeros() -> None:
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_empty_and_cleared_slots_output_zeros(backend: str) -> None:
     rng = np.random.default_rng(11)
     source = GenomeSource("feedforward", rng)
-    population = PopulationNetwork(3, INPUTS, OUTPUTS)
+    population = PopulationNetwork(3, INPUTS, OUTPUTS, backend=backend)
     genome = source.genome()
     population.set_genome(1, genome)
     inputs = rng.normal(size=(3, INPUTS))
@@ -172,10 +189,11 @@ def test_mismatched_genome_or_inputs_are_rejected() -> None:
         population.activate(np.zeros((3, INPUTS)))
 
 
-def test_tables_and_value_buffer_grow_past_their_first_capacity() -> None:
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_tables_and_value_buffer_grow_past_their_first_capacity(backend: str) -> None:
     rng = np.random.default_rng(13)
     source = GenomeSource("feedforward", rng)
-    population = PopulationNetwork(2, INPUTS, OUTPUTS)
+    population = PopulationNetwork(2, INPUTS, OUTPUTS, backend=backend)
     genomes = []
     for slot in range(2):
         genome = source.genome()
@@ -185,3 +203,45 @@ def test_tables_and_value_buffer_grow_past_their_first_capacity() -> None:
         population.set_genome(slot, genome)
         genomes.append(genome)
     _assert_agrees(population, Reference(genomes), rng.normal(size=(2, INPUTS)))
+
+
+@pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
+@pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
+def test_numba_and_numpy_backends_agree_through_relocations_and_compaction(
+    mode: Mode, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Many swaps of growing and shrinking genomes: ranges move, holes get compacted."""
+    from rtneat.network import population
+
+    monkeypatch.setattr(population._Region, "slack", 0)  # compact as soon as holes outweigh
+    warm_up(wait=True)
+    rng = np.random.default_rng(17)
+    source = GenomeSource(mode, rng)
+    agents = 8
+    genomes = [source.genome() for _ in range(agents)]
+    fast = PopulationNetwork.from_genomes(genomes, backend="numba")
+    slow = PopulationNetwork.from_genomes(genomes, backend="numpy")
+    for step in range(400):
+        for _ in range(int(rng.integers(0, 6))):
+            slot = int(rng.integers(agents))
+            genome = source.genome()
+            fast.set_genome(slot, genome)
+            slow.set_genome(slot, genome)
+        if step % 37 == 0:
+            slot = int(rng.integers(agents))
+            fast.reset(slot)
+            slow.reset(slot)
+        if step % 50 == 49:  # besides the automatic compactions once holes outweigh live cells
+            assert fast._packed is not None
+            fast._packed.compact()
+        x = rng.normal(0.0, 2.0, size=(agents, INPUTS))
+        np.testing.assert_allclose(
+            fast.activate(x), slow.activate(x), rtol=TOLERANCE, atol=TOLERANCE
+        )
+    assert fast.num_connections == slow.num_connections
+    assert fast._packed is not None and fast._packed.compactions > 0
+
+
+def test_unknown_backend_is_rejected() -> None:
+    with pytest.raises(ValueError, match="backend"):
+        PopulationNetwork(2, INPUTS, OUTPUTS, backend="gpu")

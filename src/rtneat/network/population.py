@@ -24,7 +24,9 @@ from numpy.typing import DTypeLike, NDArray
 
 from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import MODES, Genome, Mode
+from rtneat.jit import warm_up
 from rtneat.network.activations import ACTIVATION_FUNCTIONS
+from rtneat.network.kernels import ACTIVATION_CODES, population_step
 from rtneat.network.phenotype import node_order
 
 Index = NDArray[np.intp]
@@ -33,6 +35,7 @@ Index = NDArray[np.intp]
 # SINK takes the writes of free node rows and is never read by a live connection.
 ZERO = 0
 SINK = 1
+BACKENDS = ("auto", "numba", "numpy")
 RESERVED = 2
 
 
@@ -146,6 +149,11 @@ class PopulationNetwork:
 
     Slots `0..N-1` each hold one agent's brain; `set_genome(slot, genome)` swaps it in O(genome).
     An empty slot outputs zeros. `dtype` is float64 (default) or float32 (for the game).
+
+    `backend`: "numba" steps a per-agent packed layout with one compiled kernel
+    (`PackedPopulation`; ~1 ns per connection), "numpy" the grouped layout below; "auto" (the
+    default) takes numba whenever it is installed. The choice is fixed per population, so a run
+    is deterministic; the two agree to rounding (≤1e-12: same sums, libm vs numpy `exp`).
     """
 
     def __init__(
@@ -156,7 +164,10 @@ class PopulationNetwork:
         *,
         mode: Mode = "feedforward",
         dtype: DTypeLike = np.float64,
+        backend: str = "auto",
     ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend {backend!r} is not one of {', '.join(BACKENDS)}")
         if mode not in MODES:
             raise ValueError(f"mode {mode!r} is not one of {', '.join(MODES)}")
         self.dtype = np.dtype(dtype)
@@ -181,10 +192,18 @@ class PopulationNetwork:
         self._groups: dict[tuple[int, str], _Group] = {}
         self._schedule: list[_Group] = []
         self._brains = [_Brain() for _ in range(n)]
+        use_numba = backend == "numba" or (backend == "auto" and warm_up())
+        if use_numba and not warm_up():
+            raise ValueError("backend 'numba' needs numba installed (pip install 'rtneat[fast]')")
+        self._packed = PackedPopulation(n, k, m, self.dtype) if use_numba else None
+
+    @property
+    def backend(self) -> str:
+        return "numpy" if self._packed is None else "numba"
 
     @classmethod
     def from_genomes(
-        cls, genomes: Sequence[Genome], *, dtype: DTypeLike = np.float64
+        cls, genomes: Sequence[Genome], *, dtype: DTypeLike = np.float64, backend: str = "auto"
     ) -> PopulationNetwork:
         """A population with `genomes[i]` in slot i; the first genome fixes the shape and mode."""
         if not genomes:
@@ -196,6 +215,7 @@ class PopulationNetwork:
             len(first.output_ids),
             mode=first.mode,
             dtype=dtype,
+            backend=backend,
         )
         for slot, genome in enumerate(genomes):
             population.set_genome(slot, genome)
@@ -215,6 +235,10 @@ class PopulationNetwork:
             raise ValueError(
                 f"expected inputs of shape ({self.num_agents}, {self.num_inputs}), got {x.shape}"
             )
+        if self._packed is not None:
+            if population_step.compiled is None:
+                warm_up(wait=True)  # compiled off-thread since construction; cached on disk
+            return self._packed.step(np.ascontiguousarray(x, dtype=self.dtype), self.recurrent)
         if self.recurrent:
             # The buffer holding the last step becomes `previous`; every cell a live connection
             # reads this step is rewritten before it is read, so the old contents never leak.
@@ -251,6 +275,9 @@ class PopulationNetwork:
         The slot's recurrent state starts at zero, as a newborn's does.
         """
         self._check_genome(genome)
+        if self._packed is not None:
+            self._packed.set_program(slot, agent_program(genome))
+            return
         self.clear(slot)
         order, back = node_order(genome)
         level = node_levels(genome, order, back)
@@ -370,6 +397,9 @@ class PopulationNetwork:
 
     def clear(self, slot: int) -> None:
         """Empty `slot`: free its rows and cells; it outputs zeros until the next `set_genome`."""
+        if self._packed is not None:
+            self._packed.clear(slot)
+            return
         brain = self._brains[slot]
         for group, node_rows, forward_rows, back_rows in brain.rows:
             group.nodes.release(node_rows)
@@ -381,10 +411,17 @@ class PopulationNetwork:
 
     def reset(self, slot: int) -> None:
         """Zero one agent's recurrent state (a new episode for that agent only)."""
+        if self._packed is not None:
+            self._packed.zero(slot)
+            return
         self._zero_state(self._brains[slot], slot)
 
     def reset_all(self) -> None:
         """Zero every agent's recurrent state."""
+        if self._packed is not None:
+            self._packed.values[:] = 0.0
+            self._packed.previous[:] = 0.0
+            return
         for buffer in (self._values, self._previous):
             buffer[self._output_start :] = 0.0
             buffer[self._input_start : self._input_start + self.num_agents * self.num_inputs] = 0.0
@@ -399,6 +436,8 @@ class PopulationNetwork:
     @property
     def num_connections(self) -> int:
         """Enabled connections of all agents together (the work of one `activate`)."""
+        if self._packed is not None:
+            return int(self._packed.edges.sum())
         return sum(g.forward.live + (g.back.live if self.recurrent else 0) for g in self._schedule)
 
 
@@ -411,3 +450,236 @@ def _write_edges(table: _Table, edges: list[tuple[int, int, int, float]]) -> lis
         table.columns["weight"][rows] = weights
         table.columns["target"][rows] = targets
     return rows
+
+
+Program = tuple[
+    NDArray[np.int32],  # record_node: local index of each evaluated node
+    NDArray[np.int64],  # record_forward: start of its forward connections (relative)
+    NDArray[np.int64],  # record_back: start of its back edges (= end of forward)
+    NDArray[np.int64],  # record_end: end of its back edges
+    NDArray[np.int8],  # record_activation code
+    NDArray[np.float64],  # record_response
+    NDArray[np.int32],  # source: local index read by each connection
+    NDArray[np.float64],  # weight
+    int,  # number of local node cells
+]
+
+
+def agent_program(genome: Genome) -> Program:
+    """One agent's network in evaluation order, for `kernels.population_step`.
+
+    Local cells: inputs, bias, outputs (genome order), then hidden nodes in evaluation order.
+    A node's connections keep the genes' order (enabled ones; back edges after forward ones), so
+    each sum adds in the order the grouped numpy evaluator adds in.
+    """
+    order, back = node_order(genome)
+    nodes = genome.nodes
+    local = {n: i for i, n in enumerate(genome.input_ids)}
+    local.update((n.id, len(local)) for n in nodes.values() if n.type == NodeType.BIAS)
+    local.update((n, len(local)) for n in genome.output_ids)
+    sources_types = (NodeType.INPUT, NodeType.BIAS)
+    evaluated = [n for n in order if nodes[n].type not in sources_types]
+    for n in evaluated:
+        if n not in local:
+            local[n] = len(local)
+    forward: dict[int, list[tuple[int, float]]] = {n: [] for n in evaluated}
+    delayed: dict[int, list[tuple[int, float]]] = {n: [] for n in evaluated}
+    for c in genome.connections.values():
+        if c.enabled:
+            target = delayed if c.innovation in back else forward
+            target[c.out_node].append((local[c.in_node], c.weight))
+    count = len(evaluated)
+    starts = np.zeros(count, dtype=np.int64)
+    middles = np.zeros(count, dtype=np.int64)
+    ends = np.zeros(count, dtype=np.int64)
+    edges: list[tuple[int, float]] = []
+    for i, n in enumerate(evaluated):
+        starts[i] = len(edges)
+        edges += forward[n]
+        middles[i] = len(edges)
+        edges += delayed[n]
+        ends[i] = len(edges)
+    return (
+        np.array([local[n] for n in evaluated], dtype=np.int32),
+        starts,
+        middles,
+        ends,
+        np.array([ACTIVATION_CODES[nodes[n].activation] for n in evaluated], dtype=np.int8),
+        np.array([nodes[n].response for n in evaluated], dtype=np.float64),
+        np.array([s for s, _ in edges], dtype=np.int32),
+        np.array([w for _, w in edges], dtype=np.float64),
+        len(local),
+    )
+
+
+class _Region:
+    """A growable array with per-slot contiguous ranges that carry spare capacity."""
+
+    slack = 256  # abandoned cells tolerated beyond the live count before compacting
+
+    def __init__(self, slots: int, columns: dict[str, DTypeLike], capacity: int) -> None:
+        self.columns = {name: np.zeros(max(capacity, 1), dtype=d) for name, d in columns.items()}
+        self.start = np.zeros(slots, dtype=np.int64)
+        self.capacity = np.zeros(slots, dtype=np.int64)
+        self.used = 0  # cells handed out (live or abandoned by a relocation)
+        self.live = 0  # cells of current ranges
+
+    def reserve(self, slot: int, need: int) -> int:
+        """Start of a range of at least `need` cells for `slot`: in place if it fits."""
+        if need <= self.capacity[slot]:
+            return int(self.start[slot])
+        capacity = need + need // 2 + 2  # spare room: a slightly bigger child swaps in place
+        size = len(next(iter(self.columns.values()))) if self.columns else self.used + capacity
+        if self.used + capacity > size:
+            grown = max(2 * size, self.used + capacity)
+            for name, column in self.columns.items():
+                wide = np.zeros(grown, dtype=column.dtype)
+                wide[: self.used] = column[: self.used]
+                self.columns[name] = wide
+        self.live += capacity - int(self.capacity[slot])
+        self.start[slot] = self.used
+        self.capacity[slot] = capacity
+        self.used += capacity
+        return int(self.start[slot])
+
+    @property
+    def fragmented(self) -> bool:
+        """Whether ranges abandoned by relocations hold more cells than the live ones."""
+        return self.used > 2 * self.live + self.slack
+
+    def compact(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Close the holes: ranges laid out again in slot order. Returns (gather index, shift).
+
+        `gather[i]` is the old cell now at cell i; `shift[slot]` how far each slot's range moved.
+        """
+        new_start = np.zeros_like(self.start)
+        np.cumsum(self.capacity[:-1], out=new_start[1:])
+        total = int(self.capacity.sum())
+        shift = new_start - self.start
+        gather = np.arange(total, dtype=np.int64) - np.repeat(shift, self.capacity)
+        for name, column in self.columns.items():
+            moved = np.zeros(max(total, 1), dtype=column.dtype)
+            moved[:total] = column[gather]
+            self.columns[name] = moved
+        self.start = new_start
+        self.used = self.live = total
+        return gather, shift
+
+
+class PackedPopulation:
+    """Every agent's program contiguous in flat arrays, stepped by one compiled kernel call.
+
+    A swap writes one program into its slot's ranges (a few slice writes), relocating the slot to
+    the end only when the new program outgrows the slot's spare capacity.
+    """
+
+    def __init__(self, num_agents: int, num_inputs: int, num_outputs: int, dtype: np.dtype) -> None:
+        n = num_agents
+        self.num_inputs, self.num_outputs, self.dtype = num_inputs, num_outputs, dtype
+        self.fixed = num_inputs + 1 + num_outputs
+        self.records = _Region(
+            n,
+            {
+                "node": np.int32,
+                "forward": np.int64,
+                "back": np.int64,
+                "end": np.int64,
+                "activation": np.int8,
+                "response": np.float64,
+            },
+            4 * n,
+        )
+        self.connections = _Region(n, {"source": np.int32, "weight": dtype}, 16 * n)
+        self.cells = _Region(n, {}, 0)
+        self.compactions = 0
+        self.count = np.zeros(n, dtype=np.int64)  # evaluated nodes of each slot
+        self.edges = np.zeros(n, dtype=np.int64)  # connections of each slot
+        self.values = np.zeros(max(1, n * (self.fixed + 4)), dtype=dtype)
+        self.previous = np.zeros_like(self.values)
+        for slot in range(n):
+            self._cells(slot, self.fixed)
+
+    def _cells(self, slot: int, need: int) -> int:
+        base = self.cells.reserve(slot, need)
+        if self.cells.used > len(self.values):
+            grown = max(2 * len(self.values), self.cells.used)
+            for name in ("values", "previous"):
+                wide = np.zeros(grown, dtype=self.dtype)
+                old = getattr(self, name)
+                wide[: len(old)] = old
+                setattr(self, name, wide)
+        return base
+
+    def set_program(self, slot: int, program: Program) -> None:
+        node, forward, back, end, activation, response, source, weight, cells = program
+        count, edges = len(node), len(source)
+        r = self.records.reserve(slot, count)
+        c = self.connections.reserve(slot, edges)
+        base = self._cells(slot, cells)
+        rec = self.records.columns
+        rec["node"][r : r + count] = node
+        rec["forward"][r : r + count] = forward + c
+        rec["back"][r : r + count] = back + c
+        rec["end"][r : r + count] = end + c
+        rec["activation"][r : r + count] = activation
+        rec["response"][r : r + count] = response
+        self.connections.columns["source"][c : c + edges] = source
+        self.connections.columns["weight"][c : c + edges] = weight
+        self.count[slot] = count
+        self.edges[slot] = edges
+        self.zero(slot)
+        del base
+        if self.records.fragmented or self.connections.fragmented or self.cells.fragmented:
+            self.compact()
+
+    def compact(self) -> None:
+        """Re-lay every region without holes; records' connection offsets follow their slot."""
+        self.compactions += 1
+        self.records.compact()
+        _, shift = self.connections.compact()
+        owner = np.repeat(np.arange(len(self.count)), self.records.capacity)
+        rec = self.records.columns
+        for name in ("forward", "back", "end"):
+            rec[name][: len(owner)] += shift[owner]
+        gather, _ = self.cells.compact()
+        for name in ("values", "previous"):
+            setattr(self, name, getattr(self, name)[gather].copy())
+
+    def clear(self, slot: int) -> None:
+        self.count[slot] = 0
+        self.edges[slot] = 0
+        self.zero(slot)
+
+    def zero(self, slot: int) -> None:
+        start = int(self.cells.start[slot])
+        end = start + int(self.cells.capacity[slot])
+        self.values[start:end] = 0.0
+        self.previous[start:end] = 0.0
+
+    def step(self, inputs: NDArray[np.floating], recurrent: bool) -> NDArray[np.floating]:
+        step = population_step.compiled
+        assert step is not None
+        if recurrent:
+            self.values, self.previous = self.previous, self.values
+        outputs = np.empty((inputs.shape[0], self.num_outputs), dtype=self.dtype)
+        rec = self.records.columns
+        step(
+            inputs,
+            outputs,
+            self.values,
+            self.previous,
+            self.cells.start,
+            self.records.start,
+            self.count,
+            rec["node"],
+            rec["forward"],
+            rec["back"],
+            rec["end"],
+            rec["activation"],
+            rec["response"],
+            self.connections.columns["source"],
+            self.connections.columns["weight"],
+            self.num_inputs,
+            self.num_outputs,
+        )
+        return outputs
