@@ -52,8 +52,12 @@ class Kernel:
         namespace = self.py_func.__globals__
         for name in self.helpers:  # plain functions the kernel calls: compiled alongside it
             if not isinstance(namespace[name], numba.core.registry.CPUDispatcher):
-                namespace[name] = numba.njit(cache=True, nogil=True)(namespace[name])
-        self.compiled = numba.njit(self.signature, cache=True, nogil=True)(self.py_func)
+                namespace[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(
+                    namespace[name]
+                )
+        self.compiled = numba.njit(
+            self.signature, cache=True, nogil=True, error_model="numpy", boundscheck=False
+        )(self.py_func)
 
 
 def kernel(signature: str, helpers: tuple[str, ...] = ()) -> Callable[[Callable[..., Any]], Kernel]:

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from rtneat.config import MutationConfig
 from rtneat.genome import ACTIVATIONS, Genome, InnovationRegistry, initial_genome
 from rtneat.genome.genome import Mode, first_hidden_id
-from rtneat.mutation import NEATMutator
 from rtneat.jit import numba_enabled, warm_up
+from rtneat.mutation import NEATMutator
 from rtneat.network import PopulationNetwork, compile_genome
 
 BACKENDS = [

@@ -35,8 +35,8 @@ def activate(code, z):  # type: ignore[no-untyped-def]
 
 
 _STEP = (
-    "void({t}[:, :], {t}[:, :], {t}[:], {t}[:], int64[:], int64[:], int64[:], int32[:],"
-    " int64[:], int64[:], int64[:], int8[:], float64[:], int32[:], {t}[:], int64, int64)"
+    "void({t}[:, :], {t}[:, :], {t}[:], {t}[:], int64[:], int64[:], int64[:], int64[:],"
+    " int32[:], int32[:], int32[:], int8[:], float64[:], int32[:], {t}[:], int64, int64)"
 )
 
 
@@ -49,10 +49,10 @@ def population_step(
     value_base: np.ndarray,
     record_start: np.ndarray,
     record_count: np.ndarray,
+    connection_start: np.ndarray,
     record_node: np.ndarray,
     record_forward: np.ndarray,
     record_back: np.ndarray,
-    record_end: np.ndarray,
     record_activation: np.ndarray,
     record_response: np.ndarray,
     source: np.ndarray,
@@ -62,29 +62,40 @@ def population_step(
 ) -> None:
     """One step of every agent: agent a's nodes live at `values[value_base[a] + local]`.
 
-    Local layout: inputs 0..k-1, bias k, outputs k+1..k+m, then hidden nodes. Record r (one per
-    non-source node, in evaluation order) sums connections `[record_forward[r], record_back[r])`
-    over this step's values and `[record_back[r], record_end[r])` (recurrent back edges) over
-    `previous`, the last step's values.
+    Local layout: inputs 0..k-1, bias k, outputs k+1..k+m, then hidden nodes. Agent a's records
+    (one per non-source node, in evaluation order) start at `record_start[a]`, its connections at
+    `connection_start[a]`, consumed in order: record r sums `record_forward[r]` connections over
+    this step's values, then `record_back[r]` back edges over `previous` (recurrent mode).
     """
     k, m = num_inputs, num_outputs
     for a in range(inputs.shape[0]):
         base = value_base[a]
+        cell = values[base:]  # this agent's block: local indices address it directly
         for j in range(k):
-            values[base + j] = inputs[a, j]
-        values[base + k] = 1.0
+            cell[j] = inputs[a, j]
+        cell[k] = 1.0
+        c = connection_start[a]
         first = record_start[a]
         for r in range(first, first + record_count[a]):
             total = 0.0
-            for c in range(record_forward[r], record_back[r]):
-                total += weight[c] * values[base + source[c]]
-            end = record_end[r]
-            if end > record_back[r]:
+            end = c + record_forward[r]
+            while c < end:
+                total += weight[c] * cell[np.uint32(source[c])]
+                c += 1
+            if record_back[r]:
                 delayed = 0.0
-                for c in range(record_back[r], end):
+                end = c + record_back[r]
+                while c < end:
                     delayed += weight[c] * previous[base + source[c]]
+                    c += 1
                 total += delayed
             z = record_response[r] * total
-            values[base + record_node[r]] = activate(record_activation[r], z)
+            code = record_activation[r]
+            if code == 0:  # the sigmoid, inline: by far the most common node
+                e = math.exp(-abs(z))
+                y = 1.0 / (1.0 + e) if z >= 0 else e / (1.0 + e)
+            else:
+                y = activate(code, z)
+            cell[np.uint32(record_node[r])] = y
         for j in range(m):
-            outputs[a, j] = values[base + k + 1 + j]
+            outputs[a, j] = cell[k + 1 + j]

@@ -454,9 +454,8 @@ def _write_edges(table: _Table, edges: list[tuple[int, int, int, float]]) -> lis
 
 Program = tuple[
     NDArray[np.int32],  # record_node: local index of each evaluated node
-    NDArray[np.int64],  # record_forward: start of its forward connections (relative)
-    NDArray[np.int64],  # record_back: start of its back edges (= end of forward)
-    NDArray[np.int64],  # record_end: end of its back edges
+    NDArray[np.int32],  # record_forward: how many forward connections it sums
+    NDArray[np.int32],  # record_back: how many back edges (previous step) it sums
     NDArray[np.int8],  # record_activation code
     NDArray[np.float64],  # record_response
     NDArray[np.int32],  # source: local index read by each connection
@@ -488,22 +487,14 @@ def agent_program(genome: Genome) -> Program:
         if c.enabled:
             target = delayed if c.innovation in back else forward
             target[c.out_node].append((local[c.in_node], c.weight))
-    count = len(evaluated)
-    starts = np.zeros(count, dtype=np.int64)
-    middles = np.zeros(count, dtype=np.int64)
-    ends = np.zeros(count, dtype=np.int64)
     edges: list[tuple[int, float]] = []
-    for i, n in enumerate(evaluated):
-        starts[i] = len(edges)
+    for n in evaluated:
         edges += forward[n]
-        middles[i] = len(edges)
         edges += delayed[n]
-        ends[i] = len(edges)
     return (
         np.array([local[n] for n in evaluated], dtype=np.int32),
-        starts,
-        middles,
-        ends,
+        np.array([len(forward[n]) for n in evaluated], dtype=np.int32),
+        np.array([len(delayed[n]) for n in evaluated], dtype=np.int32),
         np.array([ACTIVATION_CODES[nodes[n].activation] for n in evaluated], dtype=np.int8),
         np.array([nodes[n].response for n in evaluated], dtype=np.float64),
         np.array([s for s, _ in edges], dtype=np.int32),
@@ -581,9 +572,8 @@ class PackedPopulation:
             n,
             {
                 "node": np.int32,
-                "forward": np.int64,
-                "back": np.int64,
-                "end": np.int64,
+                "forward": np.int32,
+                "back": np.int32,
                 "activation": np.int8,
                 "response": np.float64,
             },
@@ -611,16 +601,15 @@ class PackedPopulation:
         return base
 
     def set_program(self, slot: int, program: Program) -> None:
-        node, forward, back, end, activation, response, source, weight, cells = program
+        node, forward, back, activation, response, source, weight, cells = program
         count, edges = len(node), len(source)
         r = self.records.reserve(slot, count)
         c = self.connections.reserve(slot, edges)
         base = self._cells(slot, cells)
         rec = self.records.columns
         rec["node"][r : r + count] = node
-        rec["forward"][r : r + count] = forward + c
-        rec["back"][r : r + count] = back + c
-        rec["end"][r : r + count] = end + c
+        rec["forward"][r : r + count] = forward
+        rec["back"][r : r + count] = back
         rec["activation"][r : r + count] = activation
         rec["response"][r : r + count] = response
         self.connections.columns["source"][c : c + edges] = source
@@ -636,11 +625,7 @@ class PackedPopulation:
         """Re-lay every region without holes; records' connection offsets follow their slot."""
         self.compactions += 1
         self.records.compact()
-        _, shift = self.connections.compact()
-        owner = np.repeat(np.arange(len(self.count)), self.records.capacity)
-        rec = self.records.columns
-        for name in ("forward", "back", "end"):
-            rec[name][: len(owner)] += shift[owner]
+        self.connections.compact()
         gather, _ = self.cells.compact()
         for name in ("values", "previous"):
             setattr(self, name, getattr(self, name)[gather].copy())
@@ -671,10 +656,10 @@ class PackedPopulation:
             self.cells.start,
             self.records.start,
             self.count,
+            self.connections.start,
             rec["node"],
             rec["forward"],
             rec["back"],
-            rec["end"],
             rec["activation"],
             rec["response"],
             self.connections.columns["source"],
