@@ -14,6 +14,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -235,6 +236,65 @@ def swap_cost(ctx: Context) -> list[Row]:
     return rows
 
 
+@benchmark
+def replacement_cost(ctx: Context) -> list[Row]:
+    """One XOR3 replacement (`Run.step`) at |P| = 50 against |P| = 5,000 (target: ≤ 3× dearer)."""
+    from evolution_bench import replacement_seconds
+
+    count = 300 if ctx.quick else 1_500
+    small = min(replacement_seconds(50, count, 5) for _ in range(2 if ctx.quick else 3))
+    scaled = 5 * 5_000 // 50  # re-speciate at the same per-agent rate as K = 5 at |P| = 50
+    big = min(replacement_seconds(5_000, count, scaled) for _ in range(1 if ctx.quick else 2))
+    rows = [
+        Row("replacement |P|=50: µs/replacement", small * 1e6, "µs", "-", None),
+        Row(
+            f"replacement |P|=5,000 (K={scaled}): µs/replacement",
+            big * 1e6,
+            "µs",
+            "same at |P|=50",
+            small * 1e6,
+        ),
+    ]
+    if not ctx.quick:
+        fixed = replacement_seconds(5_000, count, 5)
+        rows.append(
+            Row(
+                "replacement |P|=5,000 (K=5): µs/replacement",
+                fixed * 1e6,
+                "µs",
+                "same at |P|=50",
+                small * 1e6,
+            )
+        )
+    ctx.notes.append(
+        f"replacement cost |P|=5,000 / |P|=50 = {big / small:.2f} (target ≤ 3; K scaled to {scaled})"
+    )
+    return rows
+
+
+@benchmark
+def xor3_marginal(ctx: Context) -> list[Row]:
+    """XOR3 (|P| = 50) marginal µs per replacement against neat-python's per evaluation."""
+    from evolution_bench import neat_python_marginal_seconds, xor3_marginal_seconds
+
+    repeats = 1 if ctx.quick else 2
+    seeds = (1,) if ctx.quick else (1, 2, 3)
+    ours = xor3_marginal_seconds(repeats, seeds)
+    neat = neat_python_marginal_seconds(repeats, seeds)
+    ctx.notes.append(
+        "XOR3 target: rtneat µs/replacement ≤ half neat-python's µs/evaluation (ratio ≥ 2)"
+    )
+    return [
+        Row(
+            "XOR3 |P|=50 marginal: µs/replacement",
+            ours * 1e6,
+            "µs",
+            "neat-python µs/evaluation",
+            None if neat is None else neat * 1e6,
+        )
+    ]
+
+
 def print_table(rows: list[Row], notes: list[str]) -> None:
     header = ("benchmark", "rtneat", "baseline", "baseline figure", "ratio")
     lines = [
@@ -259,6 +319,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer repeats (under a minute)")
     args = parser.parse_args(argv)
     ctx = Context(quick=args.quick)
+    sys.path.insert(0, str(Path(__file__).parent))
+    from evolution_bench import ensure_compiled
+
+    if ensure_compiled():
+        ctx.notes.append("numba kernels compiled (waited for them before timing)")
+    else:
+        ctx.notes.append("numba not installed: numpy fallbacks timed")
     if FeedForwardNetwork is None:
         ctx.notes.append("neat-python is not importable (pip install '.[bench]'): baseline skipped")
     rows: list[Row] = []

@@ -32,7 +32,9 @@ def main() -> None:
     parser.add_argument("--experiments", nargs="+", default=["xor2-connected", "xor3"])
     parser.add_argument("--set", dest="overrides", action="append", default=[])
     args = parser.parse_args()
-    jobs = [(n, s, tuple(args.overrides)) for n in args.experiments for s in range(1, args.seeds + 1)]
+    jobs = [
+        (n, s, tuple(args.overrides)) for n in args.experiments for s in range(1, args.seeds + 1)
+    ]
     started = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(one, jobs))
@@ -43,7 +45,9 @@ def main() -> None:
         median = statistics.median(r[3] for r in rows)
         best = statistics.median(r[4] for r in rows)
         print(f"{name:<16} {solved:>4}/{len(rows):<3} {median:>13.0f} {best:>17.4f}")
-    print(f"wall {time.perf_counter() - started:.0f} s, {args.workers} workers {' '.join(args.overrides)}")
+    print(
+        f"wall {time.perf_counter() - started:.0f} s, {args.workers} workers {' '.join(args.overrides)}"
+    )
 
 
 if __name__ == "__main__":

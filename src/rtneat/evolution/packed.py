@@ -60,8 +60,16 @@ class PackedRows:
         """Rows 0..len-1 hold `genomes` (the row count follows the number of genomes)."""
         if len(genomes) != len(self.owner):
             self._allocate(len(genomes), self.width)
+        owner = self.owner
         for row, genome in enumerate(genomes):
-            self.set(row, gene_arrays(genome))
+            cached = genome.gene_arrays_cache
+            # The common case inline: this row already holds the genome's still-valid arrays.
+            if (
+                cached is None
+                or cached is not owner[row]
+                or cached.genes != tuple(genome.connections.values())
+            ):  # type: ignore[attr-defined]
+                self.set(row, gene_arrays(genome))
         return self
 
     def columns(
@@ -90,6 +98,8 @@ class PackedGenomeLoop:
         self.slots = PackedRows(size)
         self.child = PackedRows(1)
         self.representatives = PackedRows(0)
+        self._representative_ids: list[int] = []
+        self._representative_refs: list[Genome] = []
 
     @property
     def ready(self) -> bool:
@@ -103,5 +113,11 @@ class PackedGenomeLoop:
         assert kernel is not None, "check `ready` first"
         rows = self.child if len(genomes) == 1 else self.slots
         rows.fill(genomes)
-        reps = self.representatives.fill(representatives)
+        # Representatives are snapshots Speciation owns and never mutates: the same objects in
+        # the same order are the same rows.
+        if [id(r) for r in representatives] != self._representative_ids:
+            self.representatives.fill(representatives)
+            self._representative_ids = [id(r) for r in representatives]
+            self._representative_refs = list(representatives)  # keep ids from being reused
+        reps = self.representatives
         return kernel(*rows.columns(), *reps.columns(), float(threshold), *self.coefficients)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from itertools import accumulate
 from typing import Any, Generic, TypeVar
 
 import numpy as np
@@ -26,9 +28,9 @@ def roulette(probabilities: NDArray[np.float64], rng: np.random.Generator) -> in
 
     `probabilities` must already be valid (non-negative, summing to 1), as eq. 12's are.
     """
-    cdf = np.cumsum(probabilities)
-    cdf /= cdf[-1]
-    return int(np.searchsorted(cdf, rng.random(), side="right"))
+    cdf = list(accumulate(probabilities.tolist()))  # sequential sums, as np.cumsum
+    last = cdf[-1]
+    return bisect_right([c / last for c in cdf], rng.random())  # = searchsorted(side="right")
 
 
 def compiled_genome_loop(ops: GenomeOps[Any], size: int) -> PackedGenomeLoop | None:

@@ -12,6 +12,7 @@ from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import Genome
 from rtneat.network.activations import ACTIVATION_FUNCTIONS
 from rtneat.network.phenotype import Network, compile_genome
+from rtneat.network.population import FAST_ACTIVATIONS
 
 
 @dataclass(frozen=True)
@@ -69,14 +70,22 @@ class TruthTable:
         values[:, self.num_inputs] = 1.0
         for n in order:
             feeds, weights = incoming.get(n, _NO_INPUTS)
-            total = values[:, [slot[s] for s in feeds]] @ np.array(weights, dtype=np.float64)
+            if len(feeds) == 1:  # a one-term gemv is one rounded product: the same bits
+                total = values[:, slot[feeds[0]]] * weights[0]
+            else:
+                total = values[:, [slot[s] for s in feeds]] @ np.array(weights, dtype=np.float64)
             node = nodes[n]
-            values[:, slot[n]] = ACTIVATION_FUNCTIONS[node.activation](node.response * total)
+            if node.response != 1.0:  # `1.0 · x` changes no bit: skipped
+                total = node.response * total
+            values[:, slot[n]] = _ACTIVATE.get(
+                node.activation, ACTIVATION_FUNCTIONS[node.activation]
+            )(total)
         actual = values[:, np.array([slot[n] for n in outputs], dtype=np.intp)]
         return fitness_of_outputs(actual, self.outputs)
 
 
 _NO_INPUTS: tuple[list[int], list[float]] = ([], [])
+_ACTIVATE = FAST_ACTIVATIONS  # same operations on the same numbers as ACTIVATION_FUNCTIONS
 
 
 def _post_order(
