@@ -112,8 +112,13 @@ def _post_order(
 
 
 def fitness_of_outputs(actual: NDArray[np.float64], expected: NDArray[np.float64]) -> float:
-    """Eq. 13 on already computed outputs."""
-    return float(np.mean(np.exp(-((expected - actual) ** 2))))
+    """Eq. 13 on already computed outputs.
+
+    `np.mean` bit for bit (the same pairwise `add.reduce`, then one division by the count),
+    without its per-call overhead.
+    """
+    terms = np.exp(-((expected - actual) ** 2))
+    return float(np.add.reduce(terms, axis=None)) / terms.size
 
 
 def parity_one_hot(num_inputs: int) -> tuple[list[list[float]], list[list[float]]]:
