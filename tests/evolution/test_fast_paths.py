@@ -169,3 +169,17 @@ def test_switching_the_genome_loop_off_mid_run_changes_nothing() -> None:
     assert a.metrics == b.metrics
     assert a.loop.genomes == b.loop.genomes
     assert a.loop.species_of.tolist() == b.loop.species_of.tolist()
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), size=st.integers(1, 300), levels=st.integers(1, 6))
+def test_ranked_members_is_the_stable_sort_by_fitness(seed: int, size: int, levels: int) -> None:
+    from rtneat.evolution.rtneat import RankedMembers
+
+    rng = np.random.default_rng(seed)
+    members = np.sort(rng.choice(1000, size=size, replace=False))
+    fitness = rng.integers(0, levels, size=size) / levels  # many ties
+    want = sorted(members.tolist(), key=lambda s: -fitness[members.tolist().index(s)])
+    ranked = RankedMembers(members, fitness)
+    ranked.order = None  # force the order-statistic path
+    assert [ranked[i] for i in range(size)] == want

@@ -33,6 +33,34 @@ def roulette(probabilities: NDArray[np.float64], rng: np.random.Generator) -> in
     return bisect_right([c / last for c in cdf], rng.random())  # = searchsorted(side="right")
 
 
+class RankedMembers:
+    """Slots ranked by fitness, best first, ties by slot: `sorted(members, key=-fitness)`.
+
+    `ranked[i]` is that order's i-th slot: a stable argsort for small species, an O(n) order
+    statistic (partition, then the tie run in slot order) for large ones — the same slot.
+    """
+
+    SORT_BELOW = 64
+
+    def __init__(self, members: NDArray[np.intp], fitness: NDArray[np.float64]) -> None:
+        self.members = members
+        self.keys = -fitness
+        self.order = (
+            members[np.argsort(self.keys, kind="stable")]
+            if len(members) < self.SORT_BELOW
+            else None
+        )
+
+    def __getitem__(self, i: int) -> int:
+        if self.order is not None:
+            return int(self.order[i])
+        keys = self.keys
+        value = np.partition(keys, i)[i]
+        before = int(np.count_nonzero(keys < value))
+        ties = np.flatnonzero(keys == value)
+        return int(self.members[ties[i - before]])
+
+
 def compiled_genome_loop(ops: GenomeOps[Any], size: int) -> PackedGenomeLoop | None:
     """The compiled genome loop for NEAT genomes when numba is available (compiling off-thread)."""
     if not isinstance(ops, NeatOps) or not warm_up():
@@ -195,13 +223,15 @@ class RtNeat(Generic[G]):
     def _choose_parents(self, species_id: int) -> tuple[int, ...]:
         """One or two parents from the top `survival_threshold` of the species by raw fitness."""
         members = np.flatnonzero(self.species_of == species_id)  # ascending slots
-        order = members[np.argsort(-self.fitness[members], kind="stable")]  # ties: lower slot
-        keep = max(1, math.ceil(self.population.survival_threshold * len(order)))
-        pool = order[:keep].tolist()
-        first = pool[int(self.rng.integers(len(pool)))]
-        if len(pool) >= 2 and self.rng.random() < self.population.crossover_prob:
-            rest = [s for s in pool if s != first]
-            return first, rest[int(self.rng.integers(len(rest)))]
+        keep = max(1, math.ceil(self.population.survival_threshold * len(members)))
+        # The pool is the members sorted by fitness, best first, ties by slot (a stable sort);
+        # only its i-th (and j-th) entries are needed, so big species use order statistics.
+        ranked = RankedMembers(members, self.fitness[members])
+        i = int(self.rng.integers(keep))
+        first = ranked[i]
+        if keep >= 2 and self.rng.random() < self.population.crossover_prob:
+            j = int(self.rng.integers(keep - 1))  # an index into the pool without `first`
+            return first, ranked[j if j < i else j + 1]
         return (first,)
 
     def to_dict(self, encode: Callable[[G], dict[str, Any]]) -> dict[str, Any]:
