@@ -110,17 +110,23 @@ class Speciation(Generic[G]):
                 self.assign(slot, genome, distance, copy)
         for sid in [sid for sid, s in self.species.items() if not s.members]:
             del self.species[sid]
+        self._draw_representatives(genomes, copy, rng)
+
+    def _draw_representatives(
+        self, genomes: Sequence[G], copy: Callable[[G], G], rng: np.random.Generator
+    ) -> None:
+        """Each species' new representative: a uniform draw among its members, sorted by slot."""
+        if len(genomes) < 1_000:
+            for species in self.species.values():
+                members = sorted(species.members)
+                species.representative = copy(genomes[members[int(rng.integers(len(members)))]])
+            return
         order = np.argsort(self.species_of, kind="stable")  # slots grouped by species, ascending
         ids, starts = np.unique(self.species_of[order], return_index=True)
-        bounds = dict(
-            zip(
-                ids.tolist(),
-                zip(starts.tolist(), [*starts[1:].tolist(), len(order)], strict=True),
-                strict=True,
-            )
-        )
+        ends = [*starts[1:].tolist(), len(order)]
+        bounds = dict(zip(ids.tolist(), zip(starts.tolist(), ends, strict=True), strict=True))
         for species in self.species.values():
-            start, end = bounds[species.id]  # members, sorted, are order[start:end]
+            start, end = bounds[species.id]  # its members, sorted, are order[start:end]
             chosen = int(order[start + int(rng.integers(end - start))])
             species.representative = copy(genomes[chosen])
 
