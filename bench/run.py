@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -94,7 +93,8 @@ def grow_genomes(count: int, rng: np.random.Generator) -> list[Genome]:
 
 
 def seconds_per_call(fn: Callable[[], object], repeats: int, number: int = 1) -> float:
-    """Median over `repeats` timings of `number` calls (after one warm-up call)."""
+    """Best of `repeats` timings of `number` calls (after one warm-up call): on a shared machine
+    the fastest run is the one least disturbed by other load."""
     fn()
     times = []
     for _ in range(repeats):
@@ -102,7 +102,7 @@ def seconds_per_call(fn: Callable[[], object], repeats: int, number: int = 1) ->
         for _ in range(number):
             fn()
         times.append((time.perf_counter() - start) / number)
-    return statistics.median(times)
+    return min(times)
 
 
 def neat_sigmoid(z: float) -> float:
@@ -187,7 +187,8 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
         ),
     ]
     ctx.notes.append(
-        f"N={agents:,}: {connections:,} enabled connections ({connections / agents:.1f}/agent)"
+        f"N={agents:,}: {connections:,} enabled connections ({connections / agents:.1f}/agent), "
+        f"{population.backend} backend, one activate = {ours * 60 * 100:.1f}% of a 60 ticks/s second"
     )
     return rows
 
@@ -256,6 +257,20 @@ def replacement_cost(ctx: Context) -> list[Row]:
         ),
     ]
     if not ctx.quick:
+        game = min(replacement_seconds(10_000, count, 1_000) for _ in range(2))
+        rows.append(
+            Row(
+                "replacement |P|=10,000 (K=1,000): µs/replacement",
+                game * 1e6,
+                "µs",
+                "same at |P|=50",
+                small * 1e6,
+            )
+        )
+        ctx.notes.append(
+            f"game scale: eq. 11 gives ~14 replacements/tick at |P|=10,000 (m=180, I=25%): "
+            f"{14 * game * 1e3:.2f} ms/tick of the 16.7 ms a 60 ticks/s tick has"
+        )
         fixed = replacement_seconds(5_000, count, 5)
         rows.append(
             Row(
