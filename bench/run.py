@@ -173,8 +173,11 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
             network.activate(x)
 
     loop_seconds = seconds_per_call(loop, 2 if ctx.quick else 3)
+    grouped = PopulationNetwork.from_genomes(genomes, backend="numpy")
+    numpy_seconds = seconds_per_call(lambda: grouped.activate(inputs), 10 if ctx.quick else 30)
     label = f"population eval N={agents:,}"
     rows = [
+        Row(f"{label}: ms/population", ours * 1e3, "ms", "numpy backend", numpy_seconds * 1e3),
         Row(f"{label}: ms/population", ours * 1e3, "ms", "neat-python FFN loop", _ms(neat)),
         Row(f"{label}: ms/population", ours * 1e3, "ms", "compile_genome loop", loop_seconds * 1e3),
         Row(

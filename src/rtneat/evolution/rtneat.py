@@ -92,6 +92,11 @@ class RtNeat(Generic[G]):
     batched tasks followed by `check_fitness`); `age` counts ticks since each slot's last birth.
     The loop knows genomes only through `GenomeOps`, so networks and the thesis's vector agents
     (§4.1) run through the same code.
+
+    Cost: a replacement is O(|P|) numpy work plus O(genome) Python work; re-speciation
+    (`speciation.respeciate_every` = K) is O(|P|·species) by nature, so at large |P| choose K
+    in proportion to |P| (K = 5·|P|/50 keeps XOR3's one re-speciation per 10 % of turnover):
+    with K = 5 at |P| = 5,000 it dominates every replacement.
     """
 
     def __init__(
