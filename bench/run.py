@@ -191,7 +191,7 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
     ]
     ctx.notes.append(
         f"N={agents:,}: {connections:,} enabled connections ({connections / agents:.1f}/agent), "
-        f"{population.backend} backend, one activate = {ours * 60 * 100:.1f}% of a 60 ticks/s second"
+        f"{population.backend} backend, one activate = {ours * 60 * 100:.1f}% of a 1/60 s tick"
     )
     return rows
 

@@ -50,12 +50,25 @@ class RankedMembers:
             if len(members) < self.SORT_BELOW
             else None
         )
+        self._partitioned: NDArray[np.float64] | None = None
+        self._pivot = 0
 
     def __getitem__(self, i: int) -> int:
         if self.order is not None:
             return int(self.order[i])
         keys = self.keys
-        value = np.partition(keys, i)[i]
+        if self._partitioned is None:  # one O(n) pass; ranks around i stay cheap to read
+            self._partitioned = np.partition(keys, i)
+            self._pivot = i
+        part = self._partitioned
+        # Entries left of the pivot are ≤ it and right of it ≥ it: the i-th order statistic is
+        # the pivot itself, or an order statistic of the (smaller) left or right part.
+        if i == self._pivot:
+            value = part[i]
+        elif i < self._pivot:
+            value = np.partition(part[: self._pivot], i)[i]
+        else:
+            value = np.partition(part[self._pivot + 1 :], i - self._pivot - 1)[i - self._pivot - 1]
         before = int(np.count_nonzero(keys < value))
         ties = np.flatnonzero(keys == value)
         return int(self.members[ties[i - before]])
