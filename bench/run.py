@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -93,7 +93,8 @@ def grow_genomes(count: int, rng: np.random.Generator) -> list[Genome]:
 
 
 def seconds_per_call(fn: Callable[[], object], repeats: int, number: int = 1) -> float:
-    """Median over `repeats` timings of `number` calls (after one warm-up call)."""
+    """Best of `repeats` timings of `number` calls (after one warm-up call): on a shared machine
+    the fastest run is the one least disturbed by other load."""
     fn()
     times = []
     for _ in range(repeats):
@@ -101,7 +102,7 @@ def seconds_per_call(fn: Callable[[], object], repeats: int, number: int = 1) ->
         for _ in range(number):
             fn()
         times.append((time.perf_counter() - start) / number)
-    return statistics.median(times)
+    return min(times)
 
 
 def neat_sigmoid(z: float) -> float:
@@ -172,8 +173,11 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
             network.activate(x)
 
     loop_seconds = seconds_per_call(loop, 2 if ctx.quick else 3)
+    grouped = PopulationNetwork.from_genomes(genomes, backend="numpy")
+    numpy_seconds = seconds_per_call(lambda: grouped.activate(inputs), 10 if ctx.quick else 30)
     label = f"population eval N={agents:,}"
     rows = [
+        Row(f"{label}: ms/population", ours * 1e3, "ms", "numpy backend", numpy_seconds * 1e3),
         Row(f"{label}: ms/population", ours * 1e3, "ms", "neat-python FFN loop", _ms(neat)),
         Row(f"{label}: ms/population", ours * 1e3, "ms", "compile_genome loop", loop_seconds * 1e3),
         Row(
@@ -186,7 +190,8 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
         ),
     ]
     ctx.notes.append(
-        f"N={agents:,}: {connections:,} enabled connections ({connections / agents:.1f}/agent)"
+        f"N={agents:,}: {connections:,} enabled connections ({connections / agents:.1f}/agent), "
+        f"{population.backend} backend, one activate = {ours * 60 * 100:.1f}% of a 1/60 s tick"
     )
     return rows
 
@@ -235,6 +240,79 @@ def swap_cost(ctx: Context) -> list[Row]:
     return rows
 
 
+@benchmark
+def replacement_cost(ctx: Context) -> list[Row]:
+    """One XOR3 replacement (`Run.step`) at |P| = 50 against |P| = 5,000 (target: ≤ 3× dearer)."""
+    from evolution_bench import replacement_seconds
+
+    count = 300 if ctx.quick else 1_500
+    small = min(replacement_seconds(50, count, 5) for _ in range(2 if ctx.quick else 3))
+    scaled = 5 * 5_000 // 50  # re-speciate at the same per-agent rate as K = 5 at |P| = 50
+    big = min(replacement_seconds(5_000, count, scaled) for _ in range(1 if ctx.quick else 2))
+    rows = [
+        Row("replacement |P|=50: µs/replacement", small * 1e6, "µs", "-", None),
+        Row(
+            f"replacement |P|=5,000 (K={scaled}): µs/replacement",
+            big * 1e6,
+            "µs",
+            "same at |P|=50",
+            small * 1e6,
+        ),
+    ]
+    if not ctx.quick:
+        game = min(replacement_seconds(10_000, count, 1_000) for _ in range(2))
+        rows.append(
+            Row(
+                "replacement |P|=10,000 (K=1,000): µs/replacement",
+                game * 1e6,
+                "µs",
+                "same at |P|=50",
+                small * 1e6,
+            )
+        )
+        ctx.notes.append(
+            f"game scale: eq. 11 gives ~14 replacements/tick at |P|=10,000 (m=180, I=25%): "
+            f"{14 * game * 1e3:.2f} ms/tick of the 16.7 ms a 60 ticks/s tick has"
+        )
+        fixed = replacement_seconds(5_000, count, 5)
+        rows.append(
+            Row(
+                "replacement |P|=5,000 (K=5): µs/replacement",
+                fixed * 1e6,
+                "µs",
+                "same at |P|=50",
+                small * 1e6,
+            )
+        )
+    ctx.notes.append(
+        f"replacement cost |P|=5,000 / |P|=50 = {big / small:.2f} (target ≤ 3; K scaled to {scaled})"
+    )
+    return rows
+
+
+@benchmark
+def xor3_marginal(ctx: Context) -> list[Row]:
+    """XOR3 (|P| = 50) marginal µs per replacement against neat-python's per evaluation."""
+    from evolution_bench import neat_python_marginal_seconds, xor3_marginal_seconds
+
+    repeats = 1 if ctx.quick else 2
+    seeds = (1,) if ctx.quick else (1, 2, 3)
+    ours = xor3_marginal_seconds(repeats, seeds)
+    neat = neat_python_marginal_seconds(repeats, seeds)
+    ctx.notes.append(
+        "XOR3 target: rtneat µs/replacement ≤ half neat-python's µs/evaluation (ratio ≥ 2)"
+    )
+    return [
+        Row(
+            "XOR3 |P|=50 marginal: µs/replacement",
+            ours * 1e6,
+            "µs",
+            "neat-python µs/evaluation",
+            None if neat is None else neat * 1e6,
+        )
+    ]
+
+
 def print_table(rows: list[Row], notes: list[str]) -> None:
     header = ("benchmark", "rtneat", "baseline", "baseline figure", "ratio")
     lines = [
@@ -259,6 +337,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer repeats (under a minute)")
     args = parser.parse_args(argv)
     ctx = Context(quick=args.quick)
+    sys.path.insert(0, str(Path(__file__).parent))
+    from evolution_bench import ensure_compiled
+
+    if ensure_compiled():
+        ctx.notes.append("numba kernels compiled (waited for them before timing)")
+    else:
+        ctx.notes.append("numba not installed: numpy fallbacks timed")
     if FeedForwardNetwork is None:
         ctx.notes.append("neat-python is not importable (pip install '.[bench]'): baseline skipped")
     rows: list[Row] = []

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from itertools import accumulate
 from typing import Any, Generic, TypeVar
 
 import numpy as np
@@ -13,10 +15,71 @@ from numpy.typing import NDArray
 
 from rtneat.config import PopulationConfig, SpeciationConfig
 from rtneat.errors import FitnessError
-from rtneat.evolution.protocol import GenomeOps
+from rtneat.evolution.packed import PackedGenomeLoop
+from rtneat.evolution.protocol import GenomeOps, NeatOps
 from rtneat.evolution.species import Speciation, adjusted_fitness
+from rtneat.jit import warm_up
 
 G = TypeVar("G")
+
+
+def roulette(probabilities: NDArray[np.float64], rng: np.random.Generator) -> int:
+    """`rng.choice(len(p), p=p)` exactly (same single uniform draw, same cdf), without its checks.
+
+    `probabilities` must already be valid (non-negative, summing to 1), as eq. 12's are.
+    """
+    cdf = list(accumulate(probabilities.tolist()))  # sequential sums, as np.cumsum
+    last = cdf[-1]
+    return bisect_right([c / last for c in cdf], rng.random())  # = searchsorted(side="right")
+
+
+class RankedMembers:
+    """Slots ranked by fitness, best first, ties by slot: `sorted(members, key=-fitness)`.
+
+    `ranked[i]` is that order's i-th slot: a stable argsort for small species, an O(n) order
+    statistic (partition, then the tie run in slot order) for large ones — the same slot.
+    """
+
+    SORT_BELOW = 64
+
+    def __init__(self, members: NDArray[np.intp], fitness: NDArray[np.float64]) -> None:
+        self.members = members
+        self.keys = -fitness
+        self.order = (
+            members[np.argsort(self.keys, kind="stable")]
+            if len(members) < self.SORT_BELOW
+            else None
+        )
+        self._partitioned: NDArray[np.float64] | None = None
+        self._pivot = 0
+
+    def __getitem__(self, i: int) -> int:
+        if self.order is not None:
+            return int(self.order[i])
+        keys = self.keys
+        if self._partitioned is None:  # one O(n) pass; ranks around i stay cheap to read
+            self._partitioned = np.partition(keys, i)
+            self._pivot = i
+        part = self._partitioned
+        # Entries left of the pivot are ≤ it and right of it ≥ it: the i-th order statistic is
+        # the pivot itself, or an order statistic of the (smaller) left or right part.
+        if i == self._pivot:
+            value = part[i]
+        elif i < self._pivot:
+            value = np.partition(part[: self._pivot], i)[i]
+        else:
+            value = np.partition(part[self._pivot + 1 :], i - self._pivot - 1)[i - self._pivot - 1]
+        before = int(np.count_nonzero(keys < value))
+        ties = np.flatnonzero(keys == value)
+        return int(self.members[ties[i - before]])
+
+
+def compiled_genome_loop(ops: GenomeOps[Any], size: int) -> PackedGenomeLoop | None:
+    """The compiled genome loop for NEAT genomes when numba is available (compiling off-thread)."""
+    if not isinstance(ops, NeatOps) or not warm_up():
+        return None
+    s = ops.speciation
+    return PackedGenomeLoop(s.c1, s.c2, s.c3, size)
 
 
 def replacement_interval(min_lifetime: float, size: int, ineligible_fraction: float) -> float:
@@ -42,6 +105,11 @@ class RtNeat(Generic[G]):
     batched tasks followed by `check_fitness`); `age` counts ticks since each slot's last birth.
     The loop knows genomes only through `GenomeOps`, so networks and the thesis's vector agents
     (§4.1) run through the same code.
+
+    Cost: a replacement is O(|P|) numpy work plus O(genome) Python work; re-speciation
+    (`speciation.respeciate_every` = K) is O(|P|·species) by nature, so at large |P| choose K
+    in proportion to |P| (K = 5·|P|/50 keeps XOR3's one re-speciation per 10 % of turnover):
+    with K = 5 at |P| = 5,000 it dominates every replacement.
     """
 
     def __init__(
@@ -72,7 +140,9 @@ class RtNeat(Generic[G]):
         )
         self.ticks = 0
         self.reproductions = 0
-        self.speciation: Speciation[G] = Speciation(speciation, size, population.target_species)
+        self.speciation: Speciation[G] = Speciation(
+            speciation, size, population.target_species, compiled_genome_loop(ops, size)
+        )
         for slot, genome in enumerate(self.genomes):
             self.speciation.assign(slot, genome, ops.distance, ops.copy)
 
@@ -160,26 +230,26 @@ class RtNeat(Generic[G]):
     def _choose_parent_species(self) -> int:
         """Roulette over species by average raw fitness, Pr(S_k) = F̄_k / ΣF̄ (thesis eq. 12)."""
         ids = list(self.speciation.species)
-        means = np.array(
-            [self.fitness[list(self.speciation.species[sid].members)].mean() for sid in ids]
-        )
+        means = self.speciation.mean_fitness(self.fitness, ids)
         total = means.sum()
         if total > 0:
-            index = int(self.rng.choice(len(ids), p=means / total))
+            index = roulette(means / total, self.rng)
         else:
             index = int(self.rng.integers(len(ids)))
         return ids[index]
 
     def _choose_parents(self, species_id: int) -> tuple[int, ...]:
         """One or two parents from the top `survival_threshold` of the species by raw fitness."""
-        members = sorted(self.speciation.species[species_id].members)
-        order = sorted(members, key=lambda s: -self.fitness[s])
-        keep = max(1, math.ceil(self.population.survival_threshold * len(order)))
-        pool = order[:keep]
-        first = pool[int(self.rng.integers(len(pool)))]
-        if len(pool) >= 2 and self.rng.random() < self.population.crossover_prob:
-            rest = [s for s in pool if s != first]
-            return first, rest[int(self.rng.integers(len(rest)))]
+        members = np.flatnonzero(self.species_of == species_id)  # ascending slots
+        keep = max(1, math.ceil(self.population.survival_threshold * len(members)))
+        # The pool is the members sorted by fitness, best first, ties by slot (a stable sort);
+        # only its i-th (and j-th) entries are needed, so big species use order statistics.
+        ranked = RankedMembers(members, self.fitness[members])
+        i = int(self.rng.integers(keep))
+        first = ranked[i]
+        if keep >= 2 and self.rng.random() < self.population.crossover_prob:
+            j = int(self.rng.integers(keep - 1))  # an index into the pool without `first`
+            return first, ranked[j if j < i else j + 1]
         return (first,)
 
     def to_dict(self, encode: Callable[[G], dict[str, Any]]) -> dict[str, Any]:
