@@ -45,6 +45,13 @@ def _above(bound: float) -> Check:
     return check
 
 
+def _every(minimum: int) -> Check:
+    def check(value: Any) -> str | None:
+        return None if value == "auto" or value >= minimum else f"must be at least {minimum} or \"auto\""
+
+    return check
+
+
 def _setting(default: Any, check: Check | None = None, doc: str = "") -> Any:
     metadata = {"check": check, "doc": doc}
     if isinstance(default, list):
@@ -94,10 +101,20 @@ class SpeciationConfig:
     threshold: float = _setting(1.0, _above(0), "initial compatibility threshold δt")
     threshold_step: float = _setting(0.05, _at_least(0), "nudge of δt toward the target")
     threshold_floor: float = _setting(0.05, _above(0), "δt never goes below this")
-    threshold_every: int = _setting(5, _at_least(1), "reproductions between threshold nudges")
-    respeciate_every: int = _setting(
-        5, _at_least(0), "reproductions between re-speciations (0 never)"
+    threshold_every: int | Literal["auto"] = _setting(
+        "auto", _every(1), "reproductions between threshold nudges; auto: |P|/10"
     )
+    respeciate_every: int | Literal["auto"] = _setting(
+        "auto", _every(0), "reproductions between re-speciations (0 never); auto: |P|/10"
+    )
+
+    def every(self, value: int | str, size: int) -> int:
+        """An `*_every` setting in reproductions; "auto" is |P|/10, as in Stanley's rtNEAT.
+
+        A tenth of the population between re-speciations keeps their O(|P|) cost per
+        replacement constant as |P| grows (5 at the thesis's |P| = 50).
+        """
+        return max(1, size // 10) if value == "auto" else int(value)
 
 
 @dataclass(frozen=True)
@@ -266,6 +283,14 @@ def _describe(value: Any) -> str:
     )
 
 
+def _type_name(hint: Any) -> str:
+    if get_origin(hint) is Literal:
+        return " or ".join(repr(c) for c in get_args(hint))
+    return {int: "an integer", float: "a number", str: "a string", bool: "a boolean"}.get(
+        hint, str(hint)
+    )
+
+
 def _coerce(path: str, value: Any, hint: Any) -> Any:
     """`value` converted to the annotated type, or ConfigError naming path, value and type."""
     origin = get_origin(hint)
@@ -308,7 +333,8 @@ def _coerce(path: str, value: Any, hint: Any) -> Any:
                 return _coerce(path, value, option)
             except ConfigError:
                 pass
-        raise ConfigError(f"{path}: {_describe(value)} is not a {hint}")
+        names = " or ".join(_type_name(option) for option in get_args(hint))
+        raise ConfigError(f"{path}: {_describe(value)} is not {names}")
     raise TypeError(f"unsupported config annotation {hint!r} at {path}")  # a bug, not user input
 
 

@@ -106,10 +106,9 @@ class RtNeat(Generic[G]):
     The loop knows genomes only through `GenomeOps`, so networks and the thesis's vector agents
     (§4.1) run through the same code.
 
-    Cost: a replacement is O(|P|) numpy work plus O(genome) Python work; re-speciation
-    (`speciation.respeciate_every` = K) is O(|P|·species) by nature, so at large |P| choose K
-    in proportion to |P| (K = 5·|P|/50 keeps XOR3's one re-speciation per 10 % of turnover):
-    with K = 5 at |P| = 5,000 it dominates every replacement.
+    Cost: a replacement is O(|P|) numpy work plus O(genome) Python work; re-speciation every
+    K replacements is O(|P|·species) by nature, so K defaults to |P|/10 ("auto"; 5 at the
+    thesis's |P| = 50), which keeps its cost per replacement constant as |P| grows.
     """
 
     def __init__(
@@ -140,6 +139,8 @@ class RtNeat(Generic[G]):
         )
         self.ticks = 0
         self.reproductions = 0
+        self.threshold_every = speciation.every(speciation.threshold_every, size)
+        self.respeciate_every = speciation.every(speciation.respeciate_every, size)
         self.speciation: Speciation[G] = Speciation(
             speciation, size, population.target_species, compiled_genome_loop(ops, size)
         )
@@ -219,10 +220,9 @@ class RtNeat(Generic[G]):
         self.age[slot] = 0
         child_species = self.speciation.assign(slot, child, self.ops.distance, self.ops.copy)  # 5
         self.reproductions += 1
-        cfg = self.speciation.config
-        if self.reproductions % cfg.threshold_every == 0:
+        if self.reproductions % self.threshold_every == 0:
             self.speciation.adjust_threshold()
-        if cfg.respeciate_every and self.reproductions % cfg.respeciate_every == 0:
+        if self.respeciate_every and self.reproductions % self.respeciate_every == 0:
             self.speciation.respeciate(self.genomes, self.ops.distance, self.ops.copy, self.rng)
             child_species = int(self.species_of[slot])
         return Replacement(slot, removed_fitness, parent_species, parents, child_species)
