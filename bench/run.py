@@ -313,6 +313,29 @@ def xor3_marginal(ctx: Context) -> list[Row]:
     ]
 
 
+@benchmark
+def game_ticks(ctx: Context) -> list[Row]:
+    """Headless evolving game at 10,000 agents: ticks/s with eq. 11's replacements running,
+    against the same game with one `compile_genome(...).activate` per agent (the naive loop)."""
+    from game_bench import evolving_game, world_with_per_agent_brains
+
+    seconds = 1.0 if ctx.quick else 3.0
+    agents = 10_000
+    ours = evolving_game(agents, seconds)
+    naive = world_with_per_agent_brains(agents, min(seconds, 2.0))
+    ctx.notes.append(f"game target: {agents:,} agents at ≥ 60 ticks/s (stretch 120) on one core")
+    return [
+        Row(
+            f"evolving game N={agents:,}: ticks/s",
+            ours,
+            "ticks/s",
+            "per-agent network loop",
+            naive,
+            higher_is_better=True,
+        )
+    ]
+
+
 def print_table(rows: list[Row], notes: list[str]) -> None:
     header = ("benchmark", "rtneat", "baseline", "baseline figure", "ratio")
     lines = [
