@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shutil
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Optional
 
@@ -14,6 +13,7 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
+    TaskID,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
@@ -55,7 +55,7 @@ class ProgressReporter:
         self.label = label
         self.quiet = quiet
         self.progress: Progress | None = None
-        self.task = None
+        self.task: TaskID | None = None
 
     def start(self, total: int, done: int) -> None:
         if self.quiet:
@@ -73,7 +73,7 @@ class ProgressReporter:
         self.task = self.progress.add_task(self.label, total=total, completed=done, best=0.0)
 
     def update(self, done: int, best_fitness: float) -> None:
-        if self.progress is not None:
+        if self.progress is not None and self.task is not None:
             self.progress.update(self.task, completed=done, best=best_fitness)
 
     def finish(self) -> None:
@@ -229,7 +229,7 @@ class SweepProgressBar:
     def __init__(self, quiet: bool) -> None:
         self.quiet = quiet
         self.progress: Progress | None = None
-        self.task = None
+        self.task: TaskID | None = None
         self.solved = 0
 
     def start(self, total: int, done: int, solved: int) -> None:
@@ -251,7 +251,7 @@ class SweepProgressBar:
 
     def advance(self, solved: bool) -> None:
         self.solved += solved
-        if self.progress is not None:
+        if self.progress is not None and self.task is not None:
             self.progress.update(self.task, advance=1, solved=self.solved)
 
     def finish(self) -> None:
@@ -280,12 +280,13 @@ def sweep(
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
 ) -> None:
     """Run every experiment over many seeds in parallel; rerun the same command to continue."""
-    from rtneat.experiments.sweep import LocalPool, plan_sweep, run_sweep
+    from rtneat.experiments.sweep import Backend, LocalPool, plan_sweep, run_sweep
 
     try:
         tasks = plan_sweep(experiments, seeds, first_seed, set_ or [])
         if scheduler is not None and workers is not None:
             fail("--workers sets the local pool; a Dask cluster has the workers started on it")
+        backend: Backend
         if scheduler is not None:
             from rtneat.experiments.cluster import DaskCluster
 
@@ -328,7 +329,7 @@ class GameProgress:
     def __init__(self, label: str) -> None:
         self.label = label
         self.progress: Progress | None = None
-        self.task = None
+        self.task: TaskID | None = None
 
     def start(self, total: int) -> None:
         self.progress = Progress(
@@ -344,7 +345,7 @@ class GameProgress:
         self.task = self.progress.add_task(self.label, total=total, inside=0.0)
 
     def update(self, tick: int, fraction_inside: float) -> None:
-        if self.progress is not None:
+        if self.progress is not None and self.task is not None:
             self.progress.update(self.task, completed=tick, inside=fraction_inside)
 
     def finish(self) -> None:
@@ -486,4 +487,4 @@ def main() -> None:  # pragma: no cover - console script entry for `python -m rt
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    main()

@@ -60,7 +60,9 @@ class Kernel:
         )(self.py_func)
 
 
-def kernel(signature: str, helpers: tuple[str, ...] = ()) -> Callable[[Callable[..., Any]], Kernel]:
+def kernel(
+    signature: str | list[str], helpers: tuple[str, ...] = ()
+) -> Callable[[Callable[..., Any]], Kernel]:
     """Declare a numba kernel with an explicit signature (so it compiles eagerly, off-thread).
 
     `helpers` names module-level plain functions the kernel calls; they are compiled with it.

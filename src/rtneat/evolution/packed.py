@@ -68,7 +68,7 @@ class PackedRows:
                 cached is None
                 or cached is not owner[row]
                 or cached.genes != tuple(genome.connections.values())
-            ):  # type: ignore[attr-defined]
+            ):
                 self.set(row, gene_arrays(genome))
         return self
 

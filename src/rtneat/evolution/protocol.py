@@ -15,6 +15,12 @@ from rtneat.genome.genome import Genome
 G = TypeVar("G")
 
 
+class HasFitness(Protocol):
+    """A genome as the loop sees it: raw fitness written before crossover, None for a newborn."""
+
+    fitness: float | None
+
+
 class Mutator(Protocol):
     def mutate(self, genome: Any, rng: np.random.Generator) -> list[str]: ...
 

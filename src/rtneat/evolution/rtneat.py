@@ -16,11 +16,11 @@ from numpy.typing import NDArray
 from rtneat.config import PopulationConfig, SpeciationConfig
 from rtneat.errors import FitnessError
 from rtneat.evolution.packed import PackedGenomeLoop
-from rtneat.evolution.protocol import GenomeOps, NeatOps
+from rtneat.evolution.protocol import GenomeOps, HasFitness, NeatOps
 from rtneat.evolution.species import Speciation, adjusted_fitness
 from rtneat.jit import warm_up
 
-G = TypeVar("G")
+G = TypeVar("G", bound=HasFitness)
 
 
 def roulette(probabilities: NDArray[np.float64], rng: np.random.Generator) -> int:

@@ -32,7 +32,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -273,9 +273,17 @@ def metrics_csv(rows: Sequence[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
-class TickReporter:
-    """What a headless run reports progress to (the CLI's progress bar); all optional."""
+class TickReporter(Protocol):
+    """What a headless run reports progress to (the CLI's progress bar)."""
 
+    def start(self, total: int) -> None: ...
+
+    def update(self, tick: int, fraction_inside: float) -> None: ...
+
+    def finish(self) -> None: ...
+
+
+class SilentTickReporter:
     def start(self, total: int) -> None:
         pass
 
@@ -301,7 +309,7 @@ class HeadlessRun:
 
     def advance(self, ticks: int, reporter: TickReporter | None = None) -> None:
         """Run `ticks` ticks (fewer with `stop_at_90`, once ≥ 90 % of agents are inside)."""
-        reporter = reporter or TickReporter()
+        reporter = reporter or SilentTickReporter()
         game, world = self.game, self.game.world
         every = world.tick_rate
         reporter.start(ticks)

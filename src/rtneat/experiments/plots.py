@@ -31,7 +31,7 @@ def plot_fitness(metrics: Sequence[dict[str, Any]], path: Path, title: str) -> N
     )
     species_ax.set_ylabel("species")
     lines = ax.get_lines() + species_ax.get_lines()
-    ax.legend(lines, [line.get_label() for line in lines], loc="lower right")
+    ax.legend(lines, [str(line.get_label()) for line in lines], loc="lower right")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

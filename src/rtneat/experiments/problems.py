@@ -18,7 +18,8 @@ from rtneat.tasks.vector_agents import circle_edge_fitness
 
 
 class Problem(Protocol):
-    ops: GenomeOps[Any]
+    @property
+    def ops(self) -> GenomeOps[Any]: ...
 
     def initial_genomes(self, rng: np.random.Generator) -> list[Any]: ...
 
@@ -117,7 +118,7 @@ class VectorAgentProblem:
         pass
 
 
-def make_problem(config: Config) -> TruthTableProblem | VectorAgentProblem:
+def make_problem(config: Config) -> Problem:
     if config.task.type == "vector_agents":
         return VectorAgentProblem(config)
     return TruthTableProblem(config)

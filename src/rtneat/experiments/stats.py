@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy import stats as sps
 
 BOOTSTRAP_RESAMPLES = 2000
@@ -55,7 +55,7 @@ def reproductions_to_solve(
 
 
 def bootstrap_median_ci(
-    values: Sequence[float],
+    values: ArrayLike,
     seed: int,
     n_resamples: int = BOOTSTRAP_RESAMPLES,
     confidence: float = 0.95,
@@ -81,7 +81,7 @@ def bootstrap_median_ci(
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
-def mann_whitney(sample: Sequence[float], baseline: Sequence[float]) -> tuple[float, float]:
+def mann_whitney(sample: ArrayLike, baseline: ArrayLike) -> tuple[float, float]:
     """Two-sided Mann–Whitney U test: (U of `sample`, p-value)."""
     result = sps.mannwhitneyu(sample, baseline, alternative="two-sided")
     return float(result.statistic), float(result.pvalue)

@@ -48,8 +48,11 @@ class GameSession(Protocol):
         """The world being simulated (the viewer draws it and moves its objective)."""
         ...
 
-    def step(self) -> None:
-        """Advance one tick: evaluate brains, `world.step`, then one rtNEAT `tick()`/`replace()`."""
+    def step(self) -> object:
+        """Advance one tick: evaluate brains, `world.step`, then one rtNEAT `tick()`/`replace()`.
+
+        What it returns (EvolvingGame: the tick's replacements) is the session's own; drivers ignore it.
+        """
         ...
 
     def restart(self) -> None:

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from rtneat.errors import InvalidGenomeError
 from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
 from rtneat.genome.innovation import InnovationRegistry
+
+if TYPE_CHECKING:
+    from rtneat.genome.distance import GeneArrays
 
 Mode = Literal["feedforward", "recurrent"]
 MODES = ("feedforward", "recurrent")
@@ -37,7 +40,7 @@ class Genome:
         self.mode = mode
         self.fitness = fitness
         # Packed gene arrays for compiled speciation (`distance.gene_arrays`), validated on use.
-        self.gene_arrays_cache: object = None
+        self.gene_arrays_cache: GeneArrays | None = None
 
     def copy(self) -> Genome:
         """A copy that shares the immutable genes; mutating the copy never touches the original."""
@@ -202,7 +205,7 @@ def validate_genome(genome: Genome) -> None:
     types = [n.type for n in genome.nodes.values()]
     if types.count(NodeType.BIAS) != 1:
         raise InvalidGenomeError(
-            f"a genome needs exactly one bias node, found {types.count('bias')}"
+            f"a genome needs exactly one bias node, found {types.count(NodeType.BIAS)}"
         )
     if NodeType.OUTPUT not in types:
         raise InvalidGenomeError("a genome needs at least one output node")

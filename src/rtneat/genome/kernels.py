@@ -65,7 +65,18 @@ def genome_loop(
     return labels
 
 
-def _distance(a_inn, a_w, a_sinn, na, b_sinn, b_sw, nb, c1, c2, c3):  # type: ignore[no-untyped-def]
+def _distance(
+    a_inn: np.ndarray,
+    a_w: np.ndarray,
+    a_sinn: np.ndarray,
+    na: int,
+    b_sinn: np.ndarray,
+    b_sw: np.ndarray,
+    nb: int,
+    c1: float,
+    c2: float,
+    c3: float,
+) -> float:
     """δ of eq. 9 between genome a (gene order, and sorted) and b (sorted), as in distance.py."""
     if na == 0 and nb == 0:
         return 0.0

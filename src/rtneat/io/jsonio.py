@@ -101,7 +101,7 @@ def genome_from_dict(data: Any) -> Genome:
         or not math.isfinite(fitness)
     ):
         raise InvalidGenomeError(f"fitness: {fitness!r} is not a finite number or null")
-    genome = Genome(nodes, connections, mode, None if fitness is None else float(fitness))  # type: ignore[arg-type]
+    genome = Genome(nodes, connections, mode, None if fitness is None else float(fitness))
     validate_genome(genome)
     return genome
 

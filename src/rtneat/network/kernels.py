@@ -20,7 +20,7 @@ from rtneat.jit import kernel
 ACTIVATION_CODES = {"sigmoid": 0, "tanh": 1, "identity": 2, "relu": 3, "gauss": 4}
 
 
-def activate(code, z):  # type: ignore[no-untyped-def]
+def activate(code: int, z: float) -> float:
     """Scalar activation by code; the sigmoid as `activations.sigmoid` writes it (no overflow)."""
     if code == 0:
         e = math.exp(-abs(z))

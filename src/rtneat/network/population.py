@@ -16,7 +16,7 @@ when they run out of free rows, so growth is amortised.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,7 +61,7 @@ FAST_ACTIVATIONS: dict[str, Callable[[NDArray[np.floating]], NDArray[np.floating
 class _Table:
     """A growable struct-of-arrays with a stack of free rows; freed rows hold inert fill values."""
 
-    def __init__(self, columns: dict[str, tuple[DTypeLike, float]], capacity: int) -> None:
+    def __init__(self, columns: Mapping[str, tuple[DTypeLike, float]], capacity: int) -> None:
         self.fills = {name: fill for name, (_, fill) in columns.items()}
         self.columns = {
             name: np.full(capacity, fill, dtype=dtype) for name, (dtype, fill) in columns.items()
@@ -259,7 +259,8 @@ class PopulationNetwork:
         size = group.nodes.capacity
         contribution = np.take(values, forward["source"])
         contribution *= forward["weight"]
-        total = np.bincount(forward["target"], contribution, minlength=size)
+        # numpy's stubs type every bincount as intp; with weights it is float.
+        total: np.ndarray = np.bincount(forward["target"], contribution, minlength=size)
         if self.recurrent and group.back.live:
             back = group.back.columns
             delayed = np.take(previous, back["source"])
