@@ -33,8 +33,9 @@ bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/run.py $(ARGS)
 
 lint: $(VENV)/.installed-test
-	$(BIN)/python -m pip install --quiet ruff
+	$(BIN)/python -m pip install --quiet "ruff>=0.5" "mypy>=1.10"
 	$(BIN)/ruff check src tests bench
+	$(BIN)/mypy
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .hypothesis
