@@ -8,6 +8,7 @@ from a Generator seeded by the group's label, with a fixed number of resamples.
 from __future__ import annotations
 
 import math
+import re
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -230,30 +231,61 @@ Reproductions to solve (unsolved runs at the budget, marked by the dashed line).
 """
 
 
-def plot_fitness_bands(groups: list[Group], path: Path) -> None:
-    """Median best fitness over reproductions with an interquartile band per experiment."""
+def family(label: str) -> str:
+    """An experiment's family: its name without trailing numeric parts (xor3-explore-10 →
+    xor3-explore), so variants of one schedule share a panel."""
+    return re.sub(r"(-\d+)+$", "", label.split("@")[0])
+
+
+def plot_fitness_bands(groups: list[Group], path: Path, baseline: str | None = None) -> None:
+    """Median best fitness over reproductions with an interquartile band per experiment.
+
+    With more than four experiments, one panel per family, the baseline drawn in each.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(9, 5), dpi=100)
-    colours = plt.get_cmap("tab10" if len(groups) <= 10 else "tab20")
-    for i, group in enumerate(groups):
-        reps = {row["reproduction"] for r in group.runs for row in r.metrics}
-        grid = np.array(sorted(reps | {group.budget}))
-        curves = np.array(
-            [stats.carried_forward(r.metrics, grid, "best_fitness") for r in group.runs]
-        )
-        q25, median, q75 = stats.quartile_band(curves)
-        colour = colours(i % colours.N)
-        ax.plot(grid, median, color=colour, label=f"{group.label} ({len(group.runs)} runs)")
-        ax.fill_between(grid, q25, q75, color=colour, alpha=0.2, linewidth=0)
-    ax.set_xlabel("reproductions")
-    ax.set_ylabel("best fitness (median, IQR band)")
-    ax.set_title("Best fitness over reproductions")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
+    reference = next((g for g in groups if g.label == baseline), None)
+    families: dict[str, list[Group]] = {}
+    for group in groups:
+        if group is not reference or len(groups) <= 4:
+            families.setdefault(family(group.label) if len(groups) > 4 else "", []).append(group)
+    panels = list(families.items())
+    columns = 1 if len(panels) == 1 else 2
+    rows = math.ceil(len(panels) / columns)
+    fig, axes = plt.subplots(
+        rows,
+        columns,
+        figsize=(9 if columns == 1 else 12, 5 if rows == 1 else 3.4 * rows),
+        dpi=100,
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+    )
+    colours = plt.get_cmap("tab10")
+    for ax, (name, members) in zip(axes.flat, panels, strict=False):
+        shown = members if reference is None or reference in members else [reference, *members]
+        for i, group in enumerate(shown):
+            reps = {row["reproduction"] for r in group.runs for row in r.metrics}
+            grid = np.array(sorted(reps | {group.budget}))
+            curves = np.array(
+                [stats.carried_forward(r.metrics, grid, "best_fitness") for r in group.runs]
+            )
+            q25, median, q75 = stats.quartile_band(curves)
+            colour = "black" if group is reference else colours(i % colours.N)
+            ax.plot(grid, median, color=colour, label=f"{group.label} ({len(group.runs)} runs)")
+            ax.fill_between(grid, q25, q75, color=colour, alpha=0.15, linewidth=0)
+        ax.set_title(name or "Best fitness over reproductions", fontsize="medium")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower right", fontsize="small")
+    for ax in axes.flat[len(panels) :]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("reproductions")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("best fitness (median, IQR)")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -288,7 +320,7 @@ def write_report(results_dir: Path, baseline: str | None = None) -> Path:
     groups = group_runs(records)
     chosen = choose_baseline([g.label for g in groups], baseline)
     rows = compare(groups, chosen)
-    plot_fitness_bands(groups, results_dir / FITNESS_PLOT)
+    plot_fitness_bands(groups, results_dir / FITNESS_PLOT, chosen)
     plot_reproductions(groups, results_dir / REPRODUCTIONS_PLOT)
     target = results_dir / REPORT_FILE
     target.write_text(render(groups, rows, chosen, Path(RESULTS_FILE)))
