@@ -10,15 +10,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
-from PIL import Image
-
 from .test_viewer_window import (
-    INSIDE,
-    OUTLINE,
-    OUTSIDE,
     SRC,
-    colour_count,
+    assert_frame_shows_agents_and_circle,
     xvfb_display,  # noqa: F401 - a pytest fixture
 )
 
@@ -38,10 +32,4 @@ def test_game_window_runs_120_ticks_and_screenshots_agents_and_circle(
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=90)
     assert result.returncode == 0, result.stderr[-2000:]
     assert "120 ticks" in result.stdout and str(shot) in result.stdout
-    image = np.asarray(Image.open(shot).convert("RGB"))
-    assert image.shape == (600, 800, 3)
-    assert colour_count(image, INSIDE) > 100, "no blue agents (inside the objective)"
-    assert colour_count(image, OUTSIDE) > 100, "no red agents (outside the objective)"
-    rows, cols = np.nonzero(np.all(np.abs(image.astype(int) - OUTLINE) <= 8, axis=2))
-    radii = np.hypot(cols - 460, (600 - rows) - 360)
-    assert np.sum(np.abs(radii - 100) <= 3) > 200, "the circle's outline is missing"
+    assert_frame_shows_agents_and_circle(shot, (460, 360), 100)

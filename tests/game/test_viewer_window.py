@@ -73,6 +73,21 @@ def colour_count(image: np.ndarray, rgb: tuple[int, int, int], tolerance: int = 
     return int(np.all(np.abs(image.astype(int) - rgb) <= tolerance, axis=2).sum())
 
 
+def assert_frame_shows_agents_and_circle(
+    shot: Path, centre: tuple[float, float], radius: float
+) -> np.ndarray:
+    """The 800×600 frame has blue agents inside, red ones outside, and the circle's green outline
+    (world y points up, image rows down). Returns the image for further checks."""
+    image = np.asarray(Image.open(shot).convert("RGB"))
+    assert image.shape == (600, 800, 3)
+    assert colour_count(image, INSIDE) > 100, "no blue agents (inside the objective)"
+    assert colour_count(image, OUTSIDE) > 100, "no red agents (outside the objective)"
+    rows, cols = np.nonzero(np.all(np.abs(image.astype(int) - OUTLINE) <= 8, axis=2))
+    radii = np.hypot(cols - centre[0], (600 - rows) - centre[1])
+    assert np.sum(np.abs(radii - radius) <= 3) > 200, "the objective outline is missing"
+    return image
+
+
 def test_real_window_runs_120_ticks_and_screenshots_agents_and_objective(
     xvfb_display: str, tmp_path: Path
 ) -> None:
@@ -88,12 +103,6 @@ def test_real_window_runs_120_ticks_and_screenshots_agents_and_objective(
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.startswith("ok 120")
-    image = np.asarray(Image.open(shot).convert("RGB"))
-    assert image.shape == (600, 800, 3)
-    assert colour_count(image, INSIDE) > 100, "no blue agents (inside the objective)"
-    assert colour_count(image, OUTSIDE) > 100, "no red agents (outside the objective)"
-    # The circle's outline: green pixels near radius 100 around the world centre (400, 300).
-    rows, cols = np.nonzero(np.all(np.abs(image.astype(int) - OUTLINE) <= 8, axis=2))
-    radii = np.hypot(cols - 400, (600 - rows) - 300)
-    assert np.sum(np.abs(radii - 100) <= 3) > 200, "the objective outline is missing"
+    # The circle of radius 100 around the world centre (400, 300).
+    image = assert_frame_shows_agents_and_circle(shot, (400, 300), 100)
     assert colour_count(image[:30], TEXT, tolerance=60) > 20, "the HUD text is missing"
