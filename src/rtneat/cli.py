@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Optional
+from typing import TYPE_CHECKING, Annotated, Any, Optional
 
 import typer
 from rich.console import Console
@@ -48,38 +48,51 @@ def fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
-class ProgressReporter:
-    """A rich progress bar over reproductions, with the best fitness so far."""
+class _Bar:
+    """One transient rich progress bar on stderr: label, bar, done/total, a status, times."""
 
-    def __init__(self, label: str, quiet: bool) -> None:
-        self.label = label
-        self.quiet = quiet
+    def __init__(self) -> None:
         self.progress: Progress | None = None
         self.task: TaskID | None = None
 
-    def start(self, total: int, done: int) -> None:
-        if self.quiet:
-            return
+    def _open(self, label: str, total: int, completed: int, status: str, **fields: Any) -> None:
         self.progress = Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
             MofNCompleteColumn(),
-            TextColumn("best {task.fields[best]:.4f}"),
+            TextColumn(status),
             TimeElapsedColumn(),
+            TimeRemainingColumn(),
             console=console,
             transient=True,
         )
         self.progress.start()
-        self.task = self.progress.add_task(self.label, total=total, completed=done, best=0.0)
+        self.task = self.progress.add_task(label, total=total, completed=completed, **fields)
 
-    def update(self, done: int, best_fitness: float) -> None:
+    def _set(self, **changes: Any) -> None:
         if self.progress is not None and self.task is not None:
-            self.progress.update(self.task, completed=done, best=best_fitness)
+            self.progress.update(self.task, **changes)
 
     def finish(self) -> None:
         if self.progress is not None:
             self.progress.stop()
             self.progress = None
+
+
+class ProgressReporter(_Bar):
+    """Progress over reproductions, with the best fitness so far."""
+
+    def __init__(self, label: str, quiet: bool) -> None:
+        super().__init__()
+        self.label = label
+        self.quiet = quiet
+
+    def start(self, total: int, done: int) -> None:
+        if not self.quiet:
+            self._open(self.label, total, done, "best {task.fields[best]:.4f}", best=0.0)
+
+    def update(self, done: int, best_fitness: float) -> None:
+        self._set(completed=done, best=best_fitness)
 
 
 def _summary_line(summary, out_dir: Path) -> str:
@@ -223,41 +236,23 @@ def show(
     typer.echo(str(target))
 
 
-class SweepProgressBar:
-    """A rich progress bar over a sweep's runs: done / total, and how many solved."""
+class SweepProgressBar(_Bar):
+    """Progress over a sweep's runs: done / total, and how many solved."""
 
     def __init__(self, quiet: bool) -> None:
+        super().__init__()
         self.quiet = quiet
-        self.progress: Progress | None = None
-        self.task: TaskID | None = None
         self.solved = 0
 
     def start(self, total: int, done: int, solved: int) -> None:
-        if self.quiet:
-            return
         self.solved = solved
-        self.progress = Progress(
-            TextColumn("[bold]sweep"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("runs, {task.fields[solved]} solved"),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=console,
-            transient=True,
-        )
-        self.progress.start()
-        self.task = self.progress.add_task("sweep", total=total, completed=done, solved=solved)
+        if not self.quiet:
+            status = "runs, {task.fields[solved]} solved"
+            self._open("sweep", total, done, status, solved=solved)
 
     def advance(self, solved: bool) -> None:
         self.solved += solved
-        if self.progress is not None and self.task is not None:
-            self.progress.update(self.task, advance=1, solved=self.solved)
-
-    def finish(self) -> None:
-        if self.progress is not None:
-            self.progress.stop()
-            self.progress = None
+        self._set(advance=1, solved=self.solved)
 
 
 @app.command()
@@ -323,35 +318,18 @@ def report(
     typer.echo(str(path))
 
 
-class GameProgress:
-    """A rich progress bar over simulation ticks, with the share of agents inside."""
+class GameProgress(_Bar):
+    """Progress over simulation ticks, with the share of agents inside."""
 
     def __init__(self, label: str) -> None:
+        super().__init__()
         self.label = label
-        self.progress: Progress | None = None
-        self.task: TaskID | None = None
 
     def start(self, total: int) -> None:
-        self.progress = Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("inside {task.fields[inside]:.0%}"),
-            TimeElapsedColumn(),
-            console=console,
-            transient=True,
-        )
-        self.progress.start()
-        self.task = self.progress.add_task(self.label, total=total, inside=0.0)
+        self._open(self.label, total, 0, "inside {task.fields[inside]:.0%}", inside=0.0)
 
     def update(self, tick: int, fraction_inside: float) -> None:
-        if self.progress is not None and self.task is not None:
-            self.progress.update(self.task, completed=tick, inside=fraction_inside)
-
-    def finish(self) -> None:
-        if self.progress is not None:
-            self.progress.stop()
-            self.progress = None
+        self._set(completed=tick, inside=fraction_inside)
 
 
 def _game_summary_line(summary: GameSummary, target: Path) -> str:
