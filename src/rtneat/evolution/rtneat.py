@@ -98,6 +98,10 @@ class Replacement:
     child_species: int
 
 
+# What runs after each replacement (a mutation schedule, SPEC §5): it may change genomes in place
+# and returns the slots it changed, so the caller re-scores them (XOR) or swaps brains (game).
+ReplacementHook = Callable[["RtNeat[Any]", np.random.Generator], list[int]]
+
 class RtNeat(Generic[G]):
     """A fixed population of agent slots evolving one replacement at a time.
 

@@ -39,7 +39,7 @@ import numpy as np
 from rtneat.config import Config
 from rtneat.errors import ConfigError
 from rtneat.evolution.protocol import NeatOps
-from rtneat.evolution.rtneat import Replacement, RtNeat
+from rtneat.evolution.rtneat import Replacement, ReplacementHook, RtNeat
 from rtneat.evolution.schedules import make_schedule
 from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
@@ -50,8 +50,6 @@ from rtneat.io.jsonio import write_json
 from rtneat.mutation.neat import NEATMutator
 from rtneat.network.population import PopulationNetwork
 
-# A hook runs after each replacement (a mutation schedule) and returns the slots it changed.
-ReplacementHook = Callable[[RtNeat[Any], np.random.Generator], list[int]]
 HookFactory = Callable[[Config, InnovationRegistry], Sequence[ReplacementHook]]
 
 METRICS_FIELDS = (

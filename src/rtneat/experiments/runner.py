@@ -24,7 +24,7 @@ import numpy as np
 from rtneat import __version__
 from rtneat.config import Config, config_from_dict
 from rtneat.errors import CheckpointError, ConfigError
-from rtneat.evolution.rtneat import RtNeat
+from rtneat.evolution.rtneat import ReplacementHook, RtNeat
 from rtneat.evolution.schedules import Schedule, make_schedule
 from rtneat.experiments.problems import Problem, TruthTableProblem, make_problem
 from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
@@ -47,9 +47,6 @@ RUN_FILES = (
     "summary.json",
 )
 
-# A hook runs after each replacement (a mutation schedule, say) and returns the slots whose
-# genomes it changed, so the runner re-scores them.
-ReplacementHook = Callable[[RtNeat[Any], np.random.Generator], list[int]]
 
 
 @dataclass(frozen=True)
