@@ -77,7 +77,7 @@ def kernel(
 
 
 # Modules that declare kernels: imported by the compile thread so every kernel gets compiled.
-KERNEL_MODULES = ("rtneat.genome.kernels", "rtneat.network.kernels")
+KERNEL_MODULES = ("rtneat.genome.kernels", "rtneat.network.kernels", "rtneat.tasks.kernels")
 
 
 def _compile_all() -> None:

@@ -19,15 +19,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rtneat.config import MutationConfig
+from rtneat.errors import InvalidGenomeError
 from rtneat.evolution.packed import PackedGenomeLoop
 from rtneat.evolution.rtneat import roulette
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import Run
 from rtneat.genome import ACTIVATIONS, InnovationRegistry, compatibility_distance, initial_genome
+from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome, Mode, first_hidden_id
 from rtneat.jit import numba_enabled, warm_up
 from rtneat.mutation import NEATMutator
 from rtneat.network import compile_genome
+from rtneat.tasks.kernels import python_table_fitness
 from rtneat.tasks.truth_table import TruthTable, parity_one_hot
 
 needs_numba = pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
@@ -131,13 +134,62 @@ def test_roulette_is_generator_choice(seed: int, size: int) -> None:
     assert a.random() == b.random()  # one draw each
 
 
+@needs_numba
+def test_truth_table_kernel_and_python_paths_agree_bit_for_bit() -> None:
+    """Mixed activations, responses, disabled genes, dangling nodes, two outputs."""
+    warm_up(wait=True)
+    rng = np.random.default_rng(4)
+    rows, expected = parity_one_hot(3)
+    table = TruthTable.from_rows(rows, [[e[0], 1.0 - e[0]] for e in expected])
+    columns, wanted = table.inputs.T.tolist(), table.outputs.tolist()
+    for genome in grown_genomes(400, rng, mixed=True):
+        kernel = table.genome_fitness(genome)
+        assert kernel == python_table_fitness(genome, columns, wanted)
+
+
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
-def test_truth_table_genome_fitness_is_compile_genome_bit_for_bit(mode: Mode) -> None:
+def test_truth_table_genome_fitness_is_the_phenotypes(mode: Mode) -> None:
+    """The same function as `compile_genome`'s network (whose matrix products may sum in
+    another order: equal to rounding; recurrent genomes go through it, so exactly)."""
     rng = np.random.default_rng(4)
     rows, expected = parity_one_hot(3)
     table = TruthTable.from_rows(rows, [[e[0], 1.0 - e[0]] for e in expected])
     for genome in grown_genomes(400, rng, mode, mixed=True):
-        assert table.genome_fitness(genome) == table.fitness(compile_genome(genome))
+        reference = table.fitness(compile_genome(genome))
+        if mode == "recurrent":
+            assert table.genome_fitness(genome) == reference
+        else:
+            assert table.genome_fitness(genome) == pytest.approx(reference, rel=1e-12, abs=1e-12)
+
+
+def test_truth_table_refuses_a_genome_with_the_wrong_inputs() -> None:
+    rows, expected = parity_one_hot(3)
+    table = TruthTable.from_rows(rows, expected)
+    rng = np.random.default_rng(0)
+    genome = initial_genome(2, 1, InnovationRegistry(next_node=3), rng, connected=True)
+    message = "the genome has 2 inputs, the truth table 3"
+    with pytest.raises(ValueError, match=message):
+        python_table_fitness(genome, table.inputs.T.tolist(), table.outputs.tolist())
+    if warm_up(wait=True):
+        with pytest.raises(ValueError, match=message):
+            table.genome_fitness(genome)
+
+
+@needs_numba
+def test_truth_table_kernel_refuses_a_cycle() -> None:
+    warm_up(wait=True)
+    rows, expected = parity_one_hot(2)
+    table = TruthTable.from_rows(rows, expected)
+    genome = initial_genome(
+        2, 1, InnovationRegistry(next_node=4), np.random.default_rng(0), connected=True
+    )
+    genome.nodes[4] = NodeGene(4, NodeType.HIDDEN)
+    genome.nodes[5] = NodeGene(5, NodeType.HIDDEN)
+    genome.connections[10] = ConnectionGene(10, 4, 5, 1.0)
+    genome.connections[11] = ConnectionGene(11, 5, 4, 1.0)
+    genome.connections[12] = ConnectionGene(12, 5, 3, 1.0)
+    with pytest.raises(InvalidGenomeError, match="cycle"):
+        table.genome_fitness(genome)
 
 
 def _metrics(tmp: Path, env: dict[str, str]) -> str:
