@@ -233,5 +233,4 @@ def test_ranked_members_is_the_stable_sort_by_fitness(seed: int, size: int, leve
     fitness = rng.integers(0, levels, size=size) / levels  # many ties
     want = sorted(members.tolist(), key=lambda s: -fitness[members.tolist().index(s)])
     ranked = RankedMembers(members, fitness)
-    ranked.order = None  # force the order-statistic path
     assert [ranked[i] for i in range(size)] == want

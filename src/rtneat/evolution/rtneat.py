@@ -33,29 +33,23 @@ def roulette(probabilities: NDArray[np.float64], rng: np.random.Generator) -> in
     return bisect_right([c / last for c in cdf], rng.random())  # = searchsorted(side="right")
 
 
+SORT_BELOW = 64  # species smaller than this are sorted; larger ones use RankedMembers
+
+
 class RankedMembers:
     """Slots ranked by fitness, best first, ties by slot: `sorted(members, key=-fitness)`.
 
-    `ranked[i]` is that order's i-th slot: a stable argsort for small species, an O(n) order
-    statistic (partition, then the tie run in slot order) for large ones — the same slot.
+    `ranked[i]` is that order's i-th slot, read with an O(n) order statistic (partition, then the
+    tie run in slot order) instead of a sort: for large species. `members` must be ascending.
     """
-
-    SORT_BELOW = 64
 
     def __init__(self, members: NDArray[np.intp], fitness: NDArray[np.float64]) -> None:
         self.members = members
         self.keys = -fitness
-        self.order = (
-            members[np.argsort(self.keys, kind="stable")]
-            if len(members) < self.SORT_BELOW
-            else None
-        )
         self._partitioned: NDArray[np.float64] | None = None
         self._pivot = 0
 
     def __getitem__(self, i: int) -> int:
-        if self.order is not None:
-            return int(self.order[i])
         keys = self.keys
         if self._partitioned is None:  # one O(n) pass; ranks around i stay cheap to read
             self._partitioned = np.partition(keys, i)
@@ -206,7 +200,7 @@ class RtNeat(Generic[G]):
         if not eligible.any():
             return None
         adjusted = self.adjusted_fitness()  # step 1
-        slot = int(np.flatnonzero(eligible)[np.argmin(adjusted[eligible])])  # step 2
+        slot = int(np.argmin(np.where(eligible, adjusted, np.inf)))  # step 2: first of the lowest
         removed_fitness = float(self.fitness[slot])
         self.speciation.remove(slot)
         parent_species = self._choose_parent_species()  # steps 3-4
@@ -244,11 +238,18 @@ class RtNeat(Generic[G]):
 
     def _choose_parents(self, species_id: int) -> tuple[int, ...]:
         """One or two parents from the top `survival_threshold` of the species by raw fitness."""
-        members = np.flatnonzero(self.species_of == species_id)  # ascending slots
+        members = self.speciation.species[species_id].members
         keep = max(1, math.ceil(self.population.survival_threshold * len(members)))
         # The pool is the members sorted by fitness, best first, ties by slot (a stable sort);
         # only its i-th (and j-th) entries are needed, so big species use order statistics.
-        ranked = RankedMembers(members, self.fitness[members])
+        ranked: Sequence[int] | RankedMembers
+        if len(members) < SORT_BELOW:
+            fitness = self.fitness.tolist()
+            ranked = sorted(sorted(members), key=lambda s: -fitness[s])
+        else:
+            slots = np.fromiter(members, np.intp, len(members))
+            slots.sort()
+            ranked = RankedMembers(slots, self.fitness[slots])
         i = int(self.rng.integers(keep))
         first = ranked[i]
         if keep >= 2 and self.rng.random() < self.population.crossover_prob:

@@ -154,18 +154,15 @@ class Speciation(Generic[G]):
 
     def sizes_per_slot(self) -> NDArray[np.int64]:
         """|species(i)| for every slot i (unassigned slots count the unassigned)."""
-        counts = np.zeros(self.next_id + 1, dtype=np.int64)  # index: species id + 1
-        for species in self.species.values():
-            counts[species.id + 1] = len(species.members)
-        counts[0] = len(self.species_of) - int(counts.sum())
-        return counts[self.species_of + 1]
+        labels = self.species_of + 1  # 0: unassigned
+        return np.bincount(labels)[labels]
 
     def mean_fitness(self, fitness: NDArray[np.float64], ids: list[int]) -> NDArray[np.float64]:
         """F̄_k of each species in `ids` (thesis §2.9 step 3): the members' raw fitness, summed in
         slot order, over their count."""
-        sums = np.bincount(self.species_of + 1, weights=fitness, minlength=self.next_id + 1)
-        counts = np.array([len(self.species[i].members) for i in ids], dtype=np.int64)
-        return sums[np.array(ids, dtype=np.int64) + 1] / counts
+        labels = self.species_of + 1
+        index = np.array(ids, dtype=np.int64) + 1
+        return np.bincount(labels, weights=fitness)[index] / np.bincount(labels)[index]
 
     def to_dict(self, encode: Callable[[G], dict[str, Any]]) -> dict[str, Any]:
         return {

@@ -5,6 +5,8 @@ from __future__ import annotations
 from rtneat.genome.genes import ConnectionGene
 from rtneat.genome.genome import Genome, reaches, successors
 
+_new = tuple.__new__  # a gene without the NamedTuple constructor's extra Python call
+
 
 def crossover(a: Genome, b: Genome, weight_blend_factor: float) -> Genome:
     """Child of `a` and `b`; deterministic, so it takes no random source.
@@ -17,14 +19,14 @@ def crossover(a: Genome, b: Genome, weight_blend_factor: float) -> Genome:
     fa = a.fitness if a.fitness is not None else 0.0
     fb = b.fitness if b.fitness is not None else 0.0
     fitter, other = (b, a) if fb > fa else (a, b)
-    blend = weight_blend_factor
+    blend, rest = weight_blend_factor, 1.0 - weight_blend_factor
     connections: dict[int, ConnectionGene] = {}
     other_conns = other.connections
     for inn, gene in fitter.connections.items():
         match = other_conns.get(inn)
         if match is not None:
-            w = blend * gene.weight + (1.0 - blend) * match.weight
-            gene = ConnectionGene(inn, gene.in_node, gene.out_node, w, gene.enabled)
+            w = blend * gene.weight + rest * match.weight
+            gene = _new(ConnectionGene, (inn, gene.in_node, gene.out_node, w, gene.enabled))
         connections[inn] = gene
     nodes = dict(fitter.nodes)
     child = Genome(nodes, connections, fitter.mode)
