@@ -24,20 +24,19 @@ class PackedRows:
         self._allocate(rows, width)
 
     def _allocate(self, rows: int, width: int) -> None:
-        self.innovations = np.zeros((rows, width), dtype=np.int64)
-        self.weights = np.zeros((rows, width), dtype=np.float64)
         self.sorted_innovations = np.zeros((rows, width), dtype=np.int64)
         self.sorted_weights = np.zeros((rows, width), dtype=np.float64)
+        self.rank = np.zeros((rows, width), dtype=np.int64)
         self.length = np.zeros(rows, dtype=np.int64)
         self.owner: list[GeneArrays | None] = [None] * rows
 
     @property
     def width(self) -> int:
-        return int(self.innovations.shape[1])
+        return int(self.rank.shape[1])
 
     def _widen(self, width: int) -> None:
         """Keep every row's contents, with room for `width` genes per row."""
-        for name in ("innovations", "weights", "sorted_innovations", "sorted_weights"):
+        for name in ("sorted_innovations", "sorted_weights", "rank"):
             old = getattr(self, name)
             wide = np.zeros((old.shape[0], width), dtype=old.dtype)
             wide[:, : old.shape[1]] = old
@@ -49,10 +48,9 @@ class PackedRows:
         n = len(arrays.genes)
         if n > self.width:
             self._widen(max(n, 2 * self.width))
-        self.innovations[row, :n] = arrays.innovations
-        self.weights[row, :n] = arrays.weights
         self.sorted_innovations[row, :n] = arrays.sorted_innovations
         self.sorted_weights[row, :n] = arrays.sorted_weights
+        self.rank[row, :n] = arrays.rank
         self.length[row] = n
         self.owner[row] = arrays
 
@@ -74,20 +72,8 @@ class PackedRows:
 
     def columns(
         self,
-    ) -> tuple[
-        NDArray[np.int64],
-        NDArray[np.float64],
-        NDArray[np.int64],
-        NDArray[np.float64],
-        NDArray[np.int64],
-    ]:
-        return (
-            self.innovations,
-            self.weights,
-            self.sorted_innovations,
-            self.sorted_weights,
-            self.length,
-        )
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+        return self.sorted_innovations, self.sorted_weights, self.rank, self.length
 
 
 class PackedGenomeLoop:

@@ -19,10 +19,9 @@ class GeneArrays(NamedTuple):
     """
 
     genes: tuple[ConnectionGene, ...]
-    innovations: NDArray[np.int64]  # in gene (dict) order, the order eq. 9's weight sum runs in
-    weights: NDArray[np.float64]
     sorted_innovations: NDArray[np.int64]
     sorted_weights: NDArray[np.float64]
+    rank: NDArray[np.int64]  # rank[i]: where gene i (in gene order, eq. 9's sum order) sorts
 
 
 def gene_arrays(genome: Genome) -> GeneArrays:
@@ -35,7 +34,9 @@ def gene_arrays(genome: Genome) -> GeneArrays:
     innovations = np.fromiter(genome.connections, np.int64, count)
     weights = np.fromiter([g.weight for g in genes], np.float64, count)  # a list: 2x faster
     order = innovations.argsort(kind="stable")
-    arrays = GeneArrays(genes, innovations, weights, innovations[order], weights[order])
+    rank = np.empty(count, dtype=np.int64)
+    rank[order] = np.arange(count)
+    arrays = GeneArrays(genes, innovations[order], weights[order], rank)
     genome.gene_arrays_cache = arrays
     return arrays
 

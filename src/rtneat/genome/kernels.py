@@ -12,20 +12,18 @@ import numpy as np
 
 from rtneat.jit import kernel
 
-_PACK = "int64[:, :], float64[:, :], int64[:, :], float64[:, :], int64[:]"
+_PACK = "int64[:, :], float64[:, :], int64[:, :], int64[:]"
 
 
 @kernel(f"int64[:]({_PACK}, {_PACK}, float64, float64, float64, float64)", helpers=("_distance",))
 def genome_loop(
-    g_inn: np.ndarray,
-    g_w: np.ndarray,
     g_sinn: np.ndarray,
     g_sw: np.ndarray,
+    g_rank: np.ndarray,
     g_len: np.ndarray,
-    r_inn: np.ndarray,
-    r_w: np.ndarray,
     r_sinn: np.ndarray,
     r_sw: np.ndarray,
+    r_rank: np.ndarray,
     r_len: np.ndarray,
     threshold: float,
     c1: float,
@@ -34,15 +32,17 @@ def genome_loop(
 ) -> np.ndarray:
     """Species label of each genome row: the first representative within δt, else a new one.
 
-    Each genome is one padded row: innovations and weights in gene order (`inn`, `w`) and sorted
-    by innovation (`sinn`, `sw`), `len` genes long. Representatives likewise (`r_*`). A genome
-    founding a species gets label `R + k` (the k-th new species) and is the representative later
-    genomes are compared with, exactly as in the sequential genome loop.
+    Each genome is one padded row: innovations and weights sorted by innovation (`sinn`, `sw`)
+    and each gene's rank in that order, in gene order (`rank`), `len` genes long.
+    Representatives likewise (`r_*`). A genome founding a species gets label `R + k` (the k-th
+    new species) and is the representative later genomes are compared with, exactly as in the
+    sequential genome loop.
     """
     count = g_len.shape[0]
     reps = r_len.shape[0]
     labels = np.empty(count, dtype=np.int64)
     founders = np.empty(count, dtype=np.int64)
+    scratch = np.empty(g_sinn.shape[1], dtype=np.float64)
     new = 0
     for g in range(count):
         na = g_len[g]
@@ -53,7 +53,7 @@ def genome_loop(
             else:
                 f = founders[r - reps]
                 b_inn, b_w, nb = g_sinn[f], g_sw[f], g_len[f]
-            d = _distance(g_inn[g], g_w[g], g_sinn[g], na, b_inn, b_w, nb, c1, c2, c3)
+            d = _distance(g_sinn[g], g_sw[g], g_rank[g], na, b_inn, b_w, nb, c1, c2, c3, scratch)
             if d < threshold:
                 label = r
                 break
@@ -66,9 +66,9 @@ def genome_loop(
 
 
 def _distance(
-    a_inn: np.ndarray,
-    a_w: np.ndarray,
     a_sinn: np.ndarray,
+    a_sw: np.ndarray,
+    a_rank: np.ndarray,
     na: int,
     b_sinn: np.ndarray,
     b_sw: np.ndarray,
@@ -76,38 +76,39 @@ def _distance(
     c1: float,
     c2: float,
     c3: float,
+    scratch: np.ndarray,
 ) -> float:
-    """δ of eq. 9 between genome a (gene order, and sorted) and b (sorted), as in distance.py."""
+    """δ of eq. 9 between genomes a and b, as distance.py computes it.
+
+    One merge of the two sorted innovation lists finds the matching genes (their |Δw| go to
+    `scratch`, by a's sorted position) and leaves the excess genes over: every gene of the newer
+    genome beyond the other's newest innovation is never consumed by the merge. The |Δw| are then
+    summed in a's gene order, the order distance.py sums them in.
+    """
     if na == 0 and nb == 0:
         return 0.0
-    weight_diff = 0.0
-    matching = 0
-    for i in range(na):
-        inn = a_inn[i]
-        lo, hi = 0, nb
-        while lo < hi:
-            mid = (lo + hi) >> 1
-            if b_sinn[mid] < inn:
-                lo = mid + 1
-            else:
-                hi = mid
-        if lo < nb and b_sinn[lo] == inn:
-            weight_diff += abs(a_w[i] - b_sw[lo])
+    i, j, matching = 0, 0, 0
+    while i < na and j < nb:
+        x, y = a_sinn[i], b_sinn[j]
+        if x == y:
+            scratch[i] = abs(a_sw[i] - b_sw[j])
             matching += 1
-    mismatched = na + nb - 2 * matching
-    excess = 0
-    if mismatched and na and nb:
-        newest_a, newest_b = a_sinn[na - 1], b_sinn[nb - 1]
-        cutoff = min(newest_a, newest_b)
-        if newest_a > newest_b:
-            for i in range(na):
-                excess += a_sinn[i] > cutoff
+            i += 1
+            j += 1
+        elif x < y:
+            scratch[i] = -1.0
+            i += 1
         else:
-            for i in range(nb):
-                excess += b_sinn[i] > cutoff
-    elif mismatched:
-        excess = mismatched
-    disjoint = mismatched - excess
+            j += 1
+    excess = (na - i) + (nb - j)
+    for k in range(i, na):
+        scratch[k] = -1.0
+    weight_diff = 0.0
+    for k in range(na):
+        d = scratch[a_rank[k]]
+        if d >= 0.0:
+            weight_diff += d
+    disjoint = na + nb - 2 * matching - excess
     n = max(na, nb)
     mean_weight = weight_diff / matching if matching else 0.0
     return (c1 * excess + c2 * disjoint) / n + c3 * mean_weight
