@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -14,6 +16,7 @@ from rtneat.genome import (
     crossover,
     initial_genome,
     topological_order,
+    valid_new_pairs,
     validate_genome,
 )
 from rtneat.genome.genome import first_hidden_id
@@ -100,16 +103,43 @@ def test_any_sequence_of_mutations_and_crossovers_keeps_every_invariant(
         assert_invariants(genome)
 
 
+def lineage(seed: int, steps: int, outputs: int = 1, connected: bool = True) -> Iterator[Genome]:
+    """One genome mutated `steps` times by the busy mutator, yielded after each mutation."""
+    rng = np.random.default_rng(seed)
+    registry = InnovationRegistry(next_node=first_hidden_id(3, outputs))
+    mutator = NEATMutator(BUSY, registry)
+    genome = initial_genome(3, outputs, registry, rng, connected=connected)
+    yield genome
+    for _ in range(steps):
+        mutator.mutate(genome, rng)
+        yield genome
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), steps=st.integers(1, 80))
 def test_the_mutator_keeps_invariants_over_long_lineages(seed, steps):
-    rng = np.random.default_rng(seed)
-    registry = InnovationRegistry(next_node=first_hidden_id(3, 1))
-    mutator = NEATMutator(BUSY, registry)
-    genome = initial_genome(3, 1, registry, rng, connected=True)
-    for _ in range(steps):
-        mutator.mutate(genome, rng)
+    for genome in lineage(seed, steps):
         assert_invariants(genome)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), steps=st.integers(0, 60))
+def test_valid_new_pairs_is_every_pair_that_keeps_the_genome_valid(seed, steps):
+    """The definition, pair by pair, in its documented order: sources in node order, then targets."""
+    *_, genome = lineage(seed, steps, outputs=2, connected=bool(seed % 2))
+    nodes = list(genome.nodes.values())
+    existing = genome.pairs()
+    want = [
+        (a.id, b.id)
+        for a in nodes
+        for b in nodes
+        if a.type != NodeType.OUTPUT
+        and b.type in (NodeType.HIDDEN, NodeType.OUTPUT)
+        and a.id != b.id
+        and (a.id, b.id) not in existing
+        and topological_order(genome.nodes, [*existing, (a.id, b.id)]) is not None
+    ]
+    assert valid_new_pairs(genome) == want
 
 
 def test_crossover_of_equal_parents_drops_genes_that_would_close_a_cycle(rng):

@@ -170,32 +170,53 @@ def valid_new_pairs(genome: Genome) -> list[tuple[int, int]]:
 
     Feed-forward: the target is hidden or output, the source is not an output, and the new edge
     closes no cycle over all genes. Recurrent: any target but an input or bias (self-loops too).
+    Pairs come source by source in node order, each source's targets in node order.
     """
-    existing = genome.pairs()
     nodes = list(genome.nodes.values())
-    targets = [n.id for n in nodes if n.type not in SOURCES]
     if genome.mode == "recurrent":
-        sources = [n.id for n in nodes]
-        return [(a, b) for a in sources for b in targets if (a, b) not in existing]
-    sources = [n.id for n in nodes if n.type != NodeType.OUTPUT]
-    # descendants[x]: every node reachable from x; (a, b) closes a cycle iff a is reachable from b.
-    order = topological_order(genome.nodes, existing)
-    if order is None:
+        existing = genome.pairs()
+        targets = [n.id for n in nodes if n.type not in SOURCES]
+        return [(n.id, b) for n in nodes for b in targets if (n.id, b) not in existing]
+    # Node sets as bit masks over node positions: ancestors[k] holds every node with a path to
+    # node k, so a→b closes a cycle iff b is an ancestor of a (or b is a).
+    ids = [n.id for n in nodes]
+    position = {node: k for k, node in enumerate(ids)}
+    successors: list[list[int]] = [[] for _ in ids]
+    connected = [0] * len(ids)  # connected[k]: the targets node k already has a gene to
+    indegree = [0] * len(ids)
+    for c in genome.connections.values():
+        a, b = position[c.in_node], position[c.out_node]
+        successors[a].append(b)
+        connected[a] |= 1 << b
+        indegree[b] += 1
+    ancestors = [0] * len(ids)
+    ready = [k for k, d in enumerate(indegree) if d == 0]
+    placed = 0
+    while ready:  # Kahn's order: a node's ancestors are final when it is taken
+        k = ready.pop()
+        placed += 1
+        mask = ancestors[k] | (1 << k)
+        for b in successors[k]:
+            ancestors[b] |= mask
+            indegree[b] -= 1
+            if indegree[b] == 0:
+                ready.append(b)
+    if placed != len(ids):
         raise InvalidGenomeError("feed-forward genome has a cycle")
-    adjacency = successors(genome)
-    descendants: dict[int, set[int]] = {}
-    for n in reversed(order):
-        reach: set[int] = set()
-        for m in adjacency[n]:
-            reach.add(m)
-            reach |= descendants[m]
-        descendants[n] = reach
-    return [
-        (a, b)
-        for a in sources
-        for b in targets
-        if a != b and (a, b) not in existing and a not in descendants[b]
-    ]
+    target_mask = 0
+    for k, n in enumerate(nodes):
+        if n.type not in SOURCES:
+            target_mask |= 1 << k
+    pairs = []
+    for k, n in enumerate(nodes):
+        if n.type == NodeType.OUTPUT:
+            continue
+        free = target_mask & ~(connected[k] | ancestors[k] | (1 << k))
+        while free:
+            low = free & -free
+            pairs.append((ids[k], ids[low.bit_length() - 1]))
+            free ^= low
+    return pairs
 
 
 def validate_genome(genome: Genome) -> None:
