@@ -13,6 +13,7 @@ from rtneat.genome.genome import Mode, first_hidden_id
 from rtneat.jit import numba_enabled, warm_up
 from rtneat.mutation import NEATMutator
 from rtneat.network import PopulationNetwork, compile_genome
+from rtneat.network.kernels import sigmoid32_numpy
 
 BACKENDS = [
     "numpy",
@@ -37,14 +38,17 @@ GROWTH = MutationConfig(
 class GenomeSource:
     """Random genomes grown by the NEAT mutator, with mixed activations and responses."""
 
-    def __init__(self, mode: Mode, rng: np.random.Generator) -> None:
+    def __init__(
+        self, mode: Mode, rng: np.random.Generator, activations: tuple[str, ...] = ACTIVATIONS
+    ) -> None:
         self.mode = mode
         self.rng = rng
+        self.activations = activations
         self.registry = InnovationRegistry(next_node=first_hidden_id(INPUTS, OUTPUTS))
 
     def genome(self) -> Genome:
         rng = self.rng
-        activation = str(rng.choice(ACTIVATIONS))
+        activation = str(rng.choice(self.activations))
         genome = initial_genome(
             INPUTS,
             OUTPUTS,
@@ -58,7 +62,7 @@ class GenomeSource:
         mutator = NEATMutator(
             GROWTH,
             self.registry,
-            hidden_activation=str(rng.choice(ACTIVATIONS)),
+            hidden_activation=str(rng.choice(self.activations)),
             hidden_response=float(rng.choice([1.0, 2.0])),
         )
         for _ in range(int(rng.integers(0, 40))):
@@ -85,6 +89,55 @@ class Reference:
                 self.states[i] = values
             rows.append(out[0])
         return np.array(rows)
+
+
+class Float32Reference(Reference):
+    """The same networks in float32 scalar arithmetic, as the float32 kernel computes them:
+    each node sums `w·value` left to right in gene order (forward, then back edges summed apart
+    and added), times its response, then `sigmoid32` (identity and relu are exact)."""
+
+    def activate(self, inputs: np.ndarray) -> np.ndarray:
+        f32 = np.float32
+        rows = []
+        for i, network in enumerate(self.networks):
+            values = np.zeros(network.num_slots, dtype=f32)
+            values[: network.num_inputs] = inputs[i]
+            values[network.num_inputs] = 1.0
+            state = self.states[i]
+            previous = np.zeros_like(values) if state is None else state
+            for step in network.steps:
+                total = f32(0.0)
+                for s, w in zip(step.sources, step.weights, strict=True):
+                    total = total + f32(w) * values[s]
+                if network.recurrent and step.back_sources.size:
+                    delayed = f32(0.0)
+                    for s, w in zip(step.back_sources, step.back_weights, strict=True):
+                        delayed = delayed + f32(w) * previous[s]
+                    total = total + delayed
+                z = f32(step.response) * total
+                if step.activation == "sigmoid":
+                    values[step.slot] = sigmoid32_numpy(np.array([z]))[0]
+                elif step.activation == "relu":
+                    values[step.slot] = z if z > 0 else f32(0.0)
+                else:
+                    assert step.activation == "identity"
+                    values[step.slot] = z
+            if network.recurrent:
+                self.states[i] = values
+            rows.append(values[network.output_slots])
+        return np.array(rows, dtype=f32)
+
+
+def _random_swaps(
+    source: GenomeSource, population: PopulationNetwork, *references: Reference
+) -> None:
+    """Swap fresh genomes into 0 to 3 random slots, the same in the population and references."""
+    for _ in range(int(source.rng.integers(0, 4))):
+        slot = int(source.rng.integers(population.num_agents))
+        genome = source.genome()
+        population.set_genome(slot, genome)
+        for reference in references:
+            reference.swap(slot, genome)
 
 
 def _assert_agrees(population: PopulationNetwork, reference: Reference, inputs: np.ndarray) -> None:
@@ -120,11 +173,7 @@ def test_population_matches_after_many_random_swaps(backend: str, mode: Mode) ->
     population = PopulationNetwork.from_genomes(genomes, backend=backend)
     reference = Reference(genomes)
     for _ in range(150):
-        for _ in range(int(rng.integers(0, 4))):
-            slot = int(rng.integers(agents))
-            genome = source.genome()
-            population.set_genome(slot, genome)
-            reference.swap(slot, genome)
+        _random_swaps(source, population, reference)
         _assert_agrees(population, reference, rng.normal(0.0, 2.0, size=(agents, INPUTS)))
 
 
@@ -245,3 +294,31 @@ def test_numba_and_numpy_backends_agree_through_relocations_and_compaction(
 def test_unknown_backend_is_rejected() -> None:
     with pytest.raises(ValueError, match="backend"):
         PopulationNetwork(2, INPUTS, OUTPUTS, backend="gpu")
+
+
+@pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
+@pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
+def test_float32_kernel_is_exactly_float32_arithmetic_through_many_swaps(mode: Mode) -> None:
+    """The float32 path (the game's) is plain float32 arithmetic with `sigmoid32`, bit for bit.
+
+    tanh and gauss use libm's float32 functions in the kernel, which numpy does not expose, so
+    the exact comparison covers the sigmoid, identity and relu nodes.
+    """
+    rng = np.random.default_rng(23)
+    source = GenomeSource(mode, rng, activations=("sigmoid", "identity", "relu"))
+    agents = 12
+    genomes = [source.genome() for _ in range(agents)]
+    population = PopulationNetwork.from_genomes(genomes, dtype=np.float32, backend="numba")
+    reference = Float32Reference(genomes)
+    wide = Reference(genomes)
+    for _ in range(60):
+        _random_swaps(source, population, reference, wide)
+        x = rng.normal(0.0, 2.0, size=(agents, INPUTS))
+        got = population.activate(x)
+        assert got.dtype == np.float32
+        with np.errstate(over="ignore", invalid="ignore"):  # recurrent identity loops blow up
+            want = reference.activate(x.astype(np.float32))
+        assert np.array_equal(got.view(np.int32), want.view(np.int32))
+        close = wide.activate(x)
+        if mode == "feedforward":  # recurrent relu/identity loops amplify float32 rounding
+            np.testing.assert_allclose(got, close, rtol=1e-3, atol=1e-4)

@@ -150,10 +150,13 @@ class PopulationNetwork:
     Slots `0..N-1` each hold one agent's brain; `set_genome(slot, genome)` swaps it in O(genome).
     An empty slot outputs zeros. `dtype` is float64 (default) or float32 (for the game).
 
-    `backend`: "numba" steps a per-agent packed layout with one compiled kernel
-    (`PackedPopulation`; ~1 ns per connection), "numpy" the grouped layout below; "auto" (the
+    `backend`: "numba" steps a per-agent packed layout with one compiled kernel, level by level
+    across all agents (`PackedPopulation`), "numpy" the grouped layout below; "auto" (the
     default) takes numba whenever it is installed. The choice is fixed per population, so a run
-    is deterministic; the two agree to rounding (≤1e-12: same sums, libm vs numpy `exp`).
+    is deterministic. In float64 the two agree to rounding (≤1e-12: same sums, libm vs numpy
+    `exp`). In float32 the numba kernel is plain float32 arithmetic with `kernels.sigmoid32`
+    (≤1e-7 from the exact sigmoid; the same bits on every machine for sigmoid, identity and relu
+    nodes), while the numpy backend sums float32 products in float64: they agree to ~1e-6.
     """
 
     def __init__(
@@ -458,6 +461,7 @@ Program = tuple[
     NDArray[np.int32],  # record_forward: how many forward connections it sums
     NDArray[np.int32],  # record_back: how many back edges (previous step) it sums
     NDArray[np.int8],  # record_activation code
+    NDArray[np.int32],  # record_level: depth level (`node_levels`), ascending
     NDArray[np.float64],  # record_response
     NDArray[np.int32],  # source: local index read by each connection
     NDArray[np.float64],  # weight
@@ -468,17 +472,22 @@ Program = tuple[
 def agent_program(genome: Genome) -> Program:
     """One agent's network in evaluation order, for `kernels.population_step`.
 
-    Local cells: inputs, bias, outputs (genome order), then hidden nodes in evaluation order.
-    A node's connections keep the genes' order (enabled ones; back edges after forward ones), so
-    each sum adds in the order the grouped numpy evaluator adds in.
+    Evaluation order: by depth level, then topological order (a level's nodes never feed each
+    other, so any order within a level computes the same numbers). Local cells: inputs, bias,
+    outputs (genome order), then hidden nodes in evaluation order. A node's connections keep the
+    genes' order (enabled ones; back edges after forward ones), so each sum adds in the order the
+    grouped numpy evaluator adds in.
     """
     order, back = node_order(genome)
+    level = node_levels(genome, order, back)
     nodes = genome.nodes
     local = {n: i for i, n in enumerate(genome.input_ids)}
     local.update((n.id, len(local)) for n in nodes.values() if n.type == NodeType.BIAS)
     local.update((n, len(local)) for n in genome.output_ids)
     sources_types = (NodeType.INPUT, NodeType.BIAS)
-    evaluated = [n for n in order if nodes[n].type not in sources_types]
+    evaluated = sorted(
+        (n for n in order if nodes[n].type not in sources_types), key=level.__getitem__
+    )
     for n in evaluated:
         if n not in local:
             local[n] = len(local)
@@ -497,6 +506,7 @@ def agent_program(genome: Genome) -> Program:
         np.array([len(forward[n]) for n in evaluated], dtype=np.int32),
         np.array([len(delayed[n]) for n in evaluated], dtype=np.int32),
         np.array([ACTIVATION_CODES[nodes[n].activation] for n in evaluated], dtype=np.int8),
+        np.array([level[n] for n in evaluated], dtype=np.int32),
         np.array([nodes[n].response for n in evaluated], dtype=np.float64),
         np.array([s for s, _ in edges], dtype=np.int32),
         np.array([w for _, w in edges], dtype=np.float64),
@@ -576,7 +586,8 @@ class PackedPopulation:
                 "forward": np.int32,
                 "back": np.int32,
                 "activation": np.int8,
-                "response": np.float64,
+                "level": np.int32,
+                "response": dtype,
             },
             4 * n,
         )
@@ -589,6 +600,17 @@ class PackedPopulation:
         self.previous = np.zeros_like(self.values)
         for slot in range(n):
             self._cells(slot, self.fixed)
+        # The kernel's scratch: where each agent stopped, and one level's sums and results.
+        self.cursors = (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64))
+        self._level_scratch(0)
+
+    def _level_scratch(self, size: int) -> None:
+        """Room for one level of every agent (at most all records) in the kernel's buffers."""
+        self.level_z = np.zeros(size, dtype=self.dtype)
+        self.level_y = np.zeros(size, dtype=self.dtype)
+        self.level_target = np.zeros(size, dtype=np.int64)
+        self.level_code = np.zeros(size, dtype=np.int8)
+        self.level_scale = np.zeros(size, dtype=np.float32)
 
     def _cells(self, slot: int, need: int) -> int:
         base = self.cells.reserve(slot, need)
@@ -602,7 +624,7 @@ class PackedPopulation:
         return base
 
     def set_program(self, slot: int, program: Program) -> None:
-        node, forward, back, activation, response, source, weight, cells = program
+        node, forward, back, activation, level, response, source, weight, cells = program
         count, edges = len(node), len(source)
         r = self.records.reserve(slot, count)
         c = self.connections.reserve(slot, edges)
@@ -612,6 +634,7 @@ class PackedPopulation:
         rec["forward"][r : r + count] = forward
         rec["back"][r : r + count] = back
         rec["activation"][r : r + count] = activation
+        rec["level"][r : r + count] = level
         rec["response"][r : r + count] = response
         self.connections.columns["source"][c : c + edges] = source
         self.connections.columns["weight"][c : c + edges] = weight
@@ -649,6 +672,8 @@ class PackedPopulation:
             self.values, self.previous = self.previous, self.values
         outputs = np.empty((inputs.shape[0], self.num_outputs), dtype=self.dtype)
         rec = self.records.columns
+        if len(self.level_z) < self.records.used:
+            self._level_scratch(len(rec["node"]))
         step(
             inputs,
             outputs,
@@ -662,9 +687,17 @@ class PackedPopulation:
             rec["forward"],
             rec["back"],
             rec["activation"],
+            rec["level"],
             rec["response"],
             self.connections.columns["source"],
             self.connections.columns["weight"],
+            *self.cursors,
+            self.level_z,
+            self.level_y,
+            self.level_target,
+            self.level_code,
+            self.level_scale,
+            self.level_scale.view(np.int32),
             self.num_inputs,
             self.num_outputs,
         )

@@ -1,0 +1,69 @@
+"""The float32 sigmoid: compiled and numpy forms agree bit for bit, and it is float32-accurate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rtneat.jit import numba_enabled, warm_up
+from rtneat.network.kernels import sigmoid32, sigmoid32_numpy
+
+needs_numba = pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
+
+
+def float32_grid() -> np.ndarray:
+    """Every float32 in ±[2^-20, 90] at a stride of 1024 ulps, plus zeros, tiny, huge and NaN."""
+    low = np.float32(2.0**-20).view(np.int32)
+    high = np.float32(90.0).view(np.int32)
+    positive = np.arange(low, high, 1024, dtype=np.int32).view(np.float32)
+    special = np.array(
+        [0.0, -0.0, 1e-45, 1e-30, 86.9, 87.0, 87.1, 88.8, 100.0, 1e30, np.inf, np.nan],
+        dtype=np.float32,
+    )
+    return np.concatenate([positive, -positive, special, -special])
+
+
+def compiled_sigmoid32(z: np.ndarray) -> np.ndarray:
+    warm_up(wait=True)
+    import numba
+
+    block = sigmoid32 if hasattr(sigmoid32, "py_func") else numba.njit(sigmoid32)
+    y = np.empty_like(z)
+    scale = np.empty_like(z)
+    block(z, y, scale, scale.view(np.int32))
+    return y
+
+
+@needs_numba
+def test_compiled_sigmoid32_equals_its_numpy_form_bit_for_bit() -> None:
+    z = float32_grid()
+    got = compiled_sigmoid32(z)
+    want = sigmoid32_numpy(z)
+    assert got.dtype == want.dtype == np.float32
+    assert np.array_equal(got.view(np.int32), want.view(np.int32))
+
+
+def test_sigmoid32_is_within_float32_rounding_of_the_exact_sigmoid() -> None:
+    z = float32_grid()
+    z = z[np.isfinite(z)]
+    got = sigmoid32_numpy(z).astype(np.float64)
+    with np.errstate(over="ignore"):
+        exact = 1.0 / (1.0 + np.exp(-z.astype(np.float64)))
+    error = np.abs(got - exact)
+    assert error.max() < 1e-7  # the documented bounds (`kernels.sigmoid32`)
+    unclamped = z >= -87.0
+    ulp = np.spacing(exact.astype(np.float32)).astype(np.float64)
+    assert (error / ulp)[unclamped].max() <= 2.5
+    assert error[~unclamped].max() < 2e-38
+
+
+def test_sigmoid32_handles_infinities_and_nan() -> None:
+    y = sigmoid32_numpy(np.array([np.inf, -np.inf, np.nan], np.float32))
+    assert y[0] == 1.0 and 0.0 < y[1] < 2e-38 and np.isnan(y[2])
+
+
+def test_sigmoid32_is_monotone_and_symmetric_enough() -> None:
+    z = np.sort(float32_grid()[np.isfinite(float32_grid())])
+    y = sigmoid32_numpy(z)
+    assert np.all(np.diff(y) >= 0)
+    np.testing.assert_allclose(y + sigmoid32_numpy(-z), 1.0, atol=2.5e-7)
