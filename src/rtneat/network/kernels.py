@@ -93,13 +93,20 @@ def sigmoid32_numpy(z: NDArray[np.float32]) -> NDArray[np.float32]:
     return np.where(z >= 0, ONE, e) / (ONE + e)
 
 
+# Columns of a node record (`PackedPopulation`): one 8-byte row per node, so a level's walk over
+# an agent touches one cache line, not one per column.
+NODE, FORWARD, BACK, LEVEL = range(4)
+
+# Agents per block of the walk: all levels of one block run before the next block, so the
+# block's records, connections and values stay in L2 cache across its levels.
+CHUNK = 512
+
 # C-contiguous layouts (`[::1]`): with `[:]` numba indexes through strides and LLVM cannot
 # vectorise the sigmoid block.
 _STEP = (
     "void({t}[:, ::1], {t}[:, ::1], {t}[::1], {t}[::1], int64[::1], int64[::1], int64[::1],"
-    " int64[::1], int32[::1], int32[::1], int32[::1], int8[::1], int32[::1], {t}[::1], int32[::1],"
-    " {t}[::1], int64[::1], int64[::1], {t}[::1], {t}[::1], int64[::1], int8[::1], float32[::1],"
-    " int32[::1], int64, int64)"
+    " int64[::1], uint16[:, ::1], int8[::1], {t}[::1], uint16[::1], {t}[::1], boolean, boolean,"
+    " int64[:, ::1], {t}[:, ::1], int64[:, ::1], float32[::1])"
 )
 
 
@@ -113,89 +120,112 @@ def population_step(
     record_start: np.ndarray,
     record_count: np.ndarray,
     connection_start: np.ndarray,
-    record_node: np.ndarray,
-    record_forward: np.ndarray,
-    record_back: np.ndarray,
+    record: np.ndarray,
     record_activation: np.ndarray,
-    record_level: np.ndarray,
     record_response: np.ndarray,
     source: np.ndarray,
     weight: np.ndarray,
-    record_cursor: np.ndarray,
-    connection_cursor: np.ndarray,
-    z: np.ndarray,
-    y: np.ndarray,
+    recurrent: bool,
+    scaled: bool,
+    cursor: np.ndarray,
+    sums: np.ndarray,
     target: np.ndarray,
-    code: np.ndarray,
     scale: np.ndarray,
-    scale_bits: np.ndarray,
-    num_inputs: int,
-    num_outputs: int,
 ) -> None:
     """One step of every agent: agent a's nodes live at `values[value_base[a] + local]`.
 
     Local layout: inputs 0..k-1, bias k, outputs k+1..k+m, then hidden nodes. Agent a's records
-    (one per non-source node, sorted by `record_level`, 1, 2, ... with no gaps) start at
-    `record_start[a]`, its connections at `connection_start[a]`, consumed in order: record r sums
-    `record_forward[r]` connections over this step's values, then `record_back[r]` back edges
-    over `previous` (recurrent mode). Level L: every agent's level-L sums go to `z` (with the cell
-    each result goes to), then one activation block, then the writes; the cursors remember where
-    each agent stopped. `z`, `y`, `target`, `code`, `scale`, `scale_bits` hold a whole level.
-    Indices are unsigned so no access pays for negative-index wraparound.
+    (one per non-source node, sorted by level 1, 2, ... with no gaps) start at `record_start[a]`,
+    its connections at `connection_start[a]`, consumed in order: record r sums
+    `record[r, FORWARD]` connections over this step's values, then `record[r, BACK]` back edges
+    over `previous` (recurrent mode), and writes local cell `record[r, NODE]`.
+
+    Agents go in blocks of `CHUNK`. In a block, back-edge sums come first (recurrent mode), into
+    `sums[2]`. Then level L: every agent's level-L sums go to `sums[0]` with the cell each result
+    goes to (`target[0]`), one sigmoid block fills `sums[1]`, and the writes follow; the few other
+    activations (`target[1]` lists them, `target[2]` their records) are then rewritten by
+    `activate`. The walk over a level calls nothing, so the compiler keeps it tight; `recurrent`
+    and `scaled` (any response ≠ 1; `1·x` is `x`, so skipping it changes no bit) are
+    loop-invariant, so it compiles a copy of the walk for each case. `cursor` rows hold the
+    agents still walking (where each stopped): an agent leaves the walk after its last level.
+    Indices are unsigned: no access pays for negative-index wraparound.
     """
     u1 = np.uint64(1)
-    k, m = num_inputs, num_outputs
-    for a in range(inputs.shape[0]):
-        base = np.uint64(value_base[a])
-        for j in range(k):
-            values[base + np.uint64(j)] = inputs[a, j]
-        values[base + np.uint64(k)] = 1.0
-        record_cursor[a] = record_start[a]
-        connection_cursor[a] = connection_start[a]
-    level = 1
-    while True:
-        n = np.uint64(0)
-        for a in range(inputs.shape[0]):
-            r = np.uint64(record_cursor[a])
-            end = np.uint64(record_start[a] + record_count[a])
-            c = np.uint64(connection_cursor[a])
+    k, m = inputs.shape[1], outputs.shape[1]
+    z, y, delayed = sums[0], sums[1], sums[2]
+    scale_bits = scale.view(np.int32)
+    for first in range(0, inputs.shape[0], CHUNK):
+        last = min(first + CHUNK, inputs.shape[0])
+        live = 0  # agents with levels left: (record, connection, end, base) rows of `cursor`
+        for a in range(first, last):
             base = np.uint64(value_base[a])
-            while r < end and record_level[r] == level:
-                total = values.dtype.type(0.0)
-                stop = c + np.uint64(record_forward[r])
-                while c < stop:
-                    total += weight[c] * values[base + np.uint64(source[c])]
-                    c += u1
-                if record_back[r]:
-                    delayed = values.dtype.type(0.0)
-                    stop = c + np.uint64(record_back[r])
+            for j in range(k):
+                values[base + np.uint64(j)] = inputs[a, j]
+            values[base + np.uint64(k)] = 1.0
+            if record_count[a]:
+                cursor[live, 0] = record_start[a]
+                cursor[live, 1] = connection_start[a]
+                cursor[live, 2] = record_start[a] + record_count[a]
+                cursor[live, 3] = value_base[a]
+                live += 1
+            if recurrent:
+                edge = np.uint64(connection_start[a])
+                for q in range(record_start[a], record_start[a] + record_count[a]):
+                    edge += np.uint64(record[q, FORWARD])
+                    back_sum = values.dtype.type(0.0)
+                    stop = edge + np.uint64(record[q, BACK])
+                    while edge < stop:
+                        back_sum += weight[edge] * previous[base + np.uint64(source[edge])]
+                        edge += u1
+                    delayed[q] = back_sum
+        level = 1
+        while live:
+            n = np.uint64(0)
+            others = np.uint64(0)
+            kept = 0
+            for i in range(live):
+                r = np.uint64(cursor[i, 0])
+                c = np.uint64(cursor[i, 1])
+                end = np.uint64(cursor[i, 2])
+                base = np.uint64(cursor[i, 3])
+                while r < end and record[r, LEVEL] == level:
+                    total = values.dtype.type(0.0)
+                    stop = c + np.uint64(record[r, FORWARD])
                     while c < stop:
-                        delayed += weight[c] * previous[base + np.uint64(source[c])]
+                        total += weight[c] * values[base + np.uint64(source[c])]
                         c += u1
-                    total += delayed
-                z[n] = record_response[r] * total
-                target[n] = base + np.uint64(record_node[r])
-                code[n] = record_activation[r]
-                n += u1
-                r += u1
-            record_cursor[a] = r
-            connection_cursor[a] = c
-        if n == 0:  # an agent's levels have no gaps: an empty level ends every agent
-            break
-        count = np.int64(n)
-        if values.itemsize == 4:
-            sigmoid32(z[:count], y[:count], scale[:count], scale_bits[:count])
-        else:
-            for i in range(count):  # libm exp, as `activate` (no overflow)
-                e = math.exp(-abs(z[i]))
-                y[i] = (1.0 if z[i] >= 0 else e) / (1.0 + e)
-        for i in range(count):
-            if code[i] == 0:
-                values[np.uint64(target[i])] = y[i]
+                    if recurrent:  # loop-invariant: compiled as a copy of the loop without it
+                        c += np.uint64(record[r, BACK])
+                        total += delayed[r]
+                    z[n] = record_response[r] * total if scaled else total  # 1·x is x
+                    target[0, n] = base + np.uint64(record[r, NODE])
+                    if record_activation[r] != 0:  # not a sigmoid: rewritten after the block
+                        target[1, others] = n
+                        target[2, others] = r
+                        others += u1
+                    n += u1
+                    r += u1
+                cursor[kept, 0] = r  # an agent past its last level leaves the walk
+                cursor[kept, 1] = c
+                cursor[kept, 2] = end
+                cursor[kept, 3] = base
+                kept += 1 if r < end else 0
+            live = kept
+            count = np.int64(n)
+            if values.itemsize == 4:
+                sigmoid32(z[:count], y[:count], scale[:count], scale_bits[:count])
             else:
-                values[np.uint64(target[i])] = activate(code[i], z[i])
-        level += 1
-    for a in range(inputs.shape[0]):
-        base = np.uint64(value_base[a]) + np.uint64(k + 1)
-        for j in range(m):
-            outputs[a, j] = values[base + np.uint64(j)]
+                for i in range(count):  # libm exp, as `activate` (no overflow)
+                    e = math.exp(-abs(z[i]))
+                    y[i] = (1.0 if z[i] >= 0 else e) / (1.0 + e)
+            for i in range(count):
+                values[np.uint64(target[0, i])] = y[i]
+            for i in range(np.int64(others)):
+                at = np.uint64(target[1, i])
+                code = record_activation[np.uint64(target[2, i])]
+                values[np.uint64(target[0, at])] = activate(code, z[at])
+            level += 1
+        for a in range(first, last):
+            base = np.uint64(value_base[a]) + np.uint64(k + 1)
+            for j in range(m):
+                outputs[a, j] = values[base + np.uint64(j)]

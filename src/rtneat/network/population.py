@@ -31,6 +31,12 @@ from rtneat.network.phenotype import node_order
 
 Index = NDArray[np.intp]
 
+# One node record of the packed layout (`kernels.NODE`, `FORWARD`, `BACK`, `LEVEL`).
+RECORD = np.dtype(
+    [("node", np.uint16), ("forward", np.uint16), ("back", np.uint16), ("level", np.uint16)]
+)
+MAX_CELLS = 2**16 - 1  # local cells (and so fan-in and level) an agent's program may have
+
 # Reserved cells of the value buffer: ZERO always holds 0.0 and is what free connection rows read;
 # SINK takes the writes of free node rows and is never read by a live connection.
 ZERO = 0
@@ -457,13 +463,13 @@ def _write_edges(table: _Table, edges: list[tuple[int, int, int, float]]) -> lis
 
 
 Program = tuple[
-    NDArray[np.int32],  # record_node: local index of each evaluated node
-    NDArray[np.int32],  # record_forward: how many forward connections it sums
-    NDArray[np.int32],  # record_back: how many back edges (previous step) it sums
+    NDArray[np.uint16],  # record_node: local index of each evaluated node
+    NDArray[np.uint16],  # record_forward: how many forward connections it sums
+    NDArray[np.uint16],  # record_back: how many back edges (previous step) it sums
     NDArray[np.int8],  # record_activation code
-    NDArray[np.int32],  # record_level: depth level (`node_levels`), ascending
+    NDArray[np.uint16],  # record_level: depth level (`node_levels`), ascending
     NDArray[np.float64],  # record_response
-    NDArray[np.int32],  # source: local index read by each connection
+    NDArray[np.uint16],  # source: local index read by each connection
     NDArray[np.float64],  # weight
     int,  # number of local node cells
 ]
@@ -501,14 +507,18 @@ def agent_program(genome: Genome) -> Program:
     for n in evaluated:
         edges += forward[n]
         edges += delayed[n]
+    if len(local) > MAX_CELLS:  # fan-in and level are below the node count too
+        raise ValueError(
+            f"a genome of {len(local):,} nodes is beyond the packed layout's {MAX_CELLS:,}"
+        )
     return (
-        np.array([local[n] for n in evaluated], dtype=np.int32),
-        np.array([len(forward[n]) for n in evaluated], dtype=np.int32),
-        np.array([len(delayed[n]) for n in evaluated], dtype=np.int32),
+        np.array([local[n] for n in evaluated], dtype=np.uint16),
+        np.array([len(forward[n]) for n in evaluated], dtype=np.uint16),
+        np.array([len(delayed[n]) for n in evaluated], dtype=np.uint16),
         np.array([ACTIVATION_CODES[nodes[n].activation] for n in evaluated], dtype=np.int8),
-        np.array([level[n] for n in evaluated], dtype=np.int32),
+        np.array([level[n] for n in evaluated], dtype=np.uint16),
         np.array([nodes[n].response for n in evaluated], dtype=np.float64),
-        np.array([s for s, _ in edges], dtype=np.int32),
+        np.array([s for s, _ in edges], dtype=np.uint16),
         np.array([w for _, w in edges], dtype=np.float64),
         len(local),
     )
@@ -582,18 +592,16 @@ class PackedPopulation:
         self.records = _Region(
             n,
             {
-                "node": np.int32,
-                "forward": np.int32,
-                "back": np.int32,
+                "record": RECORD,
                 "activation": np.int8,
-                "level": np.int32,
                 "response": dtype,
             },
             4 * n,
         )
-        self.connections = _Region(n, {"source": np.int32, "weight": dtype}, 16 * n)
+        self.connections = _Region(n, {"source": np.uint16, "weight": dtype}, 16 * n)
         self.cells = _Region(n, {}, 0)
         self.compactions = 0
+        self.scaled = False  # whether any program ever had a response other than 1
         self.count = np.zeros(n, dtype=np.int64)  # evaluated nodes of each slot
         self.edges = np.zeros(n, dtype=np.int64)  # connections of each slot
         self.values = np.zeros(max(1, n * (self.fixed + 4)), dtype=dtype)
@@ -601,15 +609,15 @@ class PackedPopulation:
         for slot in range(n):
             self._cells(slot, self.fixed)
         # The kernel's scratch: where each agent stopped, and one level's sums and results.
-        self.cursors = (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64))
+        self.cursor = np.zeros((n, 4), dtype=np.int64)
         self._level_scratch(0)
+        empty = np.zeros(0, RECORD)
+        self._record_view = (empty, empty.view(np.uint16).reshape(-1, 4))
 
     def _level_scratch(self, size: int) -> None:
-        """Room for one level of every agent (at most all records) in the kernel's buffers."""
-        self.level_z = np.zeros(size, dtype=self.dtype)
-        self.level_y = np.zeros(size, dtype=self.dtype)
-        self.level_target = np.zeros(size, dtype=np.int64)
-        self.level_code = np.zeros(size, dtype=np.int8)
+        """Room for every record in the kernel's buffers (a level holds at most all of them)."""
+        self.level_sums = np.zeros((3, size), dtype=self.dtype)  # z, y, back-edge sums
+        self.level_target = np.zeros((3, size), dtype=np.int64)
         self.level_scale = np.zeros(size, dtype=np.float32)
 
     def _cells(self, slot: int, need: int) -> int:
@@ -630,16 +638,20 @@ class PackedPopulation:
         c = self.connections.reserve(slot, edges)
         base = self._cells(slot, cells)
         rec = self.records.columns
-        rec["node"][r : r + count] = node
-        rec["forward"][r : r + count] = forward
-        rec["back"][r : r + count] = back
+        fields = rec["record"][r : r + count]
+        fields["node"], fields["forward"], fields["back"], fields["level"] = (
+            node,
+            forward,
+            back,
+            level,
+        )
         rec["activation"][r : r + count] = activation
-        rec["level"][r : r + count] = level
         rec["response"][r : r + count] = response
         self.connections.columns["source"][c : c + edges] = source
         self.connections.columns["weight"][c : c + edges] = weight
         self.count[slot] = count
         self.edges[slot] = edges
+        self.scaled = self.scaled or bool(np.any(response != 1.0))
         self.zero(slot)
         del base
         if self.records.fragmented or self.connections.fragmented or self.cells.fragmented:
@@ -672,8 +684,10 @@ class PackedPopulation:
             self.values, self.previous = self.previous, self.values
         outputs = np.empty((inputs.shape[0], self.num_outputs), dtype=self.dtype)
         rec = self.records.columns
-        if len(self.level_z) < self.records.used:
-            self._level_scratch(len(rec["node"]))
+        if self.level_sums.shape[1] < len(rec["record"]):
+            self._level_scratch(len(rec["record"]))
+        if self._record_view[0] is not rec["record"]:  # the column grew or was compacted
+            self._record_view = (rec["record"], rec["record"].view(np.uint16).reshape(-1, 4))
         step(
             inputs,
             outputs,
@@ -683,22 +697,16 @@ class PackedPopulation:
             self.records.start,
             self.count,
             self.connections.start,
-            rec["node"],
-            rec["forward"],
-            rec["back"],
+            self._record_view[1],
             rec["activation"],
-            rec["level"],
             rec["response"],
             self.connections.columns["source"],
             self.connections.columns["weight"],
-            *self.cursors,
-            self.level_z,
-            self.level_y,
+            recurrent,
+            self.scaled,
+            self.cursor,
+            self.level_sums,
             self.level_target,
-            self.level_code,
             self.level_scale,
-            self.level_scale.view(np.int32),
-            self.num_inputs,
-            self.num_outputs,
         )
         return outputs
