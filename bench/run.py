@@ -163,6 +163,8 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
     inputs = ctx.rng(agents).normal(size=(agents, INPUTS))
     population = PopulationNetwork.from_genomes(genomes)
     ours = seconds_per_call(lambda: population.activate(inputs), 10 if ctx.quick else 30)
+    narrow = PopulationNetwork.from_genomes(genomes, dtype=np.float32)  # the game's evaluator
+    ours32 = seconds_per_call(lambda: narrow.activate(inputs), 10 if ctx.quick else 30)
     connections = population.num_connections
     neat = None if FeedForwardNetwork is None else neat_population_seconds(ctx, genomes, inputs)
     networks = [compile_genome(g) for g in genomes]
@@ -179,6 +181,9 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
     rows = [
         Row(f"{label}: ms/population", ours * 1e3, "ms", "numpy backend", numpy_seconds * 1e3),
         Row(f"{label}: ms/population", ours * 1e3, "ms", "neat-python FFN loop", _ms(neat)),
+        Row(
+            f"{label} float32: ms/population", ours32 * 1e3, "ms", "neat-python FFN loop", _ms(neat)
+        ),
         Row(f"{label}: ms/population", ours * 1e3, "ms", "compile_genome loop", loop_seconds * 1e3),
         Row(
             f"{label}: conn-evals/s",
@@ -189,6 +194,8 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
             higher_is_better=True,
         ),
     ]
+    drift = np.abs(narrow.activate(inputs) - population.activate(inputs)).max()
+    ctx.notes.append(f"N={agents:,}: float32 max |Δ output| vs float64: {drift:.1e}")
     ctx.notes.append(
         f"N={agents:,}: {connections:,} enabled connections ({connections / agents:.1f}/agent), "
         f"{population.backend} backend, one activate = {ours * 60 * 100:.1f}% of a 1/60 s tick"
