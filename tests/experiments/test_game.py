@@ -65,7 +65,7 @@ def test_brain_swap_keeps_the_body_where_it_is_and_restarts_age_and_fitness() ->
     # The brain in the slot is the child's: the batched network agrees with a fresh one.
     from rtneat.network.population import PopulationNetwork
 
-    fresh = PopulationNetwork.from_genomes(game.loop.genomes)
+    fresh = PopulationNetwork.from_genomes(game.loop.genomes, dtype=game.brains.dtype)
     obs = game.world.observe()
     np.testing.assert_allclose(game.brains.activate(obs), fresh.activate(obs))
 
@@ -170,5 +170,5 @@ def test_a_schedule_hook_re_sets_the_mutated_brains_and_restarts_their_lives() -
     from rtneat.network.population import PopulationNetwork
 
     obs = game.world.observe()
-    fresh = PopulationNetwork.from_genomes(game.loop.genomes).activate(obs)
+    fresh = PopulationNetwork.from_genomes(game.loop.genomes, dtype=game.brains.dtype).activate(obs)
     np.testing.assert_allclose(game.brains.activate(obs), fresh)

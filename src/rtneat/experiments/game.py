@@ -47,6 +47,7 @@ from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.innovation import InnovationRegistry
 from rtneat.io.jsonio import write_json
+from rtneat.jit import warm_up
 from rtneat.mutation.neat import NEATMutator
 from rtneat.network.population import PopulationNetwork
 
@@ -135,6 +136,13 @@ def schedule_hooks(config: Config, registry: InnovationRegistry) -> list[Replace
     return [] if schedule is None else [schedule]
 
 
+def brain_dtype() -> np.dtype:
+    """The game's brains: float32 where the numba kernel runs them (plain float32 arithmetic and
+    `sigmoid32`, measured faster: bench/run.py), float64 on the numpy fallback, whose float32 is
+    no faster. A run is deterministic either way; a seed's run differs between the two."""
+    return np.dtype(np.float32 if warm_up() else np.float64)
+
+
 class EvolvingGame:
     """A `GameSession`: rtNEAT evolving every agent's brain while the world runs (§4.3, §5.2)."""
 
@@ -181,7 +189,7 @@ class EvolvingGame:
         )
         self.hooks = list(self._hook_factory(self.config, self.genomes.registry))
         self.schedule_rng = streams.schedule
-        self.brains = PopulationNetwork.from_genomes(initial)
+        self.brains = PopulationNetwork.from_genomes(initial, dtype=brain_dtype())
         self._world.reset(seed=streams.world)
         self.schedule_mutations = 0
 
