@@ -322,3 +322,20 @@ def test_float32_kernel_is_exactly_float32_arithmetic_through_many_swaps(mode: M
         close = wide.activate(x)
         if mode == "feedforward":  # recurrent relu/identity loops amplify float32 rounding
             np.testing.assert_allclose(got, close, rtol=1e-3, atol=1e-4)
+
+
+@pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
+def test_a_genome_beyond_the_packed_layouts_cell_limit_is_rejected(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Local cells, fan-in and level are stored as uint16: a bigger genome is an error, not a
+    silent wraparound (the real limit, 65,535 nodes, is lowered here to keep the test small)."""
+    from rtneat.network import population
+
+    monkeypatch.setattr(population, "MAX_CELLS", INPUTS + 1 + OUTPUTS)
+    source = GenomeSource("feedforward", np.random.default_rng(1))
+    genome = source.genome()
+    while not genome.hidden_ids:  # one hidden node is one cell too many
+        genome = source.genome()
+    with pytest.raises(ValueError, match="packed layout"):
+        PopulationNetwork(1, INPUTS, OUTPUTS, backend="numba").set_genome(0, genome)

@@ -463,11 +463,8 @@ def _write_edges(table: _Table, edges: list[tuple[int, int, int, float]]) -> lis
 
 
 Program = tuple[
-    NDArray[np.uint16],  # record_node: local index of each evaluated node
-    NDArray[np.uint16],  # record_forward: how many forward connections it sums
-    NDArray[np.uint16],  # record_back: how many back edges (previous step) it sums
+    NDArray[np.uint16],  # [count, 4] per evaluated node: local cell, forward, back edges, level
     NDArray[np.int8],  # record_activation code
-    NDArray[np.uint16],  # record_level: depth level (`node_levels`), ascending
     NDArray[np.float64],  # record_response
     NDArray[np.uint16],  # source: local index read by each connection
     NDArray[np.float64],  # weight
@@ -480,29 +477,34 @@ def agent_program(genome: Genome) -> Program:
 
     Evaluation order: by depth level, then topological order (a level's nodes never feed each
     other, so any order within a level computes the same numbers). Local cells: inputs, bias,
-    outputs (genome order), then hidden nodes in evaluation order. A node's connections keep the
+    outputs (genome order), then hidden nodes in topological order. A node's connections keep the
     genes' order (enabled ones; back edges after forward ones), so each sum adds in the order the
     grouped numpy evaluator adds in.
     """
     order, back = node_order(genome)
-    level = node_levels(genome, order, back)
     nodes = genome.nodes
     local = {n: i for i, n in enumerate(genome.input_ids)}
     local.update((n.id, len(local)) for n in nodes.values() if n.type == NodeType.BIAS)
     local.update((n, len(local)) for n in genome.output_ids)
     sources_types = (NodeType.INPUT, NodeType.BIAS)
-    evaluated = sorted(
-        (n for n in order if nodes[n].type not in sources_types), key=level.__getitem__
-    )
-    for n in evaluated:
+    topological = [n for n in order if nodes[n].type not in sources_types]
+    for n in topological:
         if n not in local:
             local[n] = len(local)
-    forward: dict[int, list[tuple[int, float]]] = {n: [] for n in evaluated}
-    delayed: dict[int, list[tuple[int, float]]] = {n: [] for n in evaluated}
+    forward: dict[int, list[tuple[int, float]]] = {n: [] for n in topological}
+    delayed: dict[int, list[tuple[int, float]]] = {n: [] for n in topological}
     for c in genome.connections.values():
         if c.enabled:
             target = delayed if c.innovation in back else forward
             target[c.out_node].append((local[c.in_node], c.weight))
+    depth = [0] * len(local)  # `node_levels` by local cell, from the lists just built
+    for n in topological:
+        deepest = 0
+        for s, _ in forward[n]:
+            if depth[s] > deepest:
+                deepest = depth[s]
+        depth[local[n]] = deepest + 1
+    evaluated = sorted(topological, key=lambda n: depth[local[n]])
     edges: list[tuple[int, float]] = []
     for n in evaluated:
         edges += forward[n]
@@ -512,11 +514,11 @@ def agent_program(genome: Genome) -> Program:
             f"a genome of {len(local):,} nodes is beyond the packed layout's {MAX_CELLS:,}"
         )
     return (
-        np.array([local[n] for n in evaluated], dtype=np.uint16),
-        np.array([len(forward[n]) for n in evaluated], dtype=np.uint16),
-        np.array([len(delayed[n]) for n in evaluated], dtype=np.uint16),
+        np.array(
+            [(local[n], len(forward[n]), len(delayed[n]), depth[local[n]]) for n in evaluated],
+            dtype=np.uint16,
+        ).reshape(-1, 4),
         np.array([ACTIVATION_CODES[nodes[n].activation] for n in evaluated], dtype=np.int8),
-        np.array([level[n] for n in evaluated], dtype=np.uint16),
         np.array([nodes[n].response for n in evaluated], dtype=np.float64),
         np.array([s for s, _ in edges], dtype=np.uint16),
         np.array([w for _, w in edges], dtype=np.float64),
@@ -631,27 +633,30 @@ class PackedPopulation:
                 setattr(self, name, wide)
         return base
 
+    def _record_rows(self) -> NDArray[np.uint16]:
+        """The record column as `[rows, 4]` uint16 (kernels.NODE, ...), cached: a view per call
+        costs a microsecond, and a structured-array write three times a plain one."""
+        column = self.records.columns["record"]
+        if self._record_view[0] is not column:  # the column grew or was compacted
+            self._record_view = (column, column.view(np.uint16).reshape(-1, 4))
+        return self._record_view[1]
+
     def set_program(self, slot: int, program: Program) -> None:
-        node, forward, back, activation, level, response, source, weight, cells = program
-        count, edges = len(node), len(source)
+        record, activation, response, source, weight, cells = program
+        count, edges = len(record), len(source)
         r = self.records.reserve(slot, count)
         c = self.connections.reserve(slot, edges)
         base = self._cells(slot, cells)
         rec = self.records.columns
-        fields = rec["record"][r : r + count]
-        fields["node"], fields["forward"], fields["back"], fields["level"] = (
-            node,
-            forward,
-            back,
-            level,
-        )
+        self._record_rows()[r : r + count] = record
         rec["activation"][r : r + count] = activation
         rec["response"][r : r + count] = response
         self.connections.columns["source"][c : c + edges] = source
         self.connections.columns["weight"][c : c + edges] = weight
         self.count[slot] = count
         self.edges[slot] = edges
-        self.scaled = self.scaled or bool(np.any(response != 1.0))
+        if not self.scaled:  # (a Python loop: cheaper than numpy's calls on ~10 numbers)
+            self.scaled = any(x != 1.0 for x in response.tolist())
         self.zero(slot)
         del base
         if self.records.fragmented or self.connections.fragmented or self.cells.fragmented:
@@ -686,8 +691,6 @@ class PackedPopulation:
         rec = self.records.columns
         if self.level_sums.shape[1] < len(rec["record"]):
             self._level_scratch(len(rec["record"]))
-        if self._record_view[0] is not rec["record"]:  # the column grew or was compacted
-            self._record_view = (rec["record"], rec["record"].view(np.uint16).reshape(-1, 4))
         step(
             inputs,
             outputs,
@@ -697,7 +700,7 @@ class PackedPopulation:
             self.records.start,
             self.count,
             self.connections.start,
-            self._record_view[1],
+            self._record_rows(),
             rec["activation"],
             rec["response"],
             self.connections.columns["source"],
