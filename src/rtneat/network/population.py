@@ -31,6 +31,12 @@ from rtneat.network.phenotype import node_order
 
 Index = NDArray[np.intp]
 
+# One node record of the packed layout (`kernels.NODE`, `FORWARD`, `BACK`, `LEVEL`).
+RECORD = np.dtype(
+    [("node", np.uint16), ("forward", np.uint16), ("back", np.uint16), ("level", np.uint16)]
+)
+MAX_CELLS = 2**16 - 1  # local cells (and so fan-in and level) an agent's program may have
+
 # Reserved cells of the value buffer: ZERO always holds 0.0 and is what free connection rows read;
 # SINK takes the writes of free node rows and is never read by a live connection.
 ZERO = 0
@@ -150,10 +156,13 @@ class PopulationNetwork:
     Slots `0..N-1` each hold one agent's brain; `set_genome(slot, genome)` swaps it in O(genome).
     An empty slot outputs zeros. `dtype` is float64 (default) or float32 (for the game).
 
-    `backend`: "numba" steps a per-agent packed layout with one compiled kernel
-    (`PackedPopulation`; ~1 ns per connection), "numpy" the grouped layout below; "auto" (the
+    `backend`: "numba" steps a per-agent packed layout with one compiled kernel, level by level
+    across all agents (`PackedPopulation`), "numpy" the grouped layout below; "auto" (the
     default) takes numba whenever it is installed. The choice is fixed per population, so a run
-    is deterministic; the two agree to rounding (≤1e-12: same sums, libm vs numpy `exp`).
+    is deterministic. In float64 the two agree to rounding (≤1e-12: same sums, libm vs numpy
+    `exp`). In float32 the numba kernel is plain float32 arithmetic with `kernels.sigmoid32`
+    (≤1e-7 from the exact sigmoid; the same bits on every machine for sigmoid, identity and relu
+    nodes), while the numpy backend sums float32 products in float64: they agree to ~1e-6.
     """
 
     def __init__(
@@ -454,12 +463,10 @@ def _write_edges(table: _Table, edges: list[tuple[int, int, int, float]]) -> lis
 
 
 Program = tuple[
-    NDArray[np.int32],  # record_node: local index of each evaluated node
-    NDArray[np.int32],  # record_forward: how many forward connections it sums
-    NDArray[np.int32],  # record_back: how many back edges (previous step) it sums
+    NDArray[np.uint16],  # [count, 4] per evaluated node: local cell, forward, back edges, level
     NDArray[np.int8],  # record_activation code
     NDArray[np.float64],  # record_response
-    NDArray[np.int32],  # source: local index read by each connection
+    NDArray[np.uint16],  # source: local index read by each connection
     NDArray[np.float64],  # weight
     int,  # number of local node cells
 ]
@@ -468,9 +475,11 @@ Program = tuple[
 def agent_program(genome: Genome) -> Program:
     """One agent's network in evaluation order, for `kernels.population_step`.
 
-    Local cells: inputs, bias, outputs (genome order), then hidden nodes in evaluation order.
-    A node's connections keep the genes' order (enabled ones; back edges after forward ones), so
-    each sum adds in the order the grouped numpy evaluator adds in.
+    Evaluation order: by depth level, then topological order (a level's nodes never feed each
+    other, so any order within a level computes the same numbers). Local cells: inputs, bias,
+    outputs (genome order), then hidden nodes in topological order. A node's connections keep the
+    genes' order (enabled ones; back edges after forward ones), so each sum adds in the order the
+    grouped numpy evaluator adds in.
     """
     order, back = node_order(genome)
     nodes = genome.nodes
@@ -478,27 +487,40 @@ def agent_program(genome: Genome) -> Program:
     local.update((n.id, len(local)) for n in nodes.values() if n.type == NodeType.BIAS)
     local.update((n, len(local)) for n in genome.output_ids)
     sources_types = (NodeType.INPUT, NodeType.BIAS)
-    evaluated = [n for n in order if nodes[n].type not in sources_types]
-    for n in evaluated:
+    topological = [n for n in order if nodes[n].type not in sources_types]
+    for n in topological:
         if n not in local:
             local[n] = len(local)
-    forward: dict[int, list[tuple[int, float]]] = {n: [] for n in evaluated}
-    delayed: dict[int, list[tuple[int, float]]] = {n: [] for n in evaluated}
+    forward: dict[int, list[tuple[int, float]]] = {n: [] for n in topological}
+    delayed: dict[int, list[tuple[int, float]]] = {n: [] for n in topological}
     for c in genome.connections.values():
         if c.enabled:
             target = delayed if c.innovation in back else forward
             target[c.out_node].append((local[c.in_node], c.weight))
+    depth = [0] * len(local)  # `node_levels` by local cell, from the lists just built
+    for n in topological:
+        deepest = 0
+        for s, _ in forward[n]:
+            if depth[s] > deepest:
+                deepest = depth[s]
+        depth[local[n]] = deepest + 1
+    evaluated = sorted(topological, key=lambda n: depth[local[n]])
     edges: list[tuple[int, float]] = []
     for n in evaluated:
         edges += forward[n]
         edges += delayed[n]
+    if len(local) > MAX_CELLS:  # fan-in and level are below the node count too
+        raise ValueError(
+            f"a genome of {len(local):,} nodes is beyond the packed layout's {MAX_CELLS:,}"
+        )
     return (
-        np.array([local[n] for n in evaluated], dtype=np.int32),
-        np.array([len(forward[n]) for n in evaluated], dtype=np.int32),
-        np.array([len(delayed[n]) for n in evaluated], dtype=np.int32),
+        np.array(
+            [(local[n], len(forward[n]), len(delayed[n]), depth[local[n]]) for n in evaluated],
+            dtype=np.uint16,
+        ).reshape(-1, 4),
         np.array([ACTIVATION_CODES[nodes[n].activation] for n in evaluated], dtype=np.int8),
         np.array([nodes[n].response for n in evaluated], dtype=np.float64),
-        np.array([s for s, _ in edges], dtype=np.int32),
+        np.array([s for s, _ in edges], dtype=np.uint16),
         np.array([w for _, w in edges], dtype=np.float64),
         len(local),
     )
@@ -572,23 +594,33 @@ class PackedPopulation:
         self.records = _Region(
             n,
             {
-                "node": np.int32,
-                "forward": np.int32,
-                "back": np.int32,
+                "record": RECORD,
                 "activation": np.int8,
-                "response": np.float64,
+                "response": dtype,
             },
             4 * n,
         )
-        self.connections = _Region(n, {"source": np.int32, "weight": dtype}, 16 * n)
+        self.connections = _Region(n, {"source": np.uint16, "weight": dtype}, 16 * n)
         self.cells = _Region(n, {}, 0)
         self.compactions = 0
+        self.scaled = False  # whether any program ever had a response other than 1
         self.count = np.zeros(n, dtype=np.int64)  # evaluated nodes of each slot
         self.edges = np.zeros(n, dtype=np.int64)  # connections of each slot
         self.values = np.zeros(max(1, n * (self.fixed + 4)), dtype=dtype)
         self.previous = np.zeros_like(self.values)
         for slot in range(n):
             self._cells(slot, self.fixed)
+        # The kernel's scratch: where each agent stopped, and one level's sums and results.
+        self.cursor = np.zeros((n, 4), dtype=np.int64)
+        self._level_scratch(0)
+        empty = np.zeros(0, RECORD)
+        self._record_view = (empty, empty.view(np.uint16).reshape(-1, 4))
+
+    def _level_scratch(self, size: int) -> None:
+        """Room for every record in the kernel's buffers (a level holds at most all of them)."""
+        self.level_sums = np.zeros((3, size), dtype=self.dtype)  # z, y, back-edge sums
+        self.level_target = np.zeros((3, size), dtype=np.int64)
+        self.level_scale = np.zeros(size, dtype=np.float32)
 
     def _cells(self, slot: int, need: int) -> int:
         base = self.cells.reserve(slot, need)
@@ -601,22 +633,30 @@ class PackedPopulation:
                 setattr(self, name, wide)
         return base
 
+    def _record_rows(self) -> NDArray[np.uint16]:
+        """The record column as `[rows, 4]` uint16 (kernels.NODE, ...), cached: a view per call
+        costs a microsecond, and a structured-array write three times a plain one."""
+        column = self.records.columns["record"]
+        if self._record_view[0] is not column:  # the column grew or was compacted
+            self._record_view = (column, column.view(np.uint16).reshape(-1, 4))
+        return self._record_view[1]
+
     def set_program(self, slot: int, program: Program) -> None:
-        node, forward, back, activation, response, source, weight, cells = program
-        count, edges = len(node), len(source)
+        record, activation, response, source, weight, cells = program
+        count, edges = len(record), len(source)
         r = self.records.reserve(slot, count)
         c = self.connections.reserve(slot, edges)
         base = self._cells(slot, cells)
         rec = self.records.columns
-        rec["node"][r : r + count] = node
-        rec["forward"][r : r + count] = forward
-        rec["back"][r : r + count] = back
+        self._record_rows()[r : r + count] = record
         rec["activation"][r : r + count] = activation
         rec["response"][r : r + count] = response
         self.connections.columns["source"][c : c + edges] = source
         self.connections.columns["weight"][c : c + edges] = weight
         self.count[slot] = count
         self.edges[slot] = edges
+        if not self.scaled:  # (a Python loop: cheaper than numpy's calls on ~10 numbers)
+            self.scaled = any(x != 1.0 for x in response.tolist())
         self.zero(slot)
         del base
         if self.records.fragmented or self.connections.fragmented or self.cells.fragmented:
@@ -649,6 +689,8 @@ class PackedPopulation:
             self.values, self.previous = self.previous, self.values
         outputs = np.empty((inputs.shape[0], self.num_outputs), dtype=self.dtype)
         rec = self.records.columns
+        if self.level_sums.shape[1] < len(rec["record"]):
+            self._level_scratch(len(rec["record"]))
         step(
             inputs,
             outputs,
@@ -658,14 +700,16 @@ class PackedPopulation:
             self.records.start,
             self.count,
             self.connections.start,
-            rec["node"],
-            rec["forward"],
-            rec["back"],
+            self._record_rows(),
             rec["activation"],
             rec["response"],
             self.connections.columns["source"],
             self.connections.columns["weight"],
-            self.num_inputs,
-            self.num_outputs,
+            recurrent,
+            self.scaled,
+            self.cursor,
+            self.level_sums,
+            self.level_target,
+            self.level_scale,
         )
         return outputs
