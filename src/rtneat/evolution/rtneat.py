@@ -243,13 +243,13 @@ class RtNeat(Generic[G]):
         # The pool is the members sorted by fitness, best first, ties by slot (a stable sort);
         # only its i-th (and j-th) entries are needed, so big species use order statistics.
         ranked: Sequence[int] | RankedMembers
-        if len(members) < SORT_BELOW:
-            fitness = self.fitness.tolist()
-            ranked = sorted(sorted(members), key=lambda s: -fitness[s])
-        else:
-            slots = np.fromiter(members, np.intp, len(members))
-            slots.sort()
-            ranked = RankedMembers(slots, self.fitness[slots])
+        if len(members) < SORT_BELOW:  # O(species) Python: (-fitness, slot) pairs sort stably
+            slots = sorted(members)
+            keys = (-self.fitness[slots]).tolist()
+            ranked = [slot for _, slot in sorted(zip(keys, slots, strict=True))]
+        else:  # O(|P|) numpy, no Python loop over members
+            big = np.flatnonzero(self.species_of == species_id)  # ascending slots
+            ranked = RankedMembers(big, self.fitness[big])
         i = int(self.rng.integers(keep))
         first = ranked[i]
         if keep >= 2 and self.rng.random() < self.population.crossover_prob:
