@@ -244,9 +244,8 @@ class RtNeat(Generic[G]):
         # only its i-th (and j-th) entries are needed, so big species use order statistics.
         ranked: Sequence[int] | RankedMembers
         if len(members) < SORT_BELOW:  # O(species) Python: (-fitness, slot) pairs sort stably
-            slots = sorted(members)
-            keys = (-self.fitness[slots]).tolist()
-            ranked = [slot for _, slot in sorted(zip(keys, slots, strict=True))]
+            value = self.fitness.item
+            ranked = [slot for _, slot in sorted([(-value(s), s) for s in members])]
         else:  # O(|P|) numpy, no Python loop over members
             big = np.flatnonzero(self.species_of == species_id)  # ascending slots
             ranked = RankedMembers(big, self.fitness[big])
