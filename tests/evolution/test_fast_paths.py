@@ -225,12 +225,13 @@ def test_switching_the_genome_loop_off_mid_run_changes_nothing() -> None:
 
 @settings(max_examples=100, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), size=st.integers(1, 300), levels=st.integers(1, 6))
-def test_ranked_members_is_the_stable_sort_by_fitness(seed: int, size: int, levels: int) -> None:
-    from rtneat.evolution.rtneat import RankedMembers
+def test_ranked_slots_are_the_stable_sort_by_fitness(seed: int, size: int, levels: int) -> None:
+    from rtneat.evolution.rtneat import ranked_slots
 
     rng = np.random.default_rng(seed)
     members = np.sort(rng.choice(1000, size=size, replace=False))
     fitness = rng.integers(0, levels, size=size) / levels  # many ties
     want = sorted(members.tolist(), key=lambda s: -fitness[members.tolist().index(s)])
-    ranked = RankedMembers(members, fitness)
-    assert [ranked[i] for i in range(size)] == want
+    assert list(ranked_slots(members, fitness, range(size))) == want
+    i, j = rng.integers(size, size=2).tolist()  # two ranks at once, in either order, or equal
+    assert ranked_slots(members, fitness, [i, j]) == (want[i], want[j])

@@ -33,39 +33,26 @@ def roulette(probabilities: NDArray[np.float64], rng: np.random.Generator) -> in
     return bisect_right([c / last for c in cdf], rng.random())  # = searchsorted(side="right")
 
 
-SORT_BELOW = 64  # species smaller than this are sorted; larger ones use RankedMembers
+SORT_BELOW = 64  # species smaller than this are sorted; larger ones use `ranked_slots`
 
 
-class RankedMembers:
-    """Slots ranked by fitness, best first, ties by slot: `sorted(members, key=-fitness)`.
+def ranked_slots(
+    members: NDArray[np.intp], fitness: NDArray[np.float64], ranks: Sequence[int]
+) -> tuple[int, ...]:
+    """`sorted(members, key=-fitness)[r]` for each r in `ranks` (ties by slot), in O(n).
 
-    `ranked[i]` is that order's i-th slot, read with an O(n) order statistic (partition, then the
-    tie run in slot order) instead of a sort: for large species. `members` must be ascending.
+    `members` must be ascending. One partition puts every asked rank's value in place; a rank's
+    slot is then found among the members with that value, in slot order.
     """
-
-    def __init__(self, members: NDArray[np.intp], fitness: NDArray[np.float64]) -> None:
-        self.members = members
-        self.keys = -fitness
-        self._partitioned: NDArray[np.float64] | None = None
-        self._pivot = 0
-
-    def __getitem__(self, i: int) -> int:
-        keys = self.keys
-        if self._partitioned is None:  # one O(n) pass; ranks around i stay cheap to read
-            self._partitioned = np.partition(keys, i)
-            self._pivot = i
-        part = self._partitioned
-        # Entries left of the pivot are ≤ it and right of it ≥ it: the i-th order statistic is
-        # the pivot itself, or an order statistic of the (smaller) left or right part.
-        if i == self._pivot:
-            value = part[i]
-        elif i < self._pivot:
-            value = np.partition(part[: self._pivot], i)[i]
-        else:
-            value = np.partition(part[self._pivot + 1 :], i - self._pivot - 1)[i - self._pivot - 1]
+    keys = -fitness
+    part = np.partition(keys, sorted(set(ranks)))
+    slots = []
+    for r in ranks:
+        value = part[r]
         before = int(np.count_nonzero(keys < value))
         ties = np.flatnonzero(keys == value)
-        return int(self.members[ties[i - before]])
+        slots.append(int(members[ties[r - before]]))
+    return tuple(slots)
 
 
 def compiled_genome_loop(ops: GenomeOps[Any], size: int) -> PackedGenomeLoop | None:
@@ -242,19 +229,18 @@ class RtNeat(Generic[G]):
         keep = max(1, math.ceil(self.population.survival_threshold * len(members)))
         # The pool is the members sorted by fitness, best first, ties by slot (a stable sort);
         # only its i-th (and j-th) entries are needed, so big species use order statistics.
-        ranked: Sequence[int] | RankedMembers
-        if len(members) < SORT_BELOW:  # O(species) Python: (-fitness, slot) pairs sort stably
-            value = self.fitness.item
-            ranked = [slot for _, slot in sorted([(-value(s), s) for s in members])]
-        else:  # O(|P|) numpy, no Python loop over members
-            big = np.flatnonzero(self.species_of == species_id)  # ascending slots
-            ranked = RankedMembers(big, self.fitness[big])
+        # Which ranks of the pool are drawn first (ranking draws nothing), then looked up.
         i = int(self.rng.integers(keep))
-        first = ranked[i]
+        ranks = [i]
         if keep >= 2 and self.rng.random() < self.population.crossover_prob:
             j = int(self.rng.integers(keep - 1))  # an index into the pool without `first`
-            return first, ranked[j if j < i else j + 1]
-        return (first,)
+            ranks.append(j if j < i else j + 1)
+        if len(members) < SORT_BELOW:  # O(species) Python: (-fitness, slot) pairs sort stably
+            value = self.fitness.item
+            pool = [slot for _, slot in sorted([(-value(s), s) for s in members])]
+            return tuple(pool[r] for r in ranks)
+        big = np.flatnonzero(self.species_of == species_id)  # O(|P|) numpy, ascending slots
+        return ranked_slots(big, self.fitness[big], ranks)
 
     def to_dict(self, encode: Callable[[G], dict[str, Any]]) -> dict[str, Any]:
         """Everything needed to continue exactly (the RNG state included)."""
