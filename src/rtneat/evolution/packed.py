@@ -71,9 +71,15 @@ class PackedRows:
         return self
 
     def columns(
-        self,
+        self, rows: slice = slice(None)
     ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
-        return self.sorted_innovations, self.sorted_weights, self.rank, self.length
+        """The kernel's arrays for `rows` (views: all rows by default)."""
+        return (
+            self.sorted_innovations[rows],
+            self.sorted_weights[rows],
+            self.rank[rows],
+            self.length[rows],
+        )
 
 
 class PackedGenomeLoop:
@@ -82,7 +88,6 @@ class PackedGenomeLoop:
     def __init__(self, c1: float, c2: float, c3: float, size: int) -> None:
         self.coefficients = (float(c1), float(c2), float(c3))
         self.slots = PackedRows(size)
-        self.child = PackedRows(1)
         self.representatives = PackedRows(0)
         self._representative_ids: list[int] = []
         self._representative_refs: list[Genome] = []
@@ -95,15 +100,32 @@ class PackedGenomeLoop:
         self, genomes: Sequence[Genome], representatives: Sequence[Genome], threshold: float
     ) -> NDArray[np.int64]:
         """The genome loop's label of each genome: representative index, or R + k for new ones."""
+        self.slots.fill(genomes)
+        return self._run(self.slots.columns(), representatives, threshold)
+
+    def label(
+        self, slot: int, genome: Genome, representatives: Sequence[Genome], threshold: float
+    ) -> int:
+        """The label of one genome, the new occupant of `slot`: its row is written once, here,
+        and is already current when the next whole-population `labels` reads it."""
+        self.slots.set(slot, gene_arrays(genome))
+        return int(
+            self._run(self.slots.columns(slice(slot, slot + 1)), representatives, threshold)[0]
+        )
+
+    def _run(
+        self,
+        rows: tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]],
+        representatives: Sequence[Genome],
+        threshold: float,
+    ) -> NDArray[np.int64]:
         kernel = genome_loop.compiled
         assert kernel is not None, "check `ready` first"
-        rows = self.child if len(genomes) == 1 else self.slots
-        rows.fill(genomes)
         # Representatives are snapshots Speciation owns and never mutates: the same objects in
         # the same order are the same rows.
         if [id(r) for r in representatives] != self._representative_ids:
             self.representatives.fill(representatives)
             self._representative_ids = [id(r) for r in representatives]
             self._representative_refs = list(representatives)  # keep ids from being reused
-        reps = self.representatives
-        return kernel(*rows.columns(), *reps.columns(), float(threshold), *self.coefficients)
+        reps = self.representatives.columns()
+        return kernel(*rows, *reps, float(threshold), *self.coefficients)

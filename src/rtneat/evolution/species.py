@@ -25,6 +25,10 @@ class GenomeLoop(Protocol):
         self, genomes: Sequence[Any], representatives: Sequence[Any], threshold: float
     ) -> NDArray[np.int64]: ...
 
+    def label(
+        self, slot: int, genome: Any, representatives: Sequence[Any], threshold: float
+    ) -> int: ...
+
 
 @dataclass
 class Species(Generic[G]):
@@ -59,7 +63,7 @@ class Speciation(Generic[G]):
         if loop is not None and loop.ready:
             existing = list(self.species.values())
             reps = [s.representative for s in existing]
-            label = int(loop.labels([genome], reps, self.threshold)[0])
+            label = loop.label(slot, genome, reps, self.threshold)
             species = existing[label] if label < len(existing) else self._found(genome, copy)
         else:
             for species in self.species.values():
