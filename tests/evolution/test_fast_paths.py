@@ -162,12 +162,19 @@ def test_truth_table_genome_fitness_is_the_phenotypes(mode: Mode) -> None:
             assert table.genome_fitness(genome) == pytest.approx(reference, rel=1e-12, abs=1e-12)
 
 
-def test_truth_table_refuses_a_genome_with_the_wrong_inputs() -> None:
+@pytest.mark.parametrize(
+    ("inputs", "outputs", "message"),
+    [
+        (2, 1, "the genome has 2 inputs and 1 outputs, the truth table 3 and 1"),
+        (3, 2, "the genome has 3 inputs and 2 outputs, the truth table 3 and 1"),
+    ],
+)
+def test_truth_table_refuses_a_genome_of_the_wrong_shape(inputs, outputs, message) -> None:
     rows, expected = parity_one_hot(3)
     table = TruthTable.from_rows(rows, expected)
     rng = np.random.default_rng(0)
-    genome = initial_genome(2, 1, InnovationRegistry(next_node=3), rng, connected=True)
-    message = "the genome has 2 inputs, the truth table 3"
+    registry = InnovationRegistry(next_node=first_hidden_id(inputs, outputs))
+    genome = initial_genome(inputs, outputs, registry, rng, connected=True)
     with pytest.raises(ValueError, match=message):
         python_table_fitness(genome, table.inputs.T.tolist(), table.outputs.tolist())
     if warm_up(wait=True):

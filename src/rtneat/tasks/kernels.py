@@ -31,7 +31,7 @@ from rtneat.network import kernels as network_kernels
 from rtneat.network.kernels import ACTIVATION_CODES, activate
 
 NODE_CODES = {NodeType.INPUT: 0, NodeType.BIAS: 1, NodeType.OUTPUT: 2, NodeType.HIDDEN: 3}
-WRONG_INPUTS = -1.0  # what the kernel returns instead of a fitness (fitness is never negative)
+WRONG_SHAPE = -1.0  # what the kernel returns instead of a fitness (fitness is never negative)
 CYCLIC = -2.0
 
 
@@ -42,7 +42,8 @@ def table_fitness(
     """Eq. 13 of the genome given as `genome_table` (its genes, then its nodes), on
     `inputs[rows, k]` against `expected[rows, m]`.
 
-    Returns WRONG_INPUTS if the genome's input count is not k, CYCLIC if its enabled genes form
+    Returns WRONG_SHAPE if the genome's input count is not k or its output count not m, CYCLIC if
+    its enabled genes form
     a cycle.
     """
     genes = table[: 5 * total_genes].reshape(total_genes, 5)
@@ -84,20 +85,22 @@ def table_fitness(
     values = np.empty((count, rows), dtype=np.float64)
     pending = in_start[1:] - in_start[:count]
     ready = np.empty(count, dtype=np.int64)
-    head, tail, column = 0, 0, 0
+    head, tail, column, outputs = 0, 0, 0, 0
     for n in range(count):
         if pending[n] == 0:
             ready[tail] = n
             tail += 1
         if nodes[n, 1] == 0.0:
             if column >= inputs.shape[1]:
-                return WRONG_INPUTS
+                return WRONG_SHAPE
             values[n, :] = inputs[:, column]
             column += 1
         elif nodes[n, 1] == 1.0:
             values[n, :] = 1.0
-    if column != inputs.shape[1]:
-        return WRONG_INPUTS
+        elif nodes[n, 1] == 2.0:
+            outputs += 1
+    if column != inputs.shape[1] or outputs != expected.shape[1]:
+        return WRONG_SHAPE
     while head < tail:
         n = ready[head]
         head += 1
@@ -188,14 +191,14 @@ def python_table_fitness(
         if gene.type == NodeType.INPUT:
             column = next(inputs, None)
             if column is None:
-                _wrong_inputs(genome, len(columns))
+                wrong_shape(genome, len(columns), len(expected[0]))
             values[gene.id] = column
         elif gene.type == NodeType.BIAS:
             values[gene.id] = [1.0] * rows
         elif gene.type == NodeType.OUTPUT:
             outputs.append(gene.id)
-    if next(inputs, None) is not None:
-        _wrong_inputs(genome, len(columns))
+    if next(inputs, None) is not None or len(outputs) != len(expected[0]):
+        wrong_shape(genome, len(columns), len(expected[0]))
     nodes = genome.nodes
     for n in _ancestors_first(outputs, incoming, set(values)):
         feeds = incoming.get(n, [])
@@ -216,9 +219,13 @@ def python_table_fitness(
     return fitness / (rows * len(outputs))
 
 
-def _wrong_inputs(genome: Genome, expected: int) -> NoReturn:
-    found = sum(n.type == NodeType.INPUT for n in genome.nodes.values())
-    raise ValueError(f"the genome has {found} inputs, the truth table {expected}")
+def wrong_shape(genome: Genome, inputs: int, outputs: int) -> NoReturn:
+    """Raise the error for a genome whose inputs or outputs do not fit the table."""
+    types = [n.type for n in genome.nodes.values()]
+    raise ValueError(
+        f"the genome has {types.count(NodeType.INPUT)} inputs and {types.count(NodeType.OUTPUT)}"
+        f" outputs, the truth table {inputs} and {outputs}"
+    )
 
 
 def _ancestors_first(

@@ -14,10 +14,11 @@ from rtneat.genome.genome import Genome
 from rtneat.network.phenotype import Network, compile_genome
 from rtneat.tasks.kernels import (
     CYCLIC,
-    WRONG_INPUTS,
+    WRONG_SHAPE,
     genome_table,
     python_table_fitness,
     table_fitness,
+    wrong_shape,
 )
 
 
@@ -51,8 +52,8 @@ class TruthTable:
         if compiled is None:
             return python_table_fitness(genome, self._columns, self._rows)
         value = float(compiled(*genome_table(genome), self.inputs, self.outputs))
-        if value == WRONG_INPUTS:
-            python_table_fitness(genome, self._columns, self._rows)  # raises, naming the counts
+        if value == WRONG_SHAPE:
+            wrong_shape(genome, self.num_inputs, self.num_outputs)
         if value == CYCLIC:
             raise InvalidGenomeError("feed-forward genome has a cycle among its enabled genes")
         return value
