@@ -47,7 +47,9 @@ def _above(bound: float) -> Check:
 
 def _every(minimum: int) -> Check:
     def check(value: Any) -> str | None:
-        return None if value == "auto" or value >= minimum else f"must be at least {minimum} or \"auto\""
+        return (
+            None if value == "auto" or value >= minimum else f'must be at least {minimum} or "auto"'
+        )
 
     return check
 

@@ -83,6 +83,7 @@ class Replacement:
 # and returns the slots it changed, so the caller re-scores them (XOR) or swaps brains (game).
 ReplacementHook = Callable[["RtNeat[Any]", np.random.Generator], list[int]]
 
+
 class RtNeat(Generic[G]):
     """A fixed population of agent slots evolving one replacement at a time.
 

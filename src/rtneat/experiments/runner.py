@@ -48,7 +48,6 @@ RUN_FILES = (
 )
 
 
-
 @dataclass(frozen=True)
 class Summary:
     experiment: str
