@@ -38,7 +38,7 @@ bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/run.py $(ARGS)
 
 lint: $(VENV)/.installed-test
-	$(BIN)/python -m pip install --quiet "ruff>=0.5" "mypy>=1.10"
+	$(BIN)/python -m pip install --quiet "ruff>=0.17,<0.18" "mypy>=1.10"
 	$(BIN)/ruff check src tests bench
 	$(BIN)/ruff format --check src tests bench
 	$(BIN)/mypy
