@@ -228,9 +228,9 @@ class RtNeat(Generic[G]):
         """One or two parents from the top `survival_threshold` of the species by raw fitness."""
         members = self.speciation.species[species_id].members
         keep = max(1, math.ceil(self.population.survival_threshold * len(members)))
-        # The pool is the members sorted by fitness, best first, ties by slot (a stable sort);
-        # only its i-th (and j-th) entries are needed, so big species use order statistics.
-        # Which ranks of the pool are drawn first (ranking draws nothing), then looked up.
+        # The pool is the members sorted by fitness, best first, ties by slot (a stable sort).
+        # Only its i-th (and j-th) entries are needed: they are drawn first (ranking draws
+        # nothing), then looked up, with order statistics in big species.
         i = int(self.rng.integers(keep))
         ranks = [i]
         if keep >= 2 and self.rng.random() < self.population.crossover_prob:

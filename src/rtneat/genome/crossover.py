@@ -5,8 +5,6 @@ from __future__ import annotations
 from rtneat.genome.genes import ConnectionGene
 from rtneat.genome.genome import Genome, reaches, successors
 
-_new = tuple.__new__  # a gene without the NamedTuple constructor's extra Python call
-
 
 def crossover(a: Genome, b: Genome, weight_blend_factor: float) -> Genome:
     """Child of `a` and `b`; deterministic, so it takes no random source.
@@ -26,7 +24,7 @@ def crossover(a: Genome, b: Genome, weight_blend_factor: float) -> Genome:
         match = other_conns.get(inn)
         if match is not None:
             w = blend * gene.weight + rest * match.weight
-            gene = _new(ConnectionGene, (inn, gene.in_node, gene.out_node, w, gene.enabled))
+            gene = ConnectionGene(inn, gene.in_node, gene.out_node, w, gene.enabled)
         connections[inn] = gene
     nodes = dict(fitter.nodes)
     child = Genome(nodes, connections, fitter.mode)

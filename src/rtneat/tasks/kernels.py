@@ -27,7 +27,6 @@ import numpy as np
 from rtneat.genome.genes import NodeGene, NodeType
 from rtneat.genome.genome import Genome
 from rtneat.jit import kernel
-from rtneat.network import kernels as network_kernels
 from rtneat.network.kernels import ACTIVATION_CODES, activate
 
 NODE_CODES = {NodeType.INPUT: 0, NodeType.BIAS: 1, NodeType.OUTPUT: 2, NodeType.HIDDEN: 3}
@@ -43,8 +42,7 @@ def table_fitness(
     `inputs[rows, k]` against `expected[rows, m]`.
 
     Returns WRONG_SHAPE if the genome's input count is not k or its output count not m, CYCLIC if
-    its enabled genes form
-    a cycle.
+    its enabled genes form a cycle.
     """
     genes = table[: 5 * total_genes].reshape(total_genes, 5)
     nodes = table[5 * total_genes :].reshape(-1, 4)
@@ -159,18 +157,12 @@ def _node_row(node: NodeGene) -> tuple[float, float, float, float]:
 def _scalar(name: str) -> Callable[[float], float]:
     """The activation as a Python scalar function, the kernel's own operations."""
     code = ACTIVATION_CODES[name]
-    function = network_kernels.activate
-    plain = getattr(function, "py_func", function)  # the helper may already be compiled
+    plain = getattr(activate, "py_func", activate)  # the helper may already be compiled
     return lambda z: plain(code, z)
 
 
-def _sigmoid(z: float) -> float:
-    e = math.exp(-abs(z))
-    return 1.0 / (1.0 + e) if z >= 0 else e / (1.0 + e)
-
-
 SCALAR_ACTIVATIONS: dict[str, Callable[[float], float]] = {
-    name: _sigmoid if name == "sigmoid" else _scalar(name) for name in ACTIVATION_CODES
+    name: _scalar(name) for name in ACTIVATION_CODES
 }
 
 
