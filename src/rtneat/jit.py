@@ -80,6 +80,13 @@ def kernel(
 KERNEL_MODULES = ("rtneat.genome.kernels", "rtneat.network.kernels", "rtneat.tasks.kernels")
 
 
+# Modules of loops compiled end to end (plain `njit` functions, typed on first call): after the
+# kernels, the compile thread imports each and calls its `warm()`, which runs the loop once on a
+# tiny input, so that it is compiled (or loaded from numba's cache) before any caller uses it.
+LOOP_MODULES = ("rtneat.tasks.compiled",)
+_LOOPS = threading.Event()
+
+
 def _compile_all() -> None:
     import importlib
 
@@ -89,8 +96,16 @@ def _compile_all() -> None:
         for k in list(_KERNELS):
             if k.compiled is None:
                 k.compile()
+        for name in LOOP_MODULES:
+            importlib.import_module(name).warm()
+        _LOOPS.set()
     finally:
         _DONE.set()
+
+
+def loops_ready() -> bool:
+    """Whether the loops compiled end to end may be used (see LOOP_MODULES); never waits."""
+    return _LOOPS.is_set()
 
 
 def warm_up(*, wait: bool = False) -> bool:
@@ -108,3 +123,13 @@ def warm_up(*, wait: bool = False) -> bool:
     if wait:
         _DONE.wait()
     return True
+
+
+def njit(fn: Callable[..., Any]) -> Any:
+    """`numba.njit` for the helpers of loops compiled end to end (compiled on first use, cached).
+
+    Only modules imported when numba is available use it (`rtneat.evolution.compiled`).
+    """
+    import numba
+
+    return numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)(fn)

@@ -17,17 +17,22 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from rtneat import __version__
 from rtneat.config import Config, config_from_dict
-from rtneat.errors import CheckpointError, ConfigError
+from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
 from rtneat.evolution.rtneat import ReplacementHook, RtNeat
 from rtneat.evolution.schedules import Schedule, make_schedule
 from rtneat.experiments.problems import Problem, TruthTableProblem, make_problem
 from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
+from rtneat.jit import loops_ready
+from rtneat.mutation.neat import NEATMutator
+
+if TYPE_CHECKING:  # numba's modules: imported only once numba has compiled them
+    from rtneat.evolution.compiled import CompiledLoop
 
 METRICS_FIELDS = (
     "reproduction",
@@ -141,6 +146,7 @@ class Run:
         self._track_best(range(self.loop.size))
         self.metrics: list[dict[str, Any]] = []
         self.wall_s = 0.0
+        self.compiled: CompiledLoop | None = None  # the loop's state while compiled code runs it
         self._record()
 
     # -- evolution -------------------------------------------------------------------------
@@ -159,6 +165,8 @@ class Run:
 
         The child is scored before the hooks, so a schedule ranks it by its real f'.
         """
+        self.sync()
+        self.compiled = None  # the Python path changes the loop: compiled state is stale
         loop = self.loop
         replacement = loop.reproduce()
         if replacement is None:  # nobody old enough yet: a tick without a birth
@@ -190,31 +198,98 @@ class Run:
                 while self.loop.reproductions < budget and not self.solved:
                     if interrupted():  # Ctrl-C lands between replacements, never inside one
                         raise KeyboardInterrupt
-                    self.step()
+                    if self.can_compile():
+                        self._compiled_steps(budget, every)
+                    else:
+                        self.step()
                     if self.loop.reproductions % 25 == 0:
                         reporter.update(self.loop.reproductions, self.best_fitness)
                     if every and self.loop.reproductions % every == 0 and on_checkpoint:
                         self.wall_s += time.perf_counter() - started
                         started = time.perf_counter()
+                        self.sync()
                         on_checkpoint()
             finally:
+                self.sync()
                 self.wall_s += time.perf_counter() - started
                 reporter.update(self.loop.reproductions, self.best_fitness)
                 reporter.finish()
         if self.metrics[-1]["reproduction"] != self.loop.reproductions:
             self._record()
 
+    # -- the compiled path -------------------------------------------------------------------
+    def can_compile(self) -> bool:
+        """Whether the compiled loop may run this run: plain NEAT on a feed-forward truth table
+        with no schedule or hook, once numba has compiled it. Both paths give the same bits."""
+        return (
+            isinstance(self.problem, TruthTableProblem)
+            and type(self.problem.mutator) is NEATMutator
+            and self.config.network.mode == "feedforward"
+            and not self.hooks
+            and loops_ready()
+        )
+
+    def _compiled_steps(self, budget: int, checkpoint_every: int) -> None:
+        """Replacements in compiled code, up to the next point where `advance` or `step` would
+        do something in Python (a metrics row, a progress update, a checkpoint, the budget)."""
+        from rtneat.evolution.compiled import CompiledLoop
+        from rtneat.tasks.compiled import INVALID, NEED_ROOM, run_compiled
+
+        assert isinstance(self.problem, TruthTableProblem)
+        if self.compiled is None:
+            mutator = self.problem.mutator
+            self.compiled = CompiledLoop(
+                self.loop, self.problem.registry, self.config.mutation,
+                mutator.hidden_activation, mutator.hidden_response,
+                self.best_genome, self.best_fitness,
+            )  # fmt: skip
+        compiled, loop = self.compiled, self.loop
+        done = loop.reproductions
+        stops = [
+            budget,
+            _next_multiple(done, 25),
+            _next_multiple(done, self.config.run.metrics_every),
+        ]
+        if checkpoint_every:
+            stops.append(_next_multiple(done, checkpoint_every))
+        table = self.problem.table
+        stop = self.config.run.stop_fitness
+        while (
+            status := run_compiled(compiled.state(), table.inputs, table.outputs, min(stops), stop)
+        ) == NEED_ROOM:
+            compiled.grow()
+        loop.ticks, loop.reproductions = int(compiled.ints[0]), compiled.reproductions
+        self.best_fitness = compiled.best_fitness
+        if status == INVALID:
+            raise InvalidGenomeError("the compiled loop bred a genome it cannot score")
+        if loop.reproductions > done and loop.reproductions % self.config.run.metrics_every == 0:
+            self._record()
+
+    def sync(self) -> None:
+        """Bring the loop, registry and best genome up to date from the compiled state."""
+        compiled = self.compiled
+        if compiled is None:
+            return
+        compiled.store()
+        if self.best_genome is None or compiled.best_fitness > self.best_genome.fitness:
+            self.best_genome = compiled.best()
+
     def _record(self) -> None:
-        loop = self.loop
+        loop, compiled = self.loop, self.compiled
         best_slot = int(np.argmax(loop.fitness))
-        nodes, connections = self.problem.size(loop.genomes[best_slot])
+        if compiled is None:
+            nodes, connections = self.problem.size(loop.genomes[best_slot])
+            species, threshold = len(loop.speciation.species), loop.speciation.threshold
+        else:
+            nodes, connections = compiled.size_of(best_slot)
+            species, threshold = compiled.species_count, compiled.threshold
         self.metrics.append(
             {
                 "reproduction": loop.reproductions,
                 "best_fitness": float(loop.fitness[best_slot]),
                 "mean_fitness": float(loop.fitness.mean()),
-                "species": len(loop.speciation.species),
-                "threshold": float(loop.speciation.threshold),
+                "species": species,
+                "threshold": float(threshold),
                 "best_nodes": nodes,
                 "best_connections": connections,
             }
@@ -311,6 +386,10 @@ class Run:
         summary = self.summary()
         write_json(self.out_dir / "summary.json", asdict(summary))
         return summary
+
+
+def _next_multiple(value: int, every: int) -> int:
+    return (value // every + 1) * every
 
 
 def run_experiment(

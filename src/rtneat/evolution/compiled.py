@@ -1,0 +1,427 @@
+"""The rtNEAT replacement compiled end to end (numba), over genomes held as `GenomeRows`.
+
+`replace` is `RtNeat.replace` for NEAT genomes with the NEAT mutator, feed-forward, step by step:
+the same random draws in the same order and the same floating-point operations, so a run gives
+the same bits on either path (tests compare whole runs). `CompiledLoop` holds the state, loads it
+from an `RtNeat` loop and writes it back, so a run can change path between any two replacements.
+
+State, as compiled code sees it (all arrays, changed in place):
+- `pop`: the population store (`GenomeRows.arrays()`), slot i in row i, row |P| spare (the best
+  genome of a run); `reps`: the species representatives, species k (in `Speciation.species`
+  order) in row k; `species_ids[k]` its id;
+- `species_of`, `fitness`, `age`: as `RtNeat`'s; `ints` = (ticks, reproductions, next species id,
+  species count); `floats` = (δt, best fitness so far); `params`: `loop_params`;
+- the registry as `mutation.kernels` keeps it, the mutation parameters, and the Generator.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from rtneat.config import MutationConfig
+from rtneat.evolution.rtneat import RtNeat
+from rtneat.evolution.species import Species
+from rtneat.genome.genome import Genome
+from rtneat.genome.innovation import InnovationRegistry
+from rtneat.genome.row_kernels import (
+    clear_weights,
+    copy_row,
+    crossover_row,
+    dense_distance,
+    scatter_weights,
+    sort_row,
+)
+from rtneat.genome.rows import ACTIVATION_CODES, GenomeRows
+from rtneat.jit import njit
+from rtneat.mutation.kernels import (
+    mutate_row,
+    mutation_params,
+    registry_from_typed,
+    registry_to_typed,
+)
+
+TICKS, REPRODUCTIONS, NEXT_ID, SPECIES = 0, 1, 2, 3
+THRESHOLD, BEST = 0, 1
+# `params`, in this order
+(
+    MIN_LIFETIME,
+    SURVIVAL,
+    CROSSOVER,
+    C1,
+    C2,
+    C3,
+    FLOOR,
+    STEP,
+    TARGET,
+    THRESHOLD_EVERY,
+    RESPECIATE_EVERY,
+    BLEND,
+) = range(12)
+
+
+def loop_params(loop: RtNeat[Any], blend: float) -> np.ndarray:
+    """The constants of `loop` (and crossover's blend factor) as compiled code reads them."""
+    s, p = loop.speciation.config, loop.population
+    return np.array(
+        [
+            loop.min_lifetime,
+            p.survival_threshold,
+            p.crossover_prob,
+            s.c1,
+            s.c2,
+            s.c3,
+            s.threshold_floor,
+            s.threshold_step,
+            loop.speciation.target_species,
+            loop.threshold_every,
+            loop.respeciate_every,
+            blend,
+        ],
+        dtype=np.float64,
+    )
+
+
+@njit
+def numpy_sum(values: Any) -> float:
+    """`np.sum` of a contiguous float64 array, bit for bit (numpy's pairwise summation)."""
+    n = values.shape[0]
+    if n < 8:
+        total = 0.0
+        for k in range(n):
+            total += values[k]
+        return total
+    if n <= 128:
+        r = values[:8].copy()
+        i = 8
+        while i < n - n % 8:
+            for j in range(8):
+                r[j] += values[i + j]
+            i += 8
+        total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        while i < n:
+            total += values[i]
+            i += 1
+        return total
+    half = n // 2
+    half -= half % 8
+    return numpy_sum(values[:half]) + numpy_sum(values[half:])
+
+
+@njit
+def _position(species_ids: Any, count: int, sid: int) -> int:
+    for k in range(count):
+        if species_ids[k] == sid:
+            return k
+    return -1
+
+
+@njit
+def _members(species_of: Any, sid: int) -> Any:
+    """The species' slots, ascending."""
+    return np.flatnonzero(species_of == sid)
+
+
+@njit
+def _drop_species(reps: Any, species_ids: Any, ints: Any, k: int) -> None:
+    """Species at position k goes extinct; the later ones move up, keeping their order."""
+    count = ints[SPECIES]
+    for j in range(k, count - 1):
+        species_ids[j] = species_ids[j + 1]
+        copy_row(reps, j + 1, reps, j)
+    ints[SPECIES] = count - 1
+
+
+@njit
+def _found(pop: Any, slot: int, reps: Any, species_ids: Any, ints: Any) -> int:
+    """A new species, last in order, represented by a copy of the slot's genome."""
+    k = ints[SPECIES]
+    copy_row(pop, slot, reps, k)
+    species_ids[k] = ints[NEXT_ID]
+    ints[NEXT_ID] += 1
+    ints[SPECIES] = k + 1
+    return k
+
+
+@njit
+def _within(pop: Any, slot: int, reps: Any, k: int, dense: Any, floats: Any, params: Any) -> bool:
+    """Whether the slot's genome lies within δt of species k's representative."""
+    scatter_weights(reps, k, dense)
+    d = dense_distance(pop, slot, reps, k, dense, params[C1], params[C2], params[C3])
+    clear_weights(reps, k, dense)
+    return d < floats[THRESHOLD]
+
+
+@njit
+def assign(pop: Any, slot: int, reps: Any, species_ids: Any, species_of: Any, ints: Any,
+           floats: Any, params: Any, dense: Any, start: int = 0) -> int:  # fmt: skip
+    """`Speciation.assign`: the first species (from position `start`) within δt, else a new
+    one; its id."""
+    label = -1
+    for k in range(start, ints[SPECIES]):
+        if _within(pop, slot, reps, k, dense, floats, params):
+            label = k
+            break
+    if label < 0:
+        label = _found(pop, slot, reps, species_ids, ints)
+    species_of[slot] = species_ids[label]
+    return species_of[slot]
+
+
+@njit
+def remove(slot: int, reps: Any, species_ids: Any, species_of: Any, ints: Any) -> None:
+    """`Speciation.remove`: the slot leaves its species; a species left empty goes extinct."""
+    sid = species_of[slot]
+    if sid < 0:
+        return
+    species_of[slot] = -1
+    if not np.any(species_of == sid):
+        _drop_species(reps, species_ids, ints, _position(species_ids, ints[SPECIES], sid))
+
+
+@njit
+def respeciate(pop: Any, reps: Any, species_ids: Any, species_of: Any, ints: Any, floats: Any,
+               params: Any, dense: Any, rng: Any) -> None:  # fmt: skip
+    """`Speciation.respeciate`: every slot against the representatives (founders appended),
+    empty species dropped, then each species' representative drawn among its members.
+
+    The genome loop runs representative by representative (each scattered once): a genome
+    takes the first species within δt either way, and founders come after every old species.
+    """
+    size = species_of.shape[0]
+    species_of[:] = -1
+    existing = ints[SPECIES]
+    for k in range(existing):
+        scatter_weights(reps, k, dense)
+        for slot in range(size):
+            if species_of[slot] < 0:
+                d = dense_distance(pop, slot, reps, k, dense, params[C1], params[C2], params[C3])
+                if d < floats[THRESHOLD]:
+                    species_of[slot] = species_ids[k]
+        clear_weights(reps, k, dense)
+    for slot in range(size):
+        if species_of[slot] < 0:
+            assign(pop, slot, reps, species_ids, species_of, ints, floats, params, dense, existing)
+    k = 0
+    while k < ints[SPECIES]:
+        if k < existing and not np.any(species_of == species_ids[k]):
+            _drop_species(reps, species_ids, ints, k)
+            existing -= 1
+        else:
+            k += 1
+    for k in range(ints[SPECIES]):
+        members = _members(species_of, species_ids[k])
+        copy_row(pop, members[rng.integers(0, members.shape[0])], reps, k)
+
+
+@njit
+def _parent_species(species_ids: Any, species_of: Any, fitness: Any, ints: Any, rng: Any) -> int:
+    """Roulette over species by mean raw fitness (eq. 12), as `RtNeat._choose_parent_species`."""
+    count = ints[SPECIES]
+    means = np.zeros(count)
+    for k in range(count):
+        total, members = 0.0, 0
+        for slot in range(species_of.shape[0]):
+            if species_of[slot] == species_ids[k]:
+                total += fitness[slot]
+                members += 1
+        means[k] = total / members
+    total = numpy_sum(means)
+    if not total > 0:
+        return species_ids[rng.integers(0, count)]
+    cdf = np.empty(count)
+    running = 0.0
+    for k in range(count):
+        running = means[k] / total if k == 0 else running + means[k] / total
+        cdf[k] = running
+    u = rng.random()
+    index = 0
+    for k in range(count):  # bisect_right over cdf / last
+        if cdf[k] / running <= u:
+            index = k + 1
+    return species_ids[index]
+
+
+@njit
+def _parents(sid: int, species_of: Any, fitness: Any, params: Any, rng: Any) -> Any:
+    """One or two parents from the species' top fraction by raw fitness (`_choose_parents`)."""
+    members = _members(species_of, sid)
+    keep = max(1, math.ceil(params[SURVIVAL] * members.shape[0]))
+    i = rng.integers(0, keep)
+    ranks = [i]
+    if keep >= 2 and rng.random() < params[CROSSOVER]:
+        j = rng.integers(0, keep - 1)
+        ranks.append(j if j < i else j + 1)
+    pool = members[np.argsort(-fitness[members], kind="mergesort")]  # best first, ties by slot
+    return np.array([pool[r] for r in ranks], dtype=np.int64)
+
+
+@njit
+def replace(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any, age: Any,
+            ints: Any, floats: Any, params: Any, connections: Any, splits: Any, counters: Any,
+            dense: Any, mutation: Any, rng: Any) -> int:  # fmt: skip
+    """One tick of `RtNeat.reproduce`: the freed slot, now holding the unscored child, or -1."""
+    ints[TICKS] += 1
+    age += 1
+    eligible = age >= params[MIN_LIFETIME]
+    if not np.any(eligible):
+        return -1
+    size = species_of.shape[0]
+    sizes = np.zeros(ints[SPECIES], dtype=np.int64)
+    for i in range(size):
+        sizes[_position(species_ids, ints[SPECIES], species_of[i])] += 1
+    best, slot = np.inf, -1
+    for i in range(size):  # step 2: the first of the lowest adjusted fitness f / |species|
+        if eligible[i]:
+            adjusted = fitness[i] / sizes[_position(species_ids, ints[SPECIES], species_of[i])]
+            if adjusted < best:
+                best, slot = adjusted, i
+    remove(slot, reps, species_ids, species_of, ints)
+    sid = _parent_species(species_ids, species_of, fitness, ints, rng)
+    parents = _parents(sid, species_of, fitness, params, rng)
+    for p in parents:
+        pop[11][p] = fitness[p]
+    if parents.shape[0] == 2:
+        crossover_row(pop, parents[0], parents[1], slot, params[BLEND])
+    else:
+        copy_row(pop, parents[0], pop, slot)
+    mutate_row(*pop[:11], slot, connections, splits, counters, rng, mutation)
+    sort_row(pop, slot)
+    pop[11][slot] = np.nan
+    fitness[slot] = 0.0
+    age[slot] = 0
+    assign(pop, slot, reps, species_ids, species_of, ints, floats, params, dense)
+    ints[REPRODUCTIONS] += 1
+    if ints[REPRODUCTIONS] % int(params[THRESHOLD_EVERY]) == 0:
+        count, target = ints[SPECIES], params[TARGET]
+        if count < target:
+            floats[THRESHOLD] = max(params[FLOOR], floats[THRESHOLD] - params[STEP])
+        elif count > target:
+            floats[THRESHOLD] += params[STEP]
+    every = int(params[RESPECIATE_EVERY])
+    if every and ints[REPRODUCTIONS] % every == 0:
+        respeciate(pop, reps, species_ids, species_of, ints, floats, params, dense, rng)
+    return slot
+
+
+class CompiledLoop:
+    """An `RtNeat` loop's state as compiled code holds it, loaded from and stored back to it.
+
+    `fitness`, `age` and `species_of` are the loop's own arrays (shared, never copied); the
+    genomes, species and registry are converted. `state()` is the argument tuple compiled loops
+    take. After `store()`, the loop and registry are exactly as the Python path leaves them.
+    """
+
+    def __init__(
+        self,
+        loop: RtNeat[Any],
+        registry: InnovationRegistry,
+        mutation: MutationConfig,
+        hidden_activation: str,
+        hidden_response: float,
+        best: Genome | None,
+        best_fitness: float,
+    ) -> None:
+        self.loop = loop
+        self.registry = registry
+        size = loop.size
+        self.params = loop_params(loop, mutation.weight_blend_factor)
+        self.mutation = mutation_params(
+            mutation, ACTIVATION_CODES[hidden_activation], hidden_response
+        )
+        self.pop = GenomeRows(size + 1)
+        self.reps = GenomeRows(2 * size + 2)
+        self.species_ids = np.zeros(2 * size + 2, dtype=np.int64)
+        for slot, genome in enumerate(loop.genomes):
+            self.pop.put(slot, genome)
+        if best is not None:
+            self.pop.put(size, best)
+        species = list(loop.speciation.species.values())
+        for k, s in enumerate(species):
+            self.reps.put(k, s.representative)
+            self.species_ids[k] = s.id
+        self.widen(0, 0)
+        self.ints = np.array(
+            [loop.ticks, loop.reproductions, loop.speciation.next_id, len(species)],
+            dtype=np.int64,
+        )
+        self.floats = np.array([loop.speciation.threshold, best_fitness], dtype=np.float64)
+        self.connections, self.splits, self.counters = registry_to_typed(registry)
+        self.dense = np.full(max(64, 2 * registry.next_innovation), np.nan)
+
+    @property
+    def reproductions(self) -> int:
+        return int(self.ints[REPRODUCTIONS])
+
+    @property
+    def best_fitness(self) -> float:
+        return float(self.floats[BEST])
+
+    @property
+    def species_count(self) -> int:
+        return int(self.ints[SPECIES])
+
+    @property
+    def threshold(self) -> float:
+        return float(self.floats[THRESHOLD])
+
+    def widen(self, genes: int, nodes: int) -> None:
+        """Room for `genes` genes and `nodes` nodes per row, in both stores alike."""
+        for store in (self.pop, self.reps):
+            store.reserve(max(genes, self.pop.gene_capacity, self.reps.gene_capacity),
+                          max(nodes, self.pop.node_capacity, self.reps.node_capacity))  # fmt: skip
+
+    def grow(self) -> None:
+        """Room for any child of the current population (compiled code asked for it)."""
+        if self.counters[1] + 2 >= self.dense.shape[0]:  # innovations a mutation may add
+            self.dense = np.full(2 * self.dense.shape[0], np.nan)
+        size = self.loop.size
+        genes = int(self.pop.conn_count[:size].max())
+        nodes = int(self.pop.node_count[:size].max())
+        self.widen(2 * (2 * genes + 3), 2 * (2 * nodes + 1))
+
+    def state(self) -> tuple[Any, ...]:
+        loop = self.loop
+        return (
+            self.pop.arrays(),
+            self.reps.arrays(),
+            self.species_ids,
+            loop.speciation.species_of,
+            loop.fitness,
+            loop.age,
+            self.ints,
+            self.floats,
+            self.params,
+            self.connections,
+            self.splits,
+            self.counters,
+            self.dense,
+            self.mutation,
+            loop.rng,
+        )
+
+    def size_of(self, slot: int) -> tuple[int, int]:
+        """Nodes and enabled connections of a slot's genome (`TruthTableProblem.size`)."""
+        n = int(self.pop.conn_count[slot])
+        return int(self.pop.node_count[slot]), int(np.count_nonzero(self.pop.enabled[slot, :n]))
+
+    def best(self) -> Genome:
+        return self.pop.get(self.loop.size)
+
+    def store(self) -> None:
+        """Write the state back into the loop and the registry (in place)."""
+        loop = self.loop
+        loop.genomes = [self.pop.get(slot) for slot in range(loop.size)]
+        loop.ticks, loop.reproductions = int(self.ints[TICKS]), self.reproductions
+        speciation = loop.speciation
+        speciation.threshold = self.threshold
+        speciation.next_id = int(self.ints[NEXT_ID])
+        speciation.species = {}
+        for k in range(self.species_count):
+            sid = int(self.species_ids[k])
+            members = set(np.flatnonzero(speciation.species_of == sid).tolist())
+            speciation.species[sid] = Species(sid, self.reps.get(k), members)
+        restored = registry_from_typed(self.connections, self.splits, self.counters)
+        self.registry.__dict__.update(restored.__dict__)

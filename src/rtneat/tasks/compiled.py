@@ -1,0 +1,113 @@
+"""rtNEAT on a truth table, compiled end to end: replace, score the child, track the best.
+
+`evolve` runs many replacements of `evolution.compiled.replace` in one call, each child scored
+by `table_fitness` straight from its row, so a run pays no Python per replacement. Bit for bit
+the run through `Genome` objects (`experiments.runner.Run.step`), so `Run` switches to it when
+the run allows it (plain NEAT, feed-forward, no schedule) and the compiled loops are ready.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rtneat.evolution.compiled import BEST, REPRODUCTIONS, replace
+from rtneat.genome.row_kernels import copy_row
+from rtneat.jit import njit
+from rtneat.tasks.kernels import table_fitness
+
+if table_fitness.compiled is None:  # imported by the compile thread after the kernels
+    table_fitness.compile()
+_table_fitness: Any = table_fitness.compiled
+
+# What `evolve` returns: why it stopped.
+DONE = 0  # the reproduction count reached `until`, or the best fitness reached `stop`
+NO_BIRTH = 1  # a tick passed with nobody old enough to replace
+NEED_ROOM = 2  # a child might not fit the rows: widen the stores and call again
+INVALID = 3  # a child could not be scored (wrong shape or cyclic: a bug upstream)
+
+
+@njit
+def row_fitness(pop: Any, row: int, inputs: Any, expected: Any) -> float:
+    """`table_fitness` of the genome in `row` (the flat `genome_table` layout, built here)."""
+    n, m = pop[0][row], pop[6][row]
+    table = np.empty(5 * n + 4 * m)
+    for g in range(n):
+        table[5 * g] = pop[1][row, g]
+        table[5 * g + 1] = pop[2][row, g]
+        table[5 * g + 2] = pop[3][row, g]
+        table[5 * g + 3] = pop[4][row, g]
+        table[5 * g + 4] = 1.0 if pop[5][row, g] else 0.0
+    base = 5 * n
+    for k in range(m):
+        table[base + 4 * k] = pop[7][row, k]
+        table[base + 4 * k + 1] = pop[8][row, k]
+        table[base + 4 * k + 2] = pop[9][row, k]
+        table[base + 4 * k + 3] = pop[10][row, k]
+    return _table_fitness(table, n, inputs, expected)
+
+
+@njit
+def _room(pop: Any, size: int, counters: Any, dense: Any) -> bool:
+    """Whether any child of two slots, plus one mutation, fits the rows and `dense`."""
+    genes = np.max(pop[0][:size])
+    nodes = np.max(pop[6][:size])
+    fits = 2 * genes + 3 <= pop[1].shape[1] and 2 * nodes + 1 <= pop[7].shape[1]
+    return fits and counters[1] + 2 < dense.shape[0]
+
+
+@njit
+def evolve(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any, age: Any,
+           ints: Any, floats: Any, params: Any, connections: Any, splits: Any, counters: Any,
+           dense: Any, mutation: Any, rng: Any, inputs: Any, expected: Any, until: int,
+           stop: float) -> int:  # fmt: skip
+    """Replace and score until `until` reproductions or a best fitness ≥ `stop` (or a reason
+    to stop early, see the codes). The best genome so far is copied to row |P| of `pop`."""
+    size = species_of.shape[0]
+    while ints[REPRODUCTIONS] < until and not floats[BEST] >= stop:
+        if not _room(pop, size, counters, dense):
+            return NEED_ROOM
+        slot = replace(pop, reps, species_ids, species_of, fitness, age, ints, floats, params,
+                       connections, splits, counters, dense, mutation, rng)  # fmt: skip
+        if slot < 0:
+            return NO_BIRTH
+        value = row_fitness(pop, slot, inputs, expected)
+        if value < 0.0:
+            return INVALID
+        fitness[slot] = value
+        pop[11][slot] = value
+        if value > floats[BEST]:
+            floats[BEST] = value
+            copy_row(pop, slot, pop, size)
+    return DONE
+
+
+def run_compiled(loop_state: tuple[Any, ...], inputs: Any, expected: Any, until: int,
+                 stop: float) -> int:  # fmt: skip
+    """`evolve` on a `CompiledLoop.state()`."""
+    return int(evolve(*loop_state, inputs, expected, until, stop))
+
+
+def warm() -> None:
+    """Compile (or load from cache) every compiled loop, on a tiny XOR population."""
+    from rtneat.config import MutationConfig, PopulationConfig, SpeciationConfig
+    from rtneat.evolution.compiled import CompiledLoop
+    from rtneat.evolution.protocol import NeatOps
+    from rtneat.evolution.rtneat import RtNeat
+    from rtneat.genome.genome import initial_genome
+    from rtneat.genome.innovation import InnovationRegistry
+    from rtneat.mutation.neat import NEATMutator
+
+    rng = np.random.default_rng(0)
+    registry = InnovationRegistry(next_node=4)
+    genomes = [initial_genome(2, 1, registry, rng, connected=True) for _ in range(6)]
+    mutation, speciation = MutationConfig(), SpeciationConfig()
+    ops = NeatOps(speciation, NEATMutator(mutation, registry), mutation.weight_blend_factor)
+    loop = RtNeat(genomes, ops, PopulationConfig(size=6), speciation, rng, min_lifetime=0.0)
+    compiled = CompiledLoop(loop, registry, mutation, "sigmoid", 1.0, None, -1.0)
+    inputs = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]])
+    expected = np.array([[0.0], [1.0], [1.0], [0.0]])
+    while run_compiled(compiled.state(), inputs, expected, 40, 2.0) == NEED_ROOM:
+        compiled.grow()
+    compiled.store()
