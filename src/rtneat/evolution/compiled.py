@@ -359,14 +359,6 @@ class CompiledLoop:
     def best_fitness(self) -> float:
         return float(self.floats[BEST])
 
-    @property
-    def species_count(self) -> int:
-        return int(self.ints[SPECIES])
-
-    @property
-    def threshold(self) -> float:
-        return float(self.floats[THRESHOLD])
-
     def widen(self, genes: int, nodes: int) -> None:
         """Room for `genes` genes and `nodes` nodes per row, in both stores alike."""
         for store in (self.pop, self.reps):
@@ -402,11 +394,6 @@ class CompiledLoop:
             loop.rng,
         )
 
-    def size_of(self, slot: int) -> tuple[int, int]:
-        """Nodes and enabled connections of a slot's genome (`TruthTableProblem.size`)."""
-        n = int(self.pop.conn_count[slot])
-        return int(self.pop.node_count[slot]), int(np.count_nonzero(self.pop.enabled[slot, :n]))
-
     def best(self) -> Genome:
         return self.pop.get(self.loop.size)
 
@@ -416,10 +403,10 @@ class CompiledLoop:
         loop.genomes = [self.pop.get(slot) for slot in range(loop.size)]
         loop.ticks, loop.reproductions = int(self.ints[TICKS]), self.reproductions
         speciation = loop.speciation
-        speciation.threshold = self.threshold
+        speciation.threshold = float(self.floats[THRESHOLD])
         speciation.next_id = int(self.ints[NEXT_ID])
         speciation.species = {}
-        for k in range(self.species_count):
+        for k in range(int(self.ints[SPECIES])):
             sid = int(self.species_ids[k])
             members = set(np.flatnonzero(speciation.species_of == sid).tolist())
             speciation.species[sid] = Species(sid, self.reps.get(k), members)

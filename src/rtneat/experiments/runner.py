@@ -198,11 +198,12 @@ class Run:
                 while self.loop.reproductions < budget and not self.solved:
                     if interrupted():  # Ctrl-C lands between replacements, never inside one
                         raise KeyboardInterrupt
-                    if self.can_compile():
+                    compiled = self.can_compile()
+                    if compiled:
                         self._compiled_steps(budget, every)
                     else:
                         self.step()
-                    if self.loop.reproductions % 25 == 0:
+                    if compiled or self.loop.reproductions % 25 == 0:
                         reporter.update(self.loop.reproductions, self.best_fitness)
                     if every and self.loop.reproductions % every == 0 and on_checkpoint:
                         self.wall_s += time.perf_counter() - started
@@ -230,8 +231,8 @@ class Run:
         )
 
     def _compiled_steps(self, budget: int, checkpoint_every: int) -> None:
-        """Replacements in compiled code, up to the next point where `advance` or `step` would
-        do something in Python (a metrics row, a progress update, a checkpoint, the budget)."""
+        """Replacements in compiled code, up to the next point where `advance` does something
+        in Python (a checkpoint, the budget), or 250 of them, so progress still shows."""
         from rtneat.evolution.compiled import CompiledLoop
         from rtneat.tasks.compiled import INVALID, NEED_ROOM, run_compiled
 
@@ -243,27 +244,27 @@ class Run:
                 mutator.hidden_activation, mutator.hidden_response,
                 self.best_genome, self.best_fitness,
             )  # fmt: skip
-        compiled, loop = self.compiled, self.loop
+        compiled, loop, run = self.compiled, self.loop, self.config.run
         done = loop.reproductions
-        stops = [
-            budget,
-            _next_multiple(done, 25),
-            _next_multiple(done, self.config.run.metrics_every),
-        ]
+        until = min(budget, done + 250)
         if checkpoint_every:
-            stops.append(_next_multiple(done, checkpoint_every))
+            until = min(until, _next_multiple(done, checkpoint_every))
         table = self.problem.table
-        stop = self.config.run.stop_fitness
-        while (
-            status := run_compiled(compiled.state(), table.inputs, table.outputs, min(stops), stop)
-        ) == NEED_ROOM:
+        while True:
+            status, rows = run_compiled(
+                compiled.state(), table.inputs, table.outputs, until, run.stop_fitness,
+                run.metrics_every,
+            )  # fmt: skip
+            self.metrics.extend(
+                dict(zip(METRICS_FIELDS, _metric_types(row), strict=True)) for row in rows
+            )
+            if status != NEED_ROOM:
+                break
             compiled.grow()
         loop.ticks, loop.reproductions = int(compiled.ints[0]), compiled.reproductions
         self.best_fitness = compiled.best_fitness
         if status == INVALID:
             raise InvalidGenomeError("the compiled loop bred a genome it cannot score")
-        if loop.reproductions > done and loop.reproductions % self.config.run.metrics_every == 0:
-            self._record()
 
     def sync(self) -> None:
         """Bring the loop, registry and best genome up to date from the compiled state."""
@@ -275,21 +276,17 @@ class Run:
             self.best_genome = compiled.best()
 
     def _record(self) -> None:
-        loop, compiled = self.loop, self.compiled
+        """A metrics row of the loop as it is (synced: the compiled loop records its own)."""
+        loop = self.loop
         best_slot = int(np.argmax(loop.fitness))
-        if compiled is None:
-            nodes, connections = self.problem.size(loop.genomes[best_slot])
-            species, threshold = len(loop.speciation.species), loop.speciation.threshold
-        else:
-            nodes, connections = compiled.size_of(best_slot)
-            species, threshold = compiled.species_count, compiled.threshold
+        nodes, connections = self.problem.size(loop.genomes[best_slot])
         self.metrics.append(
             {
                 "reproduction": loop.reproductions,
                 "best_fitness": float(loop.fitness[best_slot]),
                 "mean_fitness": float(loop.fitness.mean()),
-                "species": species,
-                "threshold": float(threshold),
+                "species": len(loop.speciation.species),
+                "threshold": float(loop.speciation.threshold),
                 "best_nodes": nodes,
                 "best_connections": connections,
             }
@@ -386,6 +383,12 @@ class Run:
         summary = self.summary()
         write_json(self.out_dir / "summary.json", asdict(summary))
         return summary
+
+
+def _metric_types(row: list[float]) -> list[Any]:
+    """A compiled metrics row with `_record`'s types: counts as ints, the rest floats."""
+    reproduction, best, mean, species, threshold, nodes, connections = row
+    return [int(reproduction), best, mean, int(species), threshold, int(nodes), int(connections)]
 
 
 def _next_multiple(value: int, every: int) -> int:

@@ -12,7 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from rtneat.evolution.compiled import BEST, REPRODUCTIONS, replace
+from rtneat.evolution.compiled import (
+    BEST,
+    REPRODUCTIONS,
+    SPECIES,
+    THRESHOLD,
+    numpy_sum,
+    replace,
+)
 from rtneat.genome.row_kernels import copy_row
 from rtneat.jit import njit
 from rtneat.tasks.kernels import table_fitness
@@ -58,12 +65,28 @@ def _room(pop: Any, size: int, counters: Any, dense: Any) -> bool:
 
 
 @njit
+def _record(pop: Any, fitness: Any, ints: Any, floats: Any, metrics: Any, count: Any) -> None:
+    """`Run._record`'s row, in `METRICS_FIELDS` order, appended to `metrics`."""
+    best = np.argmax(fitness)
+    row = metrics[count[0]]
+    row[0] = ints[REPRODUCTIONS]
+    row[1] = fitness[best]
+    row[2] = numpy_sum(fitness) / fitness.shape[0]  # np.mean
+    row[3] = ints[SPECIES]
+    row[4] = floats[THRESHOLD]
+    row[5] = pop[6][best]
+    row[6] = np.count_nonzero(pop[5][best, : pop[0][best]])
+    count[0] += 1
+
+
+@njit
 def evolve(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any, age: Any,
            ints: Any, floats: Any, params: Any, connections: Any, splits: Any, counters: Any,
            dense: Any, mutation: Any, rng: Any, inputs: Any, expected: Any, until: int,
-           stop: float) -> int:  # fmt: skip
+           stop: float, metrics_every: int, metrics: Any, metrics_count: Any) -> int:  # fmt: skip
     """Replace and score until `until` reproductions or a best fitness ≥ `stop` (or a reason
-    to stop early, see the codes). The best genome so far is copied to row |P| of `pop`."""
+    to stop early, see the codes). The best genome so far is copied to row |P| of `pop`; every
+    `metrics_every`-th reproduction appends a metrics row (`metrics` has room for them all)."""
     size = species_of.shape[0]
     while ints[REPRODUCTIONS] < until and not floats[BEST] >= stop:
         if not _room(pop, size, counters, dense):
@@ -80,13 +103,25 @@ def evolve(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any,
         if value > floats[BEST]:
             floats[BEST] = value
             copy_row(pop, slot, pop, size)
+        if ints[REPRODUCTIONS] % metrics_every == 0:
+            _record(pop, fitness, ints, floats, metrics, metrics_count)
     return DONE
 
 
-def run_compiled(loop_state: tuple[Any, ...], inputs: Any, expected: Any, until: int,
-                 stop: float) -> int:  # fmt: skip
-    """`evolve` on a `CompiledLoop.state()`."""
-    return int(evolve(*loop_state, inputs, expected, until, stop))
+def run_compiled(
+    loop_state: tuple[Any, ...],
+    inputs: Any,
+    expected: Any,
+    until: int,
+    stop: float,
+    metrics_every: int,
+) -> tuple[int, list[list[float]]]:
+    """`evolve` on a `CompiledLoop.state()`: why it stopped, and the metrics rows it wrote."""
+    done = int(loop_state[6][REPRODUCTIONS])
+    metrics = np.empty((max(0, until - done) // metrics_every + 1, 7))
+    count = np.zeros(1, dtype=np.int64)
+    status = evolve(*loop_state, inputs, expected, until, stop, metrics_every, metrics, count)
+    return int(status), metrics[: count[0]].tolist()
 
 
 def warm() -> None:
@@ -108,6 +143,6 @@ def warm() -> None:
     compiled = CompiledLoop(loop, registry, mutation, "sigmoid", 1.0, None, -1.0)
     inputs = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]])
     expected = np.array([[0.0], [1.0], [1.0], [0.0]])
-    while run_compiled(compiled.state(), inputs, expected, 40, 2.0) == NEED_ROOM:
+    while run_compiled(compiled.state(), inputs, expected, 40, 2.0, 10)[0] == NEED_ROOM:
         compiled.grow()
     compiled.store()
