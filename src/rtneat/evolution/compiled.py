@@ -11,7 +11,9 @@ State, as compiled code sees it (all arrays, changed in place):
   order) in row k; `species_ids[k]` its id;
 - `species_of`, `fitness`, `age`: as `RtNeat`'s; `ints` = (ticks, reproductions, next species id,
   species count); `floats` = (δt, best fitness so far); `params`: `loop_params`;
-- the registry as `mutation.kernels` keeps it, the mutation parameters, and the Generator.
+- the registry as `mutation.kernels` keeps it; `dense`, NaN but while a representative's weights
+  are scattered into it for eq. 9 (one entry per innovation); the mutation parameters; the
+  Generator.
 """
 
 from __future__ import annotations

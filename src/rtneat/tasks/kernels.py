@@ -26,10 +26,10 @@ import numpy as np
 
 from rtneat.genome.genes import NodeGene, NodeType
 from rtneat.genome.genome import Genome
+from rtneat.genome.rows import NODE_CODES
 from rtneat.jit import kernel
 from rtneat.network.kernels import ACTIVATION_CODES, activate
 
-NODE_CODES = {NodeType.INPUT: 0, NodeType.BIAS: 1, NodeType.OUTPUT: 2, NodeType.HIDDEN: 3}
 WRONG_SHAPE = -1.0  # what the kernel returns instead of a fitness (fitness is never negative)
 CYCLIC = -2.0
 
