@@ -8,7 +8,7 @@ from an `RtNeat` loop and writes it back, so a run can change path between any t
 State, as compiled code sees it (all arrays, changed in place):
 - `pop`: the population store (`GenomeRows.arrays()`), slot i in row i, row |P| spare (the best
   genome of a run); `reps`: the species representatives, species k (in `Speciation.species`
-  order) in row k; `species_ids[k]` its id;
+  order) in row k; `species_ids[k]` its id, `species_pos[id]` its k (-1: extinct);
 - `species_of`, `fitness`, `age`: as `RtNeat`'s; `ints` = (ticks, reproductions, next species id,
   species count); `floats` = (δt, best fitness so far); `params`: `loop_params`;
 - the registry as `mutation.kernels` keeps it; `dense`, NaN but while a representative's weights
@@ -19,7 +19,7 @@ State, as compiled code sees it (all arrays, changed in place):
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -113,35 +113,30 @@ def numpy_sum(values: Any) -> float:
 
 
 @njit
-def _position(species_ids: Any, count: int, sid: int) -> int:
-    for k in range(count):
-        if species_ids[k] == sid:
-            return k
-    return -1
-
-
-@njit
 def _members(species_of: Any, sid: int) -> Any:
     """The species' slots, ascending."""
     return np.flatnonzero(species_of == sid)
 
 
 @njit
-def _drop_species(reps: Any, species_ids: Any, ints: Any, k: int) -> None:
+def _drop_species(reps: Any, species_ids: Any, species_pos: Any, ints: Any, k: int) -> None:
     """Species at position k goes extinct; the later ones move up, keeping their order."""
     count = ints[SPECIES]
+    species_pos[species_ids[k]] = -1
     for j in range(k, count - 1):
         species_ids[j] = species_ids[j + 1]
+        species_pos[species_ids[j]] = j
         copy_row(reps, j + 1, reps, j)
     ints[SPECIES] = count - 1
 
 
 @njit
-def _found(pop: Any, slot: int, reps: Any, species_ids: Any, ints: Any) -> int:
+def _found(pop: Any, slot: int, reps: Any, species_ids: Any, species_pos: Any, ints: Any) -> int:
     """A new species, last in order, represented by a copy of the slot's genome."""
     k = ints[SPECIES]
     copy_row(pop, slot, reps, k)
     species_ids[k] = ints[NEXT_ID]
+    species_pos[ints[NEXT_ID]] = k
     ints[NEXT_ID] += 1
     ints[SPECIES] = k + 1
     return k
@@ -157,8 +152,8 @@ def _within(pop: Any, slot: int, reps: Any, k: int, dense: Any, floats: Any, par
 
 
 @njit
-def assign(pop: Any, slot: int, reps: Any, species_ids: Any, species_of: Any, ints: Any,
-           floats: Any, params: Any, dense: Any, start: int = 0) -> int:  # fmt: skip
+def assign(pop: Any, slot: int, reps: Any, species_ids: Any, species_pos: Any, species_of: Any,
+           ints: Any, floats: Any, params: Any, dense: Any, start: int = 0) -> int:  # fmt: skip
     """`Speciation.assign`: the first species (from position `start`) within δt, else a new
     one; its id."""
     label = -1
@@ -167,25 +162,26 @@ def assign(pop: Any, slot: int, reps: Any, species_ids: Any, species_of: Any, in
             label = k
             break
     if label < 0:
-        label = _found(pop, slot, reps, species_ids, ints)
+        label = _found(pop, slot, reps, species_ids, species_pos, ints)
     species_of[slot] = species_ids[label]
     return species_of[slot]
 
 
 @njit
-def remove(slot: int, reps: Any, species_ids: Any, species_of: Any, ints: Any) -> None:
+def remove(slot: int, reps: Any, species_ids: Any, species_pos: Any, species_of: Any,
+           ints: Any) -> None:  # fmt: skip
     """`Speciation.remove`: the slot leaves its species; a species left empty goes extinct."""
     sid = species_of[slot]
     if sid < 0:
         return
     species_of[slot] = -1
     if not np.any(species_of == sid):
-        _drop_species(reps, species_ids, ints, _position(species_ids, ints[SPECIES], sid))
+        _drop_species(reps, species_ids, species_pos, ints, species_pos[sid])
 
 
 @njit
-def respeciate(pop: Any, reps: Any, species_ids: Any, species_of: Any, ints: Any, floats: Any,
-               params: Any, dense: Any, rng: Any) -> None:  # fmt: skip
+def respeciate(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of: Any,
+               ints: Any, floats: Any, params: Any, dense: Any, rng: Any) -> None:  # fmt: skip
     """`Speciation.respeciate`: every slot against the representatives (founders appended),
     empty species dropped, then each species' representative drawn among its members.
 
@@ -205,11 +201,12 @@ def respeciate(pop: Any, reps: Any, species_ids: Any, species_of: Any, ints: Any
         clear_weights(reps, k, dense)
     for slot in range(size):
         if species_of[slot] < 0:
-            assign(pop, slot, reps, species_ids, species_of, ints, floats, params, dense, existing)
+            assign(pop, slot, reps, species_ids, species_pos, species_of, ints, floats, params,
+                   dense, existing)  # fmt: skip
     k = 0
     while k < ints[SPECIES]:
         if k < existing and not np.any(species_of == species_ids[k]):
-            _drop_species(reps, species_ids, ints, k)
+            _drop_species(reps, species_ids, species_pos, ints, k)
             existing -= 1
         else:
             k += 1
@@ -219,17 +216,19 @@ def respeciate(pop: Any, reps: Any, species_ids: Any, species_of: Any, ints: Any
 
 
 @njit
-def _parent_species(species_ids: Any, species_of: Any, fitness: Any, ints: Any, rng: Any) -> int:
-    """Roulette over species by mean raw fitness (eq. 12), as `RtNeat._choose_parent_species`."""
+def _parent_species(species_ids: Any, species_pos: Any, species_of: Any, fitness: Any,
+                    ints: Any, rng: Any) -> int:  # fmt: skip
+    """Roulette over species by mean raw fitness (eq. 12), as `RtNeat._choose_parent_species`:
+    each species' fitness summed in slot order, over its size."""
     count = ints[SPECIES]
-    means = np.zeros(count)
-    for k in range(count):
-        total, members = 0.0, 0
-        for slot in range(species_of.shape[0]):
-            if species_of[slot] == species_ids[k]:
-                total += fitness[slot]
-                members += 1
-        means[k] = total / members
+    sums = np.zeros(count)
+    sizes = np.zeros(count, dtype=np.int64)
+    for slot in range(species_of.shape[0]):
+        if species_of[slot] >= 0:
+            k = species_pos[species_of[slot]]
+            sums[k] += fitness[slot]
+            sizes[k] += 1
+    means = sums / sizes
     total = numpy_sum(means)
     if not total > 0:
         return species_ids[rng.integers(0, count)]
@@ -246,9 +245,13 @@ def _parent_species(species_ids: Any, species_of: Any, fitness: Any, ints: Any, 
     return species_ids[index]
 
 
+SORT_BELOW = 64  # smaller species are sorted; larger ones answer each rank by a partition
+
+
 @njit
 def _parents(sid: int, species_of: Any, fitness: Any, params: Any, rng: Any) -> Any:
-    """One or two parents from the species' top fraction by raw fitness (`_choose_parents`)."""
+    """One or two parents from the species' top fraction by raw fitness (`_choose_parents`):
+    the members sorted best first, ties by slot, at the ranks drawn."""
     members = _members(species_of, sid)
     keep = max(1, math.ceil(params[SURVIVAL] * members.shape[0]))
     i = rng.integers(0, keep)
@@ -256,32 +259,44 @@ def _parents(sid: int, species_of: Any, fitness: Any, params: Any, rng: Any) -> 
     if keep >= 2 and rng.random() < params[CROSSOVER]:
         j = rng.integers(0, keep - 1)
         ranks.append(j if j < i else j + 1)
-    pool = members[np.argsort(-fitness[members], kind="mergesort")]  # best first, ties by slot
-    return np.array([pool[r] for r in ranks], dtype=np.int64)
+    keys = -fitness[members]
+    parents = np.empty(len(ranks), dtype=np.int64)
+    if members.shape[0] < SORT_BELOW:
+        pool = members[np.argsort(keys, kind="mergesort")]
+        for n, r in enumerate(ranks):
+            parents[n] = pool[r]
+        return parents
+    part = np.partition(keys, np.array(ranks))  # `rtneat.ranked_slots`: each rank's value,
+    for n, r in enumerate(ranks):  # then the rank among that value's ties, in slot order
+        value = part[r]
+        before = np.count_nonzero(keys < value)
+        parents[n] = members[np.flatnonzero(keys == value)[r - before]]
+    return parents
 
 
 @njit
-def replace(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any, age: Any,
-            ints: Any, floats: Any, params: Any, connections: Any, splits: Any, counters: Any,
-            dense: Any, mutation: Any, rng: Any) -> int:  # fmt: skip
+def replace(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of: Any,
+            fitness: Any, age: Any, ints: Any, floats: Any, params: Any, connections: Any,
+            splits: Any, counters: Any, dense: Any, mutation: Any, rng: Any) -> int:  # fmt: skip
     """One tick of `RtNeat.reproduce`: the freed slot, now holding the unscored child, or -1."""
     ints[TICKS] += 1
-    age += 1
-    eligible = age >= params[MIN_LIFETIME]
-    if not np.any(eligible):
-        return -1
     size = species_of.shape[0]
-    sizes = np.zeros(ints[SPECIES], dtype=np.int64)
+    sizes = np.zeros(ints[SPECIES] + 1, dtype=np.int64)  # the last counts unassigned slots
+    where = np.empty(size, dtype=np.int64)
     for i in range(size):
-        sizes[_position(species_ids, ints[SPECIES], species_of[i])] += 1
+        age[i] += 1
+        where[i] = ints[SPECIES] if species_of[i] < 0 else species_pos[species_of[i]]
+        sizes[where[i]] += 1
     best, slot = np.inf, -1
     for i in range(size):  # step 2: the first of the lowest adjusted fitness f / |species|
-        if eligible[i]:
-            adjusted = fitness[i] / sizes[_position(species_ids, ints[SPECIES], species_of[i])]
-            if adjusted < best:
+        if age[i] >= params[MIN_LIFETIME]:  # eligible
+            adjusted = fitness[i] / sizes[where[i]]
+            if adjusted < best or slot < 0:
                 best, slot = adjusted, i
-    remove(slot, reps, species_ids, species_of, ints)
-    sid = _parent_species(species_ids, species_of, fitness, ints, rng)
+    if slot < 0:
+        return -1
+    remove(slot, reps, species_ids, species_pos, species_of, ints)
+    sid = _parent_species(species_ids, species_pos, species_of, fitness, ints, rng)
     parents = _parents(sid, species_of, fitness, params, rng)
     for p in parents:
         pop[11][p] = fitness[p]
@@ -294,7 +309,7 @@ def replace(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any
     pop[11][slot] = np.nan
     fitness[slot] = 0.0
     age[slot] = 0
-    assign(pop, slot, reps, species_ids, species_of, ints, floats, params, dense)
+    assign(pop, slot, reps, species_ids, species_pos, species_of, ints, floats, params, dense)
     ints[REPRODUCTIONS] += 1
     if ints[REPRODUCTIONS] % int(params[THRESHOLD_EVERY]) == 0:
         count, target = ints[SPECIES], params[TARGET]
@@ -304,8 +319,30 @@ def replace(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any
             floats[THRESHOLD] += params[STEP]
     every = int(params[RESPECIATE_EVERY])
     if every and ints[REPRODUCTIONS] % every == 0:
-        respeciate(pop, reps, species_ids, species_of, ints, floats, params, dense, rng)
+        respeciate(pop, reps, species_ids, species_pos, species_of, ints, floats, params, dense,
+                   rng)  # fmt: skip
     return slot
+
+
+class LoopState(NamedTuple):
+    """`replace`'s arguments, in order (see the module's docstring)."""
+
+    pop: tuple[np.ndarray, ...]
+    reps: tuple[np.ndarray, ...]
+    species_ids: np.ndarray
+    species_pos: np.ndarray
+    species_of: np.ndarray
+    fitness: np.ndarray
+    age: np.ndarray
+    ints: np.ndarray
+    floats: np.ndarray
+    params: np.ndarray
+    connections: Any
+    splits: Any
+    counters: np.ndarray
+    dense: np.ndarray
+    mutation: np.ndarray
+    rng: np.random.Generator
 
 
 class CompiledLoop:
@@ -344,6 +381,8 @@ class CompiledLoop:
         for k, s in enumerate(species):
             self.reps.put(k, s.representative)
             self.species_ids[k] = s.id
+        self.species_pos = np.full(2 * (loop.speciation.next_id + size) + 2, -1, dtype=np.int64)
+        self.species_pos[self.species_ids[: len(species)]] = np.arange(len(species))
         self.widen(0, 0)
         self.ints = np.array(
             [loop.ticks, loop.reproductions, loop.speciation.next_id, len(species)],
@@ -371,17 +410,22 @@ class CompiledLoop:
         """Room for any child of the current population (compiled code asked for it)."""
         if self.counters[1] + 2 >= self.dense.shape[0]:  # innovations a mutation may add
             self.dense = np.full(2 * self.dense.shape[0], np.nan)
+        if self.ints[NEXT_ID] + self.loop.size >= self.species_pos.shape[0]:  # ids to found
+            grown = np.full(2 * (self.ints[NEXT_ID] + self.loop.size), -1, dtype=np.int64)
+            grown[: self.species_pos.shape[0]] = self.species_pos
+            self.species_pos = grown
         size = self.loop.size
         genes = int(self.pop.conn_count[:size].max())
         nodes = int(self.pop.node_count[:size].max())
         self.widen(2 * (2 * genes + 3), 2 * (2 * nodes + 1))
 
-    def state(self) -> tuple[Any, ...]:
+    def state(self) -> LoopState:
         loop = self.loop
-        return (
+        return LoopState(
             self.pop.arrays(),
             self.reps.arrays(),
             self.species_ids,
+            self.species_pos,
             loop.speciation.species_of,
             loop.fitness,
             loop.age,

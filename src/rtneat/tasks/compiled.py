@@ -14,9 +14,11 @@ import numpy as np
 
 from rtneat.evolution.compiled import (
     BEST,
+    NEXT_ID,
     REPRODUCTIONS,
     SPECIES,
     THRESHOLD,
+    LoopState,
     numpy_sum,
     replace,
 )
@@ -80,19 +82,20 @@ def _record(pop: Any, fitness: Any, ints: Any, floats: Any, metrics: Any, count:
 
 
 @njit
-def evolve(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any, age: Any,
-           ints: Any, floats: Any, params: Any, connections: Any, splits: Any, counters: Any,
-           dense: Any, mutation: Any, rng: Any, inputs: Any, expected: Any, until: int,
+def evolve(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of: Any,
+           fitness: Any, age: Any, ints: Any, floats: Any, params: Any, connections: Any,
+           splits: Any, counters: Any, dense: Any, mutation: Any, rng: Any, inputs: Any, expected: Any, until: int,
            stop: float, metrics_every: int, metrics: Any, metrics_count: Any) -> int:  # fmt: skip
     """Replace and score until `until` reproductions or a best fitness ≥ `stop` (or a reason
     to stop early, see the codes). The best genome so far is copied to row |P| of `pop`; every
     `metrics_every`-th reproduction appends a metrics row (`metrics` has room for them all)."""
     size = species_of.shape[0]
     while ints[REPRODUCTIONS] < until and not floats[BEST] >= stop:
-        if not _room(pop, size, counters, dense):
+        if not _room(pop, size, counters, dense) or ints[NEXT_ID] + size >= species_pos.shape[0]:
             return NEED_ROOM
-        slot = replace(pop, reps, species_ids, species_of, fitness, age, ints, floats, params,
-                       connections, splits, counters, dense, mutation, rng)  # fmt: skip
+        slot = replace(pop, reps, species_ids, species_pos, species_of, fitness, age, ints,
+                       floats, params, connections, splits, counters, dense, mutation,
+                       rng)  # fmt: skip
         if slot < 0:
             return NO_BIRTH
         value = row_fitness(pop, slot, inputs, expected)
@@ -109,7 +112,7 @@ def evolve(pop: Any, reps: Any, species_ids: Any, species_of: Any, fitness: Any,
 
 
 def run_compiled(
-    loop_state: tuple[Any, ...],
+    loop_state: LoopState,
     inputs: Any,
     expected: Any,
     until: int,
@@ -117,7 +120,7 @@ def run_compiled(
     metrics_every: int,
 ) -> tuple[int, list[list[float]]]:
     """`evolve` on a `CompiledLoop.state()`: why it stopped, and the metrics rows it wrote."""
-    done = int(loop_state[6][REPRODUCTIONS])
+    done = int(loop_state.ints[REPRODUCTIONS])
     metrics = np.empty((max(0, until - done) // metrics_every + 1, 7))
     count = np.zeros(1, dtype=np.int64)
     status = evolve(*loop_state, inputs, expected, until, stop, metrics_every, metrics, count)
