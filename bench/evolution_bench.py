@@ -101,7 +101,8 @@ def _xor3_config(size: int, reproductions: int, respeciate_every: int | None = N
 def replacement_seconds(
     size: int, replacements: int, respeciate_every: int, seed: int = 1
 ) -> float:
-    """Mean seconds of one `Run.step()` (replace + score) at |P| = size, after a warm-up."""
+    """Mean seconds of one `Run.step()` (replace + score: the Python path, which schedules and
+    the game use) at |P| = size, after a warm-up."""
     run = Run(_xor3_config(size, 10**9, respeciate_every), seed, None)
     warm = max(respeciate_every, 50)
     for _ in range(warm):
@@ -110,6 +111,26 @@ def replacement_seconds(
     for _ in range(replacements):
         run.step()
     return (time.perf_counter() - start) / replacements
+
+
+def compiled_replacement_seconds(
+    size: int, replacements: int, respeciate_every: int, seed: int = 1
+) -> float:
+    """Mean seconds of one replacement (with scoring) in the compiled loop at |P| = size.
+
+    `Run.advance` ends by converting the population back to `Genome` objects; that conversion
+    is timed on its own and left out.
+    """
+    run = Run(_xor3_config(size, 10**9, respeciate_every), seed, None)
+    warm = max(respeciate_every, 50)
+    run.advance(warm)
+    assert run.compiled is not None, "the compiled loop is not ready (warm_up(wait=True))"
+    start = time.perf_counter()
+    run.advance(warm + replacements)
+    took = time.perf_counter() - start
+    start = time.perf_counter()
+    run.sync()
+    return (took - (time.perf_counter() - start)) / replacements
 
 
 def xor3_run_seconds(reproductions: int, seed: int) -> float:

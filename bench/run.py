@@ -250,20 +250,30 @@ def swap_cost(ctx: Context) -> list[Row]:
 @benchmark
 def replacement_cost(ctx: Context) -> list[Row]:
     """One XOR3 replacement (`Run.step`) at |P| = 50 against |P| = 5,000 (target: ≤ 3× dearer)."""
-    from evolution_bench import replacement_seconds
+    from evolution_bench import compiled_replacement_seconds, replacement_seconds
 
     count = 300 if ctx.quick else 1_500
     small = min(replacement_seconds(50, count, 5) for _ in range(2 if ctx.quick else 3))
     scaled = 5 * 5_000 // 50  # re-speciate at the same per-agent rate as K = 5 at |P| = 50
     big = min(replacement_seconds(5_000, count, scaled) for _ in range(1 if ctx.quick else 2))
+    fast_small = min(compiled_replacement_seconds(50, 3 * count, 5) for _ in range(2))
+    fast_big = min(compiled_replacement_seconds(5_000, count, scaled) for _ in range(2))
     rows = [
-        Row("replacement |P|=50: µs/replacement", small * 1e6, "µs", "-", None),
+        Row("replacement |P|=50, Python path: µs/replacement", small * 1e6, "µs", "-", None),
         Row(
-            f"replacement |P|=5,000 (K={scaled}): µs/replacement",
+            f"replacement |P|=5,000 (K={scaled}), Python path: µs/replacement",
             big * 1e6,
             "µs",
             "same at |P|=50",
             small * 1e6,
+        ),
+        Row("replacement |P|=50, compiled loop: µs/replacement", fast_small * 1e6, "µs", "-", None),
+        Row(
+            f"replacement |P|=5,000 (K={scaled}), compiled loop: µs/replacement",
+            fast_big * 1e6,
+            "µs",
+            "same at |P|=50",
+            fast_small * 1e6,
         ),
     ]
     if not ctx.quick:
@@ -292,7 +302,9 @@ def replacement_cost(ctx: Context) -> list[Row]:
             )
         )
     ctx.notes.append(
-        f"replacement cost |P|=5,000 / |P|=50 = {big / small:.2f} (target ≤ 3; K scaled to {scaled})"
+        f"replacement cost |P|=5,000 / |P|=50 = {big / small:.2f} on the Python path (target ≤ 3;"
+        f" K scaled to {scaled}), {fast_big / fast_small:.2f} in the compiled loop"
+        " (its |P|=50 cost is what shrank)"
     )
     return rows
 

@@ -99,6 +99,9 @@ def python_only(run: Run) -> Run:
     [
         ("xor3", []),
         ("xor2-empty", []),
+        ("xor3-combined-2", []),
+        ("xor3-explore-40", ["schedule.protect_young=false"]),
+        ("xor3-exploit-0-10", []),
         ("xor3-tuned", []),
         (
             "xor2-connected",
@@ -131,8 +134,18 @@ def test_a_compiled_run_is_the_python_run_bit_for_bit(
         assert fast.loop.genomes == plain.loop.genomes
 
 
+def test_only_what_the_compiled_loop_knows_runs_there() -> None:
+    """The EDA mutator, recurrent networks and extra hooks stay on the Python path."""
+    assert Run(load_experiment("xor3-combined-1"), 1, None).can_compile()
+    assert not Run(load_experiment("xor3-eda-10-30"), 1, None).can_compile()
+    assert not Run(load_experiment("xor3", ["network.mode=recurrent"]), 1, None).can_compile()
+    hooked = Run(load_experiment("xor3"), 1, None)
+    hooked.hooks.append(lambda loop, rng: [])
+    assert not hooked.can_compile()
+
+
 def test_changing_path_between_replacements_changes_nothing() -> None:
-    config = load_experiment("xor3", ["run.stop_fitness=2.0"])
+    config = load_experiment("xor3-combined-2", ["run.stop_fitness=2.0"])
     plain = python_only(Run(config, 5, None))
     plain.advance(900)
     mixed = Run(config, 5, None)

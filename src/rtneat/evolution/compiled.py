@@ -25,6 +25,7 @@ import numpy as np
 
 from rtneat.config import MutationConfig
 from rtneat.evolution.rtneat import RtNeat
+from rtneat.evolution.schedules import Schedule
 from rtneat.evolution.species import Species
 from rtneat.genome.genome import Genome
 from rtneat.genome.innovation import InnovationRegistry
@@ -39,11 +40,13 @@ from rtneat.genome.row_kernels import (
 from rtneat.genome.rows import ACTIVATION_CODES, GenomeRows
 from rtneat.jit import njit
 from rtneat.mutation.kernels import (
+    PARAM_COUNT,
     mutate_row,
     mutation_params,
     registry_from_typed,
     registry_to_typed,
 )
+from rtneat.mutation.neat import NEATMutator
 
 TICKS, REPRODUCTIONS, NEXT_ID, SPECIES = 0, 1, 2, 3
 THRESHOLD, BEST = 0, 1
@@ -61,11 +64,13 @@ THRESHOLD, BEST = 0, 1
     THRESHOLD_EVERY,
     RESPECIATE_EVERY,
     BLEND,
-) = range(12)
+    PROTECT_YOUNG,
+) = range(13)
 
 
-def loop_params(loop: RtNeat[Any], blend: float) -> np.ndarray:
-    """The constants of `loop` (and crossover's blend factor) as compiled code reads them."""
+def loop_params(loop: RtNeat[Any], blend: float, protect_young: bool) -> np.ndarray:
+    """The constants of `loop`, crossover's blend factor and the schedule's `protect_young`, as
+    compiled code reads them."""
     s, p = loop.speciation.config, loop.population
     return np.array(
         [
@@ -81,6 +86,7 @@ def loop_params(loop: RtNeat[Any], blend: float) -> np.ndarray:
             loop.threshold_every,
             loop.respeciate_every,
             blend,
+            protect_young,
         ],
         dtype=np.float64,
     )
@@ -324,6 +330,48 @@ def replace(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of:
     return slot
 
 
+@njit
+def schedule(pop: Any, species_pos: Any, species_of: Any, fitness: Any, age: Any, params: Any,
+             bounds: Any, pass_params: Any, connections: Any, splits: Any, counters: Any,
+             rng: Any) -> Any:  # fmt: skip
+    """`Schedule.__call__` for NEAT passes: rank by f' once (best first, ties to the lower slot),
+    then each pass mutates the slots at its rank positions `bounds[p]` in rank order, skipping
+    young ones when protected. The slots changed, in order (a slot twice if both passes did)."""
+    size = species_of.shape[0]
+    sizes = np.zeros(species_pos.shape[0], dtype=np.int64)
+    for i in range(size):
+        sizes[species_pos[species_of[i]]] += 1
+    adjusted = np.empty(size)
+    for i in range(size):
+        adjusted[i] = fitness[i] / sizes[species_pos[species_of[i]]]
+    order = np.argsort(-adjusted, kind="mergesort")
+    changed = []
+    for p in range(bounds.shape[0]):
+        for position in range(bounds[p, 0], bounds[p, 1]):
+            slot = order[position]
+            if params[PROTECT_YOUNG] and age[slot] < params[MIN_LIFETIME]:
+                continue
+            if mutate_row(*pop[:11], slot, connections, splits, counters, rng, pass_params[p]):
+                sort_row(pop, slot)
+                changed.append(slot)
+    return np.array(changed, dtype=np.int64)
+
+
+def schedule_arrays(schedule: Schedule | None, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """A NEAT-only schedule's passes as `schedule` takes them: rank bounds and mutator params."""
+    passes = [] if schedule is None else list(schedule.passes)
+    bounds = np.zeros((len(passes), 2), dtype=np.int64)
+    params = np.zeros((len(passes), PARAM_COUNT))
+    for k, p in enumerate(passes):
+        assert isinstance(p.mutator, NEATMutator), "only NEAT passes are compiled"
+        positions = p.positions(size)
+        bounds[k] = positions.start, positions.stop
+        m = p.mutator
+        params[k] = mutation_params(m.params, ACTIVATION_CODES[m.hidden_activation],
+                                    m.hidden_response)  # fmt: skip
+    return bounds, params
+
+
 class LoopState(NamedTuple):
     """`replace`'s arguments, in order (see the module's docstring)."""
 
@@ -343,6 +391,9 @@ class LoopState(NamedTuple):
     dense: np.ndarray
     mutation: np.ndarray
     rng: np.random.Generator
+    bounds: np.ndarray
+    pass_params: np.ndarray
+    schedule_rng: np.random.Generator
 
 
 class CompiledLoop:
@@ -362,11 +413,16 @@ class CompiledLoop:
         hidden_response: float,
         best: Genome | None,
         best_fitness: float,
+        schedule: Schedule | None,
+        schedule_rng: np.random.Generator,
     ) -> None:
         self.loop = loop
         self.registry = registry
         size = loop.size
-        self.params = loop_params(loop, mutation.weight_blend_factor)
+        protect = schedule is not None and schedule.protect_young
+        self.params = loop_params(loop, mutation.weight_blend_factor, protect)
+        self.bounds, self.pass_params = schedule_arrays(schedule, size)
+        self.schedule_rng = schedule_rng
         self.mutation = mutation_params(
             mutation, ACTIVATION_CODES[hidden_activation], hidden_response
         )
@@ -407,17 +463,19 @@ class CompiledLoop:
                           max(nodes, self.pop.node_capacity, self.reps.node_capacity))  # fmt: skip
 
     def grow(self) -> None:
-        """Room for any child of the current population (compiled code asked for it)."""
-        if self.counters[1] + 2 >= self.dense.shape[0]:  # innovations a mutation may add
-            self.dense = np.full(2 * self.dense.shape[0], np.nan)
-        if self.ints[NEXT_ID] + self.loop.size >= self.species_pos.shape[0]:  # ids to found
-            grown = np.full(2 * (self.ints[NEXT_ID] + self.loop.size), -1, dtype=np.int64)
+        """Room for any child of the current population, and for the schedule's mutations of
+        it and of the others (compiled code asked for it, see `tasks.compiled._room`)."""
+        size = self.loop.size
+        if self.counters[1] + 3 * (size + 1) >= self.dense.shape[0]:  # a replacement's new ones
+            self.dense = np.full(2 * (self.counters[1] + 3 * (size + 1)), np.nan)
+        if self.ints[NEXT_ID] + size >= self.species_pos.shape[0]:  # ids to found
+            grown = np.full(2 * (self.ints[NEXT_ID] + size), -1, dtype=np.int64)
             grown[: self.species_pos.shape[0]] = self.species_pos
             self.species_pos = grown
-        size = self.loop.size
         genes = int(self.pop.conn_count[:size].max())
         nodes = int(self.pop.node_count[:size].max())
-        self.widen(2 * (2 * genes + 3), 2 * (2 * nodes + 1))
+        passes = self.bounds.shape[0]
+        self.widen(2 * (2 * genes + 3 * (1 + passes)), 2 * (2 * nodes + 1 + passes))
 
     def state(self) -> LoopState:
         loop = self.loop
@@ -438,6 +496,9 @@ class CompiledLoop:
             self.dense,
             self.mutation,
             loop.rng,
+            self.bounds,
+            self.pass_params,
+            self.schedule_rng,
         )
 
     def best(self) -> Genome:

@@ -88,7 +88,8 @@ class Schedule:
     eda: EDAMutator | None = None
     model_fraction: float = 0.2
     model_reset: bool = True
-    last: dict[str, list[int]] = field(default_factory=dict)  # slots per pass, for inspection
+    # Slots per pass of the latest call, for inspection (the compiled loop does not set it).
+    last: dict[str, list[int]] = field(default_factory=dict)
 
     def __call__(self, loop: RtNeat[Any], rng: np.random.Generator) -> list[int]:
         order = rank_order(loop.adjusted_fitness())

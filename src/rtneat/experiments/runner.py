@@ -220,13 +220,16 @@ class Run:
 
     # -- the compiled path -------------------------------------------------------------------
     def can_compile(self) -> bool:
-        """Whether the compiled loop may run this run: plain NEAT on a feed-forward truth table
-        with no schedule or hook, once numba has compiled it. Both paths give the same bits."""
+        """Whether the compiled loop may run this run: NEAT on a feed-forward truth table, with
+        no schedule or an explorative/exploitative/combined one and no other hook, once numba
+        has compiled it. Both paths give the same bits."""
+        schedule = self.schedule
         return (
             isinstance(self.problem, TruthTableProblem)
             and type(self.problem.mutator) is NEATMutator
             and self.config.network.mode == "feedforward"
-            and not self.hooks
+            and self.hooks == ([] if schedule is None else [schedule])
+            and (schedule is None or schedule.eda is None)
             and loops_ready()
         )
 
@@ -242,7 +245,7 @@ class Run:
             self.compiled = CompiledLoop(
                 self.loop, self.problem.registry, self.config.mutation,
                 mutator.hidden_activation, mutator.hidden_response,
-                self.best_genome, self.best_fitness,
+                self.best_genome, self.best_fitness, self.schedule, self.schedule_rng,
             )  # fmt: skip
         compiled, loop, run = self.compiled, self.loop, self.config.run
         done = loop.reproductions

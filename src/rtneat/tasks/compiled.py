@@ -21,6 +21,7 @@ from rtneat.evolution.compiled import (
     LoopState,
     numpy_sum,
     replace,
+    schedule,
 )
 from rtneat.genome.row_kernels import copy_row
 from rtneat.jit import njit
@@ -58,12 +59,38 @@ def row_fitness(pop: Any, row: int, inputs: Any, expected: Any) -> float:
 
 
 @njit
-def _room(pop: Any, size: int, counters: Any, dense: Any) -> bool:
-    """Whether any child of two slots, plus one mutation, fits the rows and `dense`."""
+def _room(pop: Any, size: int, counters: Any, dense: Any, species_pos: Any, ints: Any,
+          passes: int) -> bool:  # fmt: skip
+    """Whether one replacement surely fits: any child of two slots, mutated once and by every
+    schedule pass (each mutation adds at most 3 genes and a node, `mutation.kernels`), fits
+    the rows; every slot's mutations fit `dense`; a re-speciation's founders fit `species_pos`."""
     genes = np.max(pop[0][:size])
     nodes = np.max(pop[6][:size])
-    fits = 2 * genes + 3 <= pop[1].shape[1] and 2 * nodes + 1 <= pop[7].shape[1]
-    return fits and counters[1] + 2 < dense.shape[0]
+    return (
+        2 * genes + 3 * (1 + passes) <= pop[1].shape[1]
+        and 2 * nodes + 1 + passes <= pop[7].shape[1]
+        and counters[1] + 3 * (size + 1) < dense.shape[0]
+        and ints[NEXT_ID] + size < species_pos.shape[0]
+    )
+
+
+@njit
+def _score(pop: Any, slot: int, fitness: Any, floats: Any, inputs: Any, expected: Any) -> bool:
+    """Score the slot's genome (`Run.step`'s set_fitness); False if it cannot be scored."""
+    value = row_fitness(pop, slot, inputs, expected)
+    if value < 0.0:
+        return False
+    fitness[slot] = value
+    pop[11][slot] = value
+    return True
+
+
+@njit
+def _track_best(pop: Any, slot: int, fitness: Any, floats: Any) -> None:
+    """`Run._track_best`: a copy of the genome in row |P| when it beats the best so far."""
+    if fitness[slot] > floats[BEST]:
+        floats[BEST] = fitness[slot]
+        copy_row(pop, slot, pop, fitness.shape[0])
 
 
 @njit
@@ -84,28 +111,35 @@ def _record(pop: Any, fitness: Any, ints: Any, floats: Any, metrics: Any, count:
 @njit
 def evolve(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of: Any,
            fitness: Any, age: Any, ints: Any, floats: Any, params: Any, connections: Any,
-           splits: Any, counters: Any, dense: Any, mutation: Any, rng: Any, inputs: Any, expected: Any, until: int,
+           splits: Any, counters: Any, dense: Any, mutation: Any, rng: Any, bounds: Any,
+           pass_params: Any, schedule_rng: Any, inputs: Any, expected: Any, until: int,
            stop: float, metrics_every: int, metrics: Any, metrics_count: Any) -> int:  # fmt: skip
     """Replace and score until `until` reproductions or a best fitness ≥ `stop` (or a reason
     to stop early, see the codes). The best genome so far is copied to row |P| of `pop`; every
     `metrics_every`-th reproduction appends a metrics row (`metrics` has room for them all)."""
     size = species_of.shape[0]
     while ints[REPRODUCTIONS] < until and not floats[BEST] >= stop:
-        if not _room(pop, size, counters, dense) or ints[NEXT_ID] + size >= species_pos.shape[0]:
+        if not _room(pop, size, counters, dense, species_pos, ints, bounds.shape[0]):
             return NEED_ROOM
         slot = replace(pop, reps, species_ids, species_pos, species_of, fitness, age, ints,
                        floats, params, connections, splits, counters, dense, mutation,
                        rng)  # fmt: skip
         if slot < 0:
             return NO_BIRTH
-        value = row_fitness(pop, slot, inputs, expected)
-        if value < 0.0:
+        if not _score(pop, slot, fitness, floats, inputs, expected):
             return INVALID
-        fitness[slot] = value
-        pop[11][slot] = value
-        if value > floats[BEST]:
-            floats[BEST] = value
-            copy_row(pop, slot, pop, size)
+        _track_best(pop, slot, fitness, floats)
+        if bounds.shape[0]:  # the schedule's mutations, re-scored (`Run.step`)
+            changed = schedule(pop, species_pos, species_of, fitness, age, params, bounds,
+                               pass_params, connections, splits, counters, schedule_rng)  # fmt: skip
+            scored = np.zeros(size, dtype=np.bool_)
+            for s in changed:
+                if not scored[s]:
+                    scored[s] = True
+                    if not _score(pop, s, fitness, floats, inputs, expected):
+                        return INVALID
+            for s in changed:
+                _track_best(pop, s, fitness, floats)
         if ints[REPRODUCTIONS] % metrics_every == 0:
             _record(pop, fitness, ints, floats, metrics, metrics_count)
     return DONE
@@ -143,7 +177,7 @@ def warm() -> None:
     mutation, speciation = MutationConfig(), SpeciationConfig()
     ops = NeatOps(speciation, NEATMutator(mutation, registry), mutation.weight_blend_factor)
     loop = RtNeat(genomes, ops, PopulationConfig(size=6), speciation, rng, min_lifetime=0.0)
-    compiled = CompiledLoop(loop, registry, mutation, "sigmoid", 1.0, None, -1.0)
+    compiled = CompiledLoop(loop, registry, mutation, "sigmoid", 1.0, None, -1.0, None, rng)
     inputs = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]])
     expected = np.array([[0.0], [1.0], [1.0], [0.0]])
     while run_compiled(compiled.state(), inputs, expected, 40, 2.0, 10)[0] == NEED_ROOM:
