@@ -325,6 +325,35 @@ def test_float32_kernel_is_exactly_float32_arithmetic_through_many_swaps(mode: M
 
 
 @pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
+def test_float32_kernel_is_exact_across_blocks_planned_walked_and_replanned(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """More agents than one block of the kernel, and swaps into every block: each block runs its
+    plan, walks its swapped agents, and (after a few walked agents here) re-plans."""
+    from rtneat.network import population
+    from rtneat.network.kernels import CHUNK
+
+    monkeypatch.setattr(population, "WALKED_SHARE", CHUNK // 3)
+    rng = np.random.default_rng(29)
+    source = GenomeSource("feedforward", rng, activations=("sigmoid", "identity", "relu"))
+    pool = [source.genome() for _ in range(40)]
+    agents = CHUNK + 9
+    genomes = [pool[i % len(pool)] for i in range(agents)]
+    brains = PopulationNetwork.from_genomes(genomes, dtype=np.float32, backend="numba")
+    reference = Float32Reference(genomes)
+    for _ in range(8):
+        for slot in [*rng.integers(CHUNK, size=2), *rng.integers(CHUNK, agents, size=2)]:
+            genome = pool[int(rng.integers(len(pool)))]
+            brains.set_genome(int(slot), genome)
+            reference.swap(int(slot), genome)
+        x = rng.normal(0.0, 2.0, size=(agents, INPUTS))
+        got = brains.activate(x)
+        assert np.array_equal(
+            got.view(np.int32), reference.activate(x.astype(np.float32)).view(np.int32)
+        )
+
+
+@pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
 def test_a_genome_beyond_the_packed_layouts_cell_limit_is_rejected(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

@@ -26,7 +26,15 @@ from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import MODES, Genome, Mode
 from rtneat.jit import warm_up
 from rtneat.network.activations import ACTIVATION_FUNCTIONS
-from rtneat.network.kernels import ACTIVATION_CODES, population_step
+from rtneat.network.kernels import (
+    ACTIVATION_CODES,
+    CHUNK,
+    EDGE_ROOM,
+    EDGE_START,
+    NODE_ROOM,
+    NODE_START,
+    population_step,
+)
 from rtneat.network.phenotype import node_order
 
 Index = NDArray[np.intp]
@@ -36,6 +44,8 @@ RECORD = np.dtype(
     [("node", np.uint16), ("forward", np.uint16), ("back", np.uint16), ("level", np.uint16)]
 )
 MAX_CELLS = 2**16 - 1  # local cells (and so fan-in and level) an agent's program may have
+MAX_VALUE_CELLS = 2**32  # cells of all agents together: the kernel's plans index them as uint32
+WALKED_SHARE = 8  # `PackedPopulation` re-plans a block once 1/8 of its slots are walked
 
 # Reserved cells of the value buffer: ZERO always holds 0.0 and is what free connection rows read;
 # SINK takes the writes of free node rows and is never read by a live connection.
@@ -584,7 +594,11 @@ class PackedPopulation:
     """Every agent's program contiguous in flat arrays, stepped by one compiled kernel call.
 
     A swap writes one program into its slot's ranges (a few slice writes), relocating the slot to
-    the end only when the new program outgrows the slot's spare capacity.
+    the end only when the new program outgrows the slot's spare capacity. The kernel evaluates
+    each block of `kernels.CHUNK` agents from the block's plan (`kernels.plan_block`: its nodes
+    grouped by level and fan-in), which is O(block) to rewrite, so a swap does not rewrite it:
+    the kernel walks the slot's program instead, until an eighth of the block's slots are walked
+    (`WALKED_SHARE`) and the block is re-planned.
     """
 
     def __init__(self, num_agents: int, num_inputs: int, num_outputs: int, dtype: np.dtype) -> None:
@@ -610,22 +624,79 @@ class PackedPopulation:
         self.previous = np.zeros_like(self.values)
         for slot in range(n):
             self._cells(slot, self.fixed)
-        # The kernel's scratch: where each agent stopped, and one level's sums and results.
-        self.cursor = np.zeros((n, 4), dtype=np.int64)
-        self._level_scratch(0)
         empty = np.zeros(0, RECORD)
         self._record_view = (empty, empty.view(np.uint16).reshape(-1, 4))
+        blocks = -(-n // CHUNK)
+        self.stale = np.ones(blocks, dtype=np.bool_)  # blocks whose plan must be rewritten
+        self.walked = np.zeros(n, dtype=np.bool_)  # slots swapped since their block's plan
+        self.walkers = np.zeros(blocks, dtype=np.int64)  # walked slots of each block
+        self.cursor = np.zeros((min(n, CHUNK), 4), dtype=np.int64)  # the kernel's walk state
+        self.block_plan = np.zeros((blocks, 5), dtype=np.int64)
+        self._lay_out_plan()
 
-    def _level_scratch(self, size: int) -> None:
-        """Room for every record in the kernel's buffers (a level holds at most all of them)."""
+    def _lay_out_plan(self) -> None:
+        """Give every block plan regions for its nodes and edges with spare room, all stale.
+
+        Run when a block outgrows its room: the spare quarter makes that rare.
+        """
+        nodes, edges = self._block_totals()
+        plan = self.block_plan
+        plan[:, NODE_ROOM] = nodes + nodes // 4 + 16  # > nodes: `back_start` has one row more
+        plan[:, EDGE_ROOM] = edges + edges // 4 + 64
+        for start, room in ((NODE_START, NODE_ROOM), (EDGE_START, EDGE_ROOM)):
+            plan[1:, start] = np.cumsum(plan[:-1, room])
+        node_rows = int(plan[:, NODE_ROOM].sum())
+        edge_rows = int(plan[:, EDGE_ROOM].sum())
+        self.level_plan = np.zeros((node_rows, 6), dtype=np.int64)
+        self.bucket_plan = np.zeros((node_rows, 4), dtype=np.int64)
+        self.node_cell = np.zeros(node_rows, dtype=np.uint32)
+        self.node_response = np.zeros(node_rows, dtype=self.dtype)
+        self.node_activation = np.zeros(node_rows, dtype=np.int8)
+        self.others = np.zeros(node_rows, dtype=np.uint32)
+        self.back_start = np.zeros(node_rows, dtype=np.int64)
+        self.edge_cell = np.zeros(edge_rows, dtype=np.uint32)
+        self.edge_weight = np.zeros(edge_rows, dtype=self.dtype)
+        self._level_scratch()
+        self._replan(slice(None))
+
+    def _level_scratch(self) -> None:
+        """The kernel's buffers: a level holds at most a block's plan, or all walked records."""
+        widest = int(self.block_plan[:, NODE_ROOM].max(initial=1))
+        size = max(widest, len(self.records.columns["record"]))
         self.level_sums = np.zeros((3, size), dtype=self.dtype)  # z, y, back-edge sums
         self.level_target = np.zeros((3, size), dtype=np.int64)
         self.level_scale = np.zeros(size, dtype=np.float32)
+
+    def _block_totals(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Nodes and edges of each block's programs."""
+        starts = np.arange(0, len(self.count), CHUNK)
+        return np.add.reduceat(self.count, starts), np.add.reduceat(self.edges, starts)
+
+    def _replan(self, blocks: slice | int) -> None:
+        """Have the kernel rewrite these blocks' plans (it clears their slots' `walked`)."""
+        self.stale[blocks] = True
+        self.walkers[blocks] = 0
+        self.replanning = True
+
+    def _walk(self, slot: int) -> None:
+        """Before `slot` changes program: the kernel walks it from its program until the block is
+        re-planned, once 1/`WALKED_SHARE` of its slots are walked (a walk costs about a planned
+        agent's time again, a re-plan a few hundred of them). The plan's nodes of the old program
+        still run, before the walk, so the walk's writes are the ones left in the slot's cells."""
+        block = slot // CHUNK
+        if self.stale[block] or self.walked[slot]:
+            return
+        self.walked[slot] = True
+        self.walkers[block] += 1
+        if self.walkers[block] * WALKED_SHARE >= min(CHUNK, len(self.walked)):
+            self._replan(block)
 
     def _cells(self, slot: int, need: int) -> int:
         base = self.cells.reserve(slot, need)
         if self.cells.used > len(self.values):
             grown = max(2 * len(self.values), self.cells.used)
+            if grown > MAX_VALUE_CELLS:
+                raise ValueError(f"the packed layout holds at most {MAX_VALUE_CELLS:,} cells")
             for name in ("values", "previous"):
                 wide = np.zeros(grown, dtype=self.dtype)
                 old = getattr(self, name)
@@ -644,6 +715,7 @@ class PackedPopulation:
     def set_program(self, slot: int, program: Program) -> None:
         record, activation, response, source, weight, cells = program
         count, edges = len(record), len(source)
+        self._walk(slot)
         r = self.records.reserve(slot, count)
         c = self.connections.reserve(slot, edges)
         base = self._cells(slot, cells)
@@ -670,8 +742,10 @@ class PackedPopulation:
         gather, _ = self.cells.compact()
         for name in ("values", "previous"):
             setattr(self, name, getattr(self, name)[gather].copy())
+        self._replan(slice(None))  # the plans hold absolute value cells
 
     def clear(self, slot: int) -> None:
+        self._walk(slot)
         self.count[slot] = 0
         self.edges[slot] = 0
         self.zero(slot)
@@ -682,20 +756,33 @@ class PackedPopulation:
         self.values[start:end] = 0.0
         self.previous[start:end] = 0.0
 
+    def _fit_plan(self) -> None:
+        """Re-lay the plan regions if a stale block's nodes or edges outgrew its room."""
+        nodes, edges = self._block_totals()
+        plan = self.block_plan
+        outgrown = (nodes >= plan[:, NODE_ROOM]) | (edges > plan[:, EDGE_ROOM])
+        if (outgrown & self.stale).any():
+            self._lay_out_plan()
+        self.replanning = False
+
     def step(self, inputs: NDArray[np.floating], recurrent: bool) -> NDArray[np.floating]:
         step = population_step.compiled
         assert step is not None
         if recurrent:
             self.values, self.previous = self.previous, self.values
         outputs = np.empty((inputs.shape[0], self.num_outputs), dtype=self.dtype)
+        if self.replanning:
+            self._fit_plan()
         rec = self.records.columns
-        if self.level_sums.shape[1] < len(rec["record"]):
-            self._level_scratch(len(rec["record"]))
+        if self.level_sums.shape[1] < len(rec["record"]):  # (`_lay_out_plan` fits the plans)
+            self._level_scratch()
         step(
             inputs,
             outputs,
             self.values,
             self.previous,
+            recurrent,
+            self.scaled,
             self.cells.start,
             self.records.start,
             self.count,
@@ -705,8 +792,18 @@ class PackedPopulation:
             rec["response"],
             self.connections.columns["source"],
             self.connections.columns["weight"],
-            recurrent,
-            self.scaled,
+            self.stale,
+            self.walked,
+            self.block_plan,
+            self.level_plan,
+            self.bucket_plan,
+            self.node_cell,
+            self.node_response,
+            self.node_activation,
+            self.others,
+            self.back_start,
+            self.edge_cell,
+            self.edge_weight,
             self.cursor,
             self.level_sums,
             self.level_target,
