@@ -1,9 +1,10 @@
 """rtNEAT on a truth table, compiled end to end: replace, score the child, track the best.
 
 `evolve` runs many replacements of `evolution.compiled.replace` in one call, each child scored
-by `table_fitness` straight from its row, so a run pays no Python per replacement. Bit for bit
-the run through `Genome` objects (`experiments.runner.Run.step`), so `Run` switches to it when
-the run allows it (plain NEAT, feed-forward, no schedule) and the compiled loops are ready.
+by `table_fitness` straight from its row, then the schedule's passes and their re-scoring, so a
+run pays no Python per replacement. Bit for bit the run through `Genome` objects
+(`experiments.runner.Run.step`), so `Run` switches to it when the run allows it (NEAT mutators
+only, feed-forward) and the compiled loops are ready.
 """
 
 from __future__ import annotations
@@ -43,18 +44,17 @@ def row_fitness(pop: Any, row: int, inputs: Any, expected: Any) -> float:
     """`table_fitness` of the genome in `row` (the flat `genome_table` layout, built here)."""
     n, m = pop[0][row], pop[6][row]
     table = np.empty(5 * n + 4 * m)
-    for g in range(n):
-        table[5 * g] = pop[1][row, g]
-        table[5 * g + 1] = pop[2][row, g]
-        table[5 * g + 2] = pop[3][row, g]
-        table[5 * g + 3] = pop[4][row, g]
-        table[5 * g + 4] = 1.0 if pop[5][row, g] else 0.0
-    base = 5 * n
-    for k in range(m):
-        table[base + 4 * k] = pop[7][row, k]
-        table[base + 4 * k + 1] = pop[8][row, k]
-        table[base + 4 * k + 2] = pop[9][row, k]
-        table[base + 4 * k + 3] = pop[10][row, k]
+    genes = table[: 5 * n].reshape(n, 5)
+    genes[:, 0] = pop[1][row, :n]
+    genes[:, 1] = pop[2][row, :n]
+    genes[:, 2] = pop[3][row, :n]
+    genes[:, 3] = pop[4][row, :n]
+    genes[:, 4] = pop[5][row, :n]
+    nodes = table[5 * n :].reshape(m, 4)
+    nodes[:, 0] = pop[7][row, :m]
+    nodes[:, 1] = pop[8][row, :m]
+    nodes[:, 2] = pop[9][row, :m]
+    nodes[:, 3] = pop[10][row, :m]
     return _table_fitness(table, n, inputs, expected)
 
 
