@@ -102,6 +102,9 @@ def python_only(run: Run) -> Run:
         ("xor3-combined-2", []),
         ("xor3-explore-40", ["schedule.protect_young=false"]),
         ("xor3-exploit-0-10", []),
+        ("xor3-eda-10-30", []),
+        ("xor3-eda-20-60", ["eda.reset=false", "eda.power=0.5"]),
+        ("xor3-eda-0-10", ["eda.structure=false"]),
         ("xor3-tuned", []),
         (
             "xor2-connected",
@@ -135,9 +138,9 @@ def test_a_compiled_run_is_the_python_run_bit_for_bit(
 
 
 def test_only_what_the_compiled_loop_knows_runs_there() -> None:
-    """The EDA mutator, recurrent networks and extra hooks stay on the Python path."""
+    """Recurrent networks and extra hooks stay on the Python path."""
     assert Run(load_experiment("xor3-combined-1"), 1, None).can_compile()
-    assert not Run(load_experiment("xor3-eda-10-30"), 1, None).can_compile()
+    assert Run(load_experiment("xor3-eda-10-30"), 1, None).can_compile()
     assert not Run(load_experiment("xor3", ["network.mode=recurrent"]), 1, None).can_compile()
     hooked = Run(load_experiment("xor3"), 1, None)
     hooked.hooks.append(lambda loop, rng: [])
@@ -168,3 +171,21 @@ def test_rows_grow_with_the_genomes() -> None:
     assert fast.compiled is not None and fast.compiled.pop.gene_capacity > 32
     assert state(fast) == state(plain)
     assert math.isfinite(fast.best_fitness)
+
+
+def test_a_compiled_run_resumes_its_incremental_eda_model_bit_for_bit(tmp_path) -> None:
+    """The EDA model that lives across replacements goes into checkpoints and comes back."""
+    config = load_experiment(
+        "xor3-eda-10-30", ["eda.reset=false", "run.stop_fitness=2.0", "run.checkpoint_every=300"]
+    )
+    straight = python_only(Run(config, 4, None))
+    straight.advance(700)
+    partial = Run(config, 4, tmp_path)
+    partial.write_config()
+    partial.advance(300)
+    assert partial.compiled is not None
+    partial.write_checkpoint()
+    resumed = Run.from_checkpoint(tmp_path / "checkpoint.json")
+    resumed.advance(700)
+    assert resumed.compiled is not None
+    assert state(resumed) == state(straight)

@@ -39,6 +39,15 @@ from rtneat.genome.row_kernels import (
 )
 from rtneat.genome.rows import ACTIVATION_CODES, GenomeRows
 from rtneat.jit import njit
+from rtneat.mutation.eda import EDAModel, EDAMutator
+from rtneat.mutation.eda_kernels import (
+    eda_mutate_row,
+    grow_model,
+    model_add,
+    model_arrays,
+    model_from_arrays,
+    model_reset,
+)
 from rtneat.mutation.kernels import (
     PARAM_COUNT,
     mutate_row,
@@ -65,13 +74,18 @@ THRESHOLD, BEST = 0, 1
     RESPECIATE_EVERY,
     BLEND,
     PROTECT_YOUNG,
-) = range(13)
+    MODEL_SIZE,
+    MODEL_RESET,
+) = range(15)
 
 
-def loop_params(loop: RtNeat[Any], blend: float, protect_young: bool) -> np.ndarray:
-    """The constants of `loop`, crossover's blend factor and the schedule's `protect_young`, as
-    compiled code reads them."""
+def loop_params(loop: RtNeat[Any], blend: float, schedule: Schedule | None) -> np.ndarray:
+    """The constants of `loop`, crossover's blend factor and the schedule's, as compiled code
+    reads them."""
     s, p = loop.speciation.config, loop.population
+    protect = schedule is not None and schedule.protect_young
+    model_size = 0 if schedule is None or schedule.eda is None else schedule.model_size(loop.size)
+    reset = schedule is None or schedule.model_reset
     return np.array(
         [
             loop.min_lifetime,
@@ -86,7 +100,9 @@ def loop_params(loop: RtNeat[Any], blend: float, protect_young: bool) -> np.ndar
             loop.threshold_every,
             loop.respeciate_every,
             blend,
-            protect_young,
+            protect,
+            model_size,
+            reset,
         ],
         dtype=np.float64,
     )
@@ -332,11 +348,12 @@ def replace(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of:
 
 @njit
 def schedule(pop: Any, species_pos: Any, species_of: Any, fitness: Any, age: Any, params: Any,
-             bounds: Any, pass_params: Any, connections: Any, splits: Any, counters: Any,
-             rng: Any) -> Any:  # fmt: skip
-    """`Schedule.__call__` for NEAT passes: rank by f' once (best first, ties to the lower slot),
-    then each pass mutates the slots at its rank positions `bounds[p]` in rank order, skipping
-    young ones when protected. The slots changed, in order (a slot twice if both passes did)."""
+             bounds: Any, pass_kind: Any, pass_params: Any, model: Any, connections: Any,
+             splits: Any, counters: Any, rng: Any) -> Any:  # fmt: skip
+    """`Schedule.__call__`: rank by f' once (best first, ties to the lower slot), build the EDA
+    model from the top when there is an EDA pass, then each pass mutates the slots at its rank
+    positions `bounds[p]` in rank order, skipping young ones when protected. The slots changed,
+    in order (a slot twice if two passes changed it)."""
     size = species_of.shape[0]
     sizes = np.zeros(species_pos.shape[0], dtype=np.int64)
     for i in range(size):
@@ -345,31 +362,53 @@ def schedule(pop: Any, species_pos: Any, species_of: Any, fitness: Any, age: Any
     for i in range(size):
         adjusted[i] = fitness[i] / sizes[species_pos[species_of[i]]]
     order = np.argsort(-adjusted, kind="mergesort")
+    if np.any(pass_kind == EDA_PASS):
+        if params[MODEL_RESET]:
+            model_reset(model)
+        for slot in order[: int(params[MODEL_SIZE])]:
+            model_add(pop, slot, model)
     changed = []
     for p in range(bounds.shape[0]):
         for position in range(bounds[p, 0], bounds[p, 1]):
             slot = order[position]
             if params[PROTECT_YOUNG] and age[slot] < params[MIN_LIFETIME]:
                 continue
-            if mutate_row(*pop[:11], slot, connections, splits, counters, rng, pass_params[p]):
+            if pass_kind[p] == EDA_PASS:
+                done = eda_mutate_row(pop, slot, model, pass_params[p, EDA_POWER],
+                                      pass_params[p, EDA_STRUCTURE] != 0.0, rng)  # fmt: skip
+            else:
+                done = mutate_row(*pop[:11], slot, connections, splits, counters, rng,
+                                  pass_params[p]) != 0  # fmt: skip
+            if done:
                 sort_row(pop, slot)
                 changed.append(slot)
     return np.array(changed, dtype=np.int64)
 
 
-def schedule_arrays(schedule: Schedule | None, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """A NEAT-only schedule's passes as `schedule` takes them: rank bounds and mutator params."""
+NEAT_PASS, EDA_PASS = 0, 1
+EDA_POWER, EDA_STRUCTURE = 0, 1  # an EDA pass's `pass_params` row
+
+
+def schedule_arrays(
+    schedule: Schedule | None, size: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A schedule's passes as `schedule` takes them: rank bounds, kinds and mutator params."""
     passes = [] if schedule is None else list(schedule.passes)
     bounds = np.zeros((len(passes), 2), dtype=np.int64)
+    kinds = np.zeros(len(passes), dtype=np.int64)
     params = np.zeros((len(passes), PARAM_COUNT))
     for k, p in enumerate(passes):
-        assert isinstance(p.mutator, NEATMutator), "only NEAT passes are compiled"
         positions = p.positions(size)
         bounds[k] = positions.start, positions.stop
         m = p.mutator
-        params[k] = mutation_params(m.params, ACTIVATION_CODES[m.hidden_activation],
-                                    m.hidden_response)  # fmt: skip
-    return bounds, params
+        if isinstance(m, EDAMutator):
+            kinds[k] = EDA_PASS
+            params[k, EDA_POWER], params[k, EDA_STRUCTURE] = m.power, m.structure
+        else:
+            assert isinstance(m, NEATMutator), f"no compiled twin of {type(m).__name__}"
+            params[k] = mutation_params(m.params, ACTIVATION_CODES[m.hidden_activation],
+                                        m.hidden_response)  # fmt: skip
+    return bounds, kinds, params
 
 
 class LoopState(NamedTuple):
@@ -392,7 +431,9 @@ class LoopState(NamedTuple):
     mutation: np.ndarray
     rng: np.random.Generator
     bounds: np.ndarray
+    pass_kind: np.ndarray
     pass_params: np.ndarray
+    model: tuple[np.ndarray, ...]
     schedule_rng: np.random.Generator
 
 
@@ -419,9 +460,9 @@ class CompiledLoop:
         self.loop = loop
         self.registry = registry
         size = loop.size
-        protect = schedule is not None and schedule.protect_young
-        self.params = loop_params(loop, mutation.weight_blend_factor, protect)
-        self.bounds, self.pass_params = schedule_arrays(schedule, size)
+        self.schedule = schedule
+        self.params = loop_params(loop, mutation.weight_blend_factor, schedule)
+        self.bounds, self.pass_kind, self.pass_params = schedule_arrays(schedule, size)
         self.schedule_rng = schedule_rng
         self.mutation = mutation_params(
             mutation, ACTIVATION_CODES[hidden_activation], hidden_response
@@ -447,6 +488,8 @@ class CompiledLoop:
         self.floats = np.array([loop.speciation.threshold, best_fitness], dtype=np.float64)
         self.connections, self.splits, self.counters = registry_to_typed(registry)
         self.dense = np.full(max(64, 2 * registry.next_innovation), np.nan)
+        eda = None if schedule is None else schedule.eda
+        self.model = model_arrays(EDAModel() if eda is None else eda.model, self.dense.shape[0])
 
     @property
     def reproductions(self) -> int:
@@ -468,6 +511,7 @@ class CompiledLoop:
         size = self.loop.size
         if self.counters[1] + 3 * (size + 1) >= self.dense.shape[0]:  # a replacement's new ones
             self.dense = np.full(2 * (self.counters[1] + 3 * (size + 1)), np.nan)
+            self.model = grow_model(self.model, self.dense.shape[0])
         if self.ints[NEXT_ID] + size >= self.species_pos.shape[0]:  # ids to found
             grown = np.full(2 * (self.ints[NEXT_ID] + size), -1, dtype=np.int64)
             grown[: self.species_pos.shape[0]] = self.species_pos
@@ -475,7 +519,8 @@ class CompiledLoop:
         genes = int(self.pop.conn_count[:size].max())
         nodes = int(self.pop.node_count[:size].max())
         passes = self.bounds.shape[0]
-        self.widen(2 * (2 * genes + 3 * (1 + passes)), 2 * (2 * nodes + 1 + passes))
+        room = 2 * genes + 3 * (1 + passes) + int(self.params[MODEL_SIZE]) * genes
+        self.widen(2 * room, 2 * (2 * nodes + 1 + passes))
 
     def state(self) -> LoopState:
         loop = self.loop
@@ -497,7 +542,9 @@ class CompiledLoop:
             self.mutation,
             loop.rng,
             self.bounds,
+            self.pass_kind,
             self.pass_params,
+            self.model,
             self.schedule_rng,
         )
 
@@ -519,3 +566,5 @@ class CompiledLoop:
             speciation.species[sid] = Species(sid, self.reps.get(k), members)
         restored = registry_from_typed(self.connections, self.splits, self.counters)
         self.registry.__dict__.update(restored.__dict__)
+        if self.schedule is not None and self.schedule.eda is not None:
+            self.schedule.eda.model = model_from_arrays(self.model)

@@ -220,16 +220,15 @@ class Run:
 
     # -- the compiled path -------------------------------------------------------------------
     def can_compile(self) -> bool:
-        """Whether the compiled loop may run this run: NEAT on a feed-forward truth table, with
-        no schedule or an explorative/exploitative/combined one and no other hook, once numba
-        has compiled it. Both paths give the same bits."""
+        """Whether the compiled loop may run this run: a feed-forward truth table, with or
+        without a schedule but no other hook, once numba has compiled it. Both paths give the
+        same bits."""
         schedule = self.schedule
         return (
             isinstance(self.problem, TruthTableProblem)
             and type(self.problem.mutator) is NEATMutator
             and self.config.network.mode == "feedforward"
             and self.hooks == ([] if schedule is None else [schedule])
-            and (schedule is None or schedule.eda is None)
             and loops_ready()
         )
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from rtneat.evolution.compiled import (
     BEST,
+    MODEL_SIZE,
     NEXT_ID,
     REPRODUCTIONS,
     SPECIES,
@@ -60,14 +61,15 @@ def row_fitness(pop: Any, row: int, inputs: Any, expected: Any) -> float:
 
 @njit
 def _room(pop: Any, size: int, counters: Any, dense: Any, species_pos: Any, ints: Any,
-          passes: int) -> bool:  # fmt: skip
+          passes: int, model_size: int) -> bool:  # fmt: skip
     """Whether one replacement surely fits: any child of two slots, mutated once and by every
-    schedule pass (each mutation adds at most 3 genes and a node, `mutation.kernels`), fits
-    the rows; every slot's mutations fit `dense`; a re-speciation's founders fit `species_pos`."""
+    schedule pass (a NEAT mutation adds at most 3 genes and a node, `mutation.kernels`; an EDA
+    one at most the model's genes, from `model_size` genomes), fits the rows; every slot's
+    mutations fit `dense`; a re-speciation's founders fit `species_pos`."""
     genes = np.max(pop[0][:size])
     nodes = np.max(pop[6][:size])
     return (
-        2 * genes + 3 * (1 + passes) <= pop[1].shape[1]
+        2 * genes + 3 * (1 + passes) + model_size * genes <= pop[1].shape[1]
         and 2 * nodes + 1 + passes <= pop[7].shape[1]
         and counters[1] + 3 * (size + 1) < dense.shape[0]
         and ints[NEXT_ID] + size < species_pos.shape[0]
@@ -112,14 +114,15 @@ def _record(pop: Any, fitness: Any, ints: Any, floats: Any, metrics: Any, count:
 def evolve(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of: Any,
            fitness: Any, age: Any, ints: Any, floats: Any, params: Any, connections: Any,
            splits: Any, counters: Any, dense: Any, mutation: Any, rng: Any, bounds: Any,
-           pass_params: Any, schedule_rng: Any, inputs: Any, expected: Any, until: int,
+           pass_kind: Any, pass_params: Any, model: Any, schedule_rng: Any, inputs: Any, expected: Any, until: int,
            stop: float, metrics_every: int, metrics: Any, metrics_count: Any) -> int:  # fmt: skip
     """Replace and score until `until` reproductions or a best fitness ≥ `stop` (or a reason
     to stop early, see the codes). The best genome so far is copied to row |P| of `pop`; every
     `metrics_every`-th reproduction appends a metrics row (`metrics` has room for them all)."""
     size = species_of.shape[0]
     while ints[REPRODUCTIONS] < until and not floats[BEST] >= stop:
-        if not _room(pop, size, counters, dense, species_pos, ints, bounds.shape[0]):
+        if not _room(pop, size, counters, dense, species_pos, ints, bounds.shape[0],
+                     int(params[MODEL_SIZE])):  # fmt: skip
             return NEED_ROOM
         slot = replace(pop, reps, species_ids, species_pos, species_of, fitness, age, ints,
                        floats, params, connections, splits, counters, dense, mutation,
@@ -131,7 +134,8 @@ def evolve(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of: 
         _track_best(pop, slot, fitness, floats)
         if bounds.shape[0]:  # the schedule's mutations, re-scored (`Run.step`)
             changed = schedule(pop, species_pos, species_of, fitness, age, params, bounds,
-                               pass_params, connections, splits, counters, schedule_rng)  # fmt: skip
+                               pass_kind, pass_params, model, connections, splits, counters,
+                               schedule_rng)  # fmt: skip
             scored = np.zeros(size, dtype=np.bool_)
             for s in changed:
                 if not scored[s]:
