@@ -60,7 +60,7 @@ def sort_row(store: Any, row: int) -> None:
 
 
 @njit
-def _find(values: Any, count: int, value: int) -> int:
+def find(values: Any, count: int, value: int) -> int:
     """Position of `value` among the first `count` entries, or -1."""
     for k in range(count):
         if values[k] == value:
@@ -110,7 +110,7 @@ def crossover_row(store: Any, a: int, b: int, child: int, blend: float) -> None:
         src[child, g] = src[fitter, g]
         dst[child, g] = dst[fitter, g]
         enabled[child, g] = enabled[fitter, g]
-        match = _find(inn[other], no, inn[fitter, g])
+        match = find(inn[other], no, inn[fitter, g])
         if match >= 0:
             weight[child, g] = blend * weight[fitter, g] + rest * weight[other, match]
         else:
@@ -128,16 +128,16 @@ def _add_genes_of_equal_parent(store: Any, child: int, other: int) -> None:
     node_id = store[7]
     for g in range(store[0][other]):
         n = store[0][child]
-        if _find(inn[child], n, inn[other, g]) >= 0:
+        if find(inn[child], n, inn[other, g]) >= 0:
             continue
         a, b = src[other, g], dst[other, g]
         m = store[6][child]
-        known = _find(node_id[child], m, a) >= 0 and _find(node_id[child], m, b) >= 0
+        known = find(node_id[child], m, a) >= 0 and find(node_id[child], m, b) >= 0
         if known and _reaches(store, child, b, a):
             continue
         for end in (a, b):
-            if _find(node_id[child], store[6][child], end) < 0:
-                k = _find(node_id[other], store[6][other], end)
+            if find(node_id[child], store[6][child], end) < 0:
+                k = find(node_id[other], store[6][other], end)
                 to = store[6][child]
                 store[7][child, to] = store[7][other, k]
                 store[8][child, to] = store[8][other, k]

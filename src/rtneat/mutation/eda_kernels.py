@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from rtneat.genome.row_kernels import find
 from rtneat.jit import njit
 from rtneat.mutation.eda import EDAModel, GeneStats
 from rtneat.mutation.kernels import _free_pairs, _keep_genes
@@ -181,7 +182,7 @@ def _add_connections(pop: Any, row: int, model: Any, power: float, rng: Any,
     added = False
     for i in candidates:
         m = pop[6][row]
-        a, b = _position(ids, m, src[i]), _position(ids, m, dst[i])
+        a, b = find(ids, m, src[i]), find(ids, m, dst[i])
         if a < 0 or b < 0 or not free[a, b]:
             continue
         if rng.random() >= _existence(model, i) * power:
@@ -194,11 +195,3 @@ def _add_connections(pop: Any, row: int, model: Any, power: float, rng: Any,
         free = _valid(pop, row)
         added = True
     return added
-
-
-@njit
-def _position(ids: Any, m: int, node: int) -> int:
-    for k in range(m):
-        if ids[k] == node:
-            return k
-    return -1
