@@ -24,7 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rtneat.config import MutationConfig
-from rtneat.evolution.rtneat import RtNeat
+from rtneat.evolution.rtneat import SORT_BELOW, RtNeat
 from rtneat.evolution.schedules import Schedule
 from rtneat.evolution.species import Species
 from rtneat.genome.genome import Genome
@@ -37,7 +37,7 @@ from rtneat.genome.row_kernels import (
     scatter_weights,
     sort_row,
 )
-from rtneat.genome.rows import ACTIVATION_CODES, GenomeRows
+from rtneat.genome.rows import ACTIVATION_CODES, FITNESS, GenomeRows
 from rtneat.jit import njit
 from rtneat.mutation.eda import EDAModel, EDAMutator
 from rtneat.mutation.eda_kernels import (
@@ -267,9 +267,6 @@ def _parent_species(species_ids: Any, species_pos: Any, species_of: Any, fitness
     return species_ids[index]
 
 
-SORT_BELOW = 64  # smaller species are sorted; larger ones answer each rank by a partition
-
-
 @njit
 def _parents(sid: int, species_of: Any, fitness: Any, params: Any, rng: Any) -> Any:
     """One or two parents from the species' top fraction by raw fitness (`_choose_parents`):
@@ -321,14 +318,14 @@ def replace(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of:
     sid = _parent_species(species_ids, species_pos, species_of, fitness, ints, rng)
     parents = _parents(sid, species_of, fitness, params, rng)
     for p in parents:
-        pop[11][p] = fitness[p]
+        pop[FITNESS][p] = fitness[p]
     if parents.shape[0] == 2:
         crossover_row(pop, parents[0], parents[1], slot, params[BLEND])
     else:
         copy_row(pop, parents[0], pop, slot)
-    mutate_row(*pop[:11], slot, connections, splits, counters, rng, mutation)
+    mutate_row(*pop[:FITNESS], slot, connections, splits, counters, rng, mutation)
     sort_row(pop, slot)
-    pop[11][slot] = np.nan
+    pop[FITNESS][slot] = np.nan
     fitness[slot] = 0.0
     age[slot] = 0
     assign(pop, slot, reps, species_ids, species_pos, species_of, ints, floats, params, dense)
@@ -377,7 +374,7 @@ def schedule(pop: Any, species_pos: Any, species_of: Any, fitness: Any, age: Any
                 done = eda_mutate_row(pop, slot, model, pass_params[p, EDA_POWER],
                                       pass_params[p, EDA_STRUCTURE] != 0.0, rng)  # fmt: skip
             else:
-                done = mutate_row(*pop[:11], slot, connections, splits, counters, rng,
+                done = mutate_row(*pop[:FITNESS], slot, connections, splits, counters, rng,
                                   pass_params[p]) != 0  # fmt: skip
             if done:
                 sort_row(pop, slot)

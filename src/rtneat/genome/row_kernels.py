@@ -12,51 +12,64 @@ from typing import Any
 
 import numpy as np
 
+from rtneat.genome.rows import (
+    CONN_COUNT,
+    DST,
+    ENABLED,
+    FITNESS,
+    INN,
+    NODE_ACT,
+    NODE_COUNT,
+    NODE_ID,
+    NODE_RESP,
+    NODE_TYPE,
+    RANK,
+    SORTED_INN,
+    SORTED_WEIGHT,
+    SRC,
+    WEIGHT,
+)
 from rtneat.jit import njit
-
-HIDDEN = 3
 
 
 @njit
 def copy_row(source: Any, row: int, target: Any, to: int) -> None:
     """Row `to` of store `target` becomes a copy of row `row` of `source` (fitness included)."""
-    n = source[0][row]
-    target[0][to] = n
-    for k in range(n):
-        target[1][to, k] = source[1][row, k]
-        target[2][to, k] = source[2][row, k]
-        target[3][to, k] = source[3][row, k]
-        target[4][to, k] = source[4][row, k]
-        target[5][to, k] = source[5][row, k]
-        target[12][to, k] = source[12][row, k]
-        target[13][to, k] = source[13][row, k]
-        target[14][to, k] = source[14][row, k]
+    n = source[CONN_COUNT][row]
+    target[CONN_COUNT][to] = n
+    target[INN][to, :n] = source[INN][row, :n]
+    target[SRC][to, :n] = source[SRC][row, :n]
+    target[DST][to, :n] = source[DST][row, :n]
+    target[WEIGHT][to, :n] = source[WEIGHT][row, :n]
+    target[ENABLED][to, :n] = source[ENABLED][row, :n]
+    target[SORTED_INN][to, :n] = source[SORTED_INN][row, :n]
+    target[SORTED_WEIGHT][to, :n] = source[SORTED_WEIGHT][row, :n]
+    target[RANK][to, :n] = source[RANK][row, :n]
     _copy_nodes(source, row, target, to)
-    target[11][to] = source[11][row]
+    target[FITNESS][to] = source[FITNESS][row]
 
 
 @njit
 def _copy_nodes(source: Any, row: int, target: Any, to: int) -> None:
-    m = source[6][row]
-    target[6][to] = m
-    for k in range(m):
-        target[7][to, k] = source[7][row, k]
-        target[8][to, k] = source[8][row, k]
-        target[9][to, k] = source[9][row, k]
-        target[10][to, k] = source[10][row, k]
+    m = source[NODE_COUNT][row]
+    target[NODE_COUNT][to] = m
+    target[NODE_ID][to, :m] = source[NODE_ID][row, :m]
+    target[NODE_TYPE][to, :m] = source[NODE_TYPE][row, :m]
+    target[NODE_ACT][to, :m] = source[NODE_ACT][row, :m]
+    target[NODE_RESP][to, :m] = source[NODE_RESP][row, :m]
 
 
 @njit
 def sort_row(store: Any, row: int) -> None:
     """Recompute the row's eq. 9 view (`sorted_inn`, `sorted_weight`, `rank`) after a change."""
-    n = store[0][row]
-    inn = store[1][row, :n]
+    n = store[CONN_COUNT][row]
+    inn = store[INN][row, :n]
     order = np.argsort(inn)
     for k in range(n):
         g = order[k]
-        store[12][row, k] = inn[g]
-        store[13][row, k] = store[4][row, g]
-        store[14][row, g] = k
+        store[SORTED_INN][row, k] = inn[g]
+        store[SORTED_WEIGHT][row, k] = store[WEIGHT][row, g]
+        store[RANK][row, g] = k
 
 
 @njit
@@ -73,8 +86,8 @@ def _reaches(store: Any, row: int, start: int, target: int) -> bool:
     """Whether the row's genes (enabled or not) lead from node `start` to node `target`."""
     if start == target:
         return True
-    n = store[0][row]
-    src, dst = store[2][row], store[3][row]
+    n = store[CONN_COUNT][row]
+    src, dst = store[SRC][row], store[DST][row]
     stack = [start]
     seen = {start}
     while len(stack) > 0:
@@ -98,13 +111,19 @@ def crossover_row(store: Any, a: int, b: int, child: int, blend: float) -> None:
     fitness the other's remaining genes follow in its order, minus those closing a cycle (the
     compiled loop is feed-forward only). The child's fitness is unset (NaN).
     """
-    fitness = store[11]
+    fitness = store[FITNESS]
     fa = 0.0 if np.isnan(fitness[a]) else fitness[a]
     fb = 0.0 if np.isnan(fitness[b]) else fitness[b]
     fitter, other = (b, a) if fb > fa else (a, b)
     rest = 1.0 - blend
-    inn, src, dst, weight, enabled = store[1], store[2], store[3], store[4], store[5]
-    nf, no = store[0][fitter], store[0][other]
+    inn, src, dst, weight, enabled = (
+        store[INN],
+        store[SRC],
+        store[DST],
+        store[WEIGHT],
+        store[ENABLED],
+    )
+    nf, no = store[CONN_COUNT][fitter], store[CONN_COUNT][other]
     for g in range(nf):
         inn[child, g] = inn[fitter, g]
         src[child, g] = src[fitter, g]
@@ -115,7 +134,7 @@ def crossover_row(store: Any, a: int, b: int, child: int, blend: float) -> None:
             weight[child, g] = blend * weight[fitter, g] + rest * weight[other, match]
         else:
             weight[child, g] = weight[fitter, g]
-    store[0][child] = nf
+    store[CONN_COUNT][child] = nf
     _copy_nodes(store, fitter, store, child)
     fitness[child] = np.nan
     if fa == fb:
@@ -124,46 +143,52 @@ def crossover_row(store: Any, a: int, b: int, child: int, blend: float) -> None:
 
 @njit
 def _add_genes_of_equal_parent(store: Any, child: int, other: int) -> None:
-    inn, src, dst, weight, enabled = store[1], store[2], store[3], store[4], store[5]
-    node_id = store[7]
-    for g in range(store[0][other]):
-        n = store[0][child]
+    inn, src, dst, weight, enabled = (
+        store[INN],
+        store[SRC],
+        store[DST],
+        store[WEIGHT],
+        store[ENABLED],
+    )
+    node_id = store[NODE_ID]
+    for g in range(store[CONN_COUNT][other]):
+        n = store[CONN_COUNT][child]
         if find(inn[child], n, inn[other, g]) >= 0:
             continue
         a, b = src[other, g], dst[other, g]
-        m = store[6][child]
+        m = store[NODE_COUNT][child]
         known = find(node_id[child], m, a) >= 0 and find(node_id[child], m, b) >= 0
         if known and _reaches(store, child, b, a):
             continue
         for end in (a, b):
-            if find(node_id[child], store[6][child], end) < 0:
-                k = find(node_id[other], store[6][other], end)
-                to = store[6][child]
-                store[7][child, to] = store[7][other, k]
-                store[8][child, to] = store[8][other, k]
-                store[9][child, to] = store[9][other, k]
-                store[10][child, to] = store[10][other, k]
-                store[6][child] = to + 1
+            if find(node_id[child], store[NODE_COUNT][child], end) < 0:
+                k = find(node_id[other], store[NODE_COUNT][other], end)
+                to = store[NODE_COUNT][child]
+                store[NODE_ID][child, to] = store[NODE_ID][other, k]
+                store[NODE_TYPE][child, to] = store[NODE_TYPE][other, k]
+                store[NODE_ACT][child, to] = store[NODE_ACT][other, k]
+                store[NODE_RESP][child, to] = store[NODE_RESP][other, k]
+                store[NODE_COUNT][child] = to + 1
         inn[child, n] = inn[other, g]
         src[child, n] = a
         dst[child, n] = b
         weight[child, n] = weight[other, g]
         enabled[child, n] = enabled[other, g]
-        store[0][child] = n + 1
+        store[CONN_COUNT][child] = n + 1
 
 
 @njit
 def scatter_weights(store: Any, row: int, dense: Any) -> None:
     """dense[innovation] = the row's weight of that gene (`dense` spans the run's innovations)."""
-    for g in range(store[0][row]):
-        dense[store[1][row, g]] = store[4][row, g]
+    for g in range(store[CONN_COUNT][row]):
+        dense[store[INN][row, g]] = store[WEIGHT][row, g]
 
 
 @njit
 def clear_weights(store: Any, row: int, dense: Any) -> None:
     """Undo `scatter_weights`: the row's entries back to NaN."""
-    for g in range(store[0][row]):
-        dense[store[1][row, g]] = np.nan
+    for g in range(store[CONN_COUNT][row]):
+        dense[store[INN][row, g]] = np.nan
 
 
 @njit
@@ -173,7 +198,16 @@ def dense_distance(a: Any, ra: int, b: Any, rb: int, dense: Any, c1: float, c2: 
     `dense` (NaN elsewhere). `compatibility_distance`'s operations in its order: |Δw| summed over
     a's matching genes in a's gene order, excess genes counted beyond the older newest gene."""
     return _distance(
-        a[1][ra], a[4][ra], a[12][ra], a[0][ra], b[12][rb], b[0][rb], dense, c1, c2, c3
+        a[INN][ra],
+        a[WEIGHT][ra],
+        a[SORTED_INN][ra],
+        a[CONN_COUNT][ra],
+        b[SORTED_INN][rb],
+        b[CONN_COUNT][rb],
+        dense,
+        c1,
+        c2,
+        c3,
     )
 
 

@@ -14,13 +14,32 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
+from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome
 
 NODE_CODES = {NodeType.INPUT: 0, NodeType.BIAS: 1, NodeType.OUTPUT: 2, NodeType.HIDDEN: 3}
 NODE_TYPES = {code: node_type for node_type, code in NODE_CODES.items()}
-ACTIVATION_CODES = {"sigmoid": 0, "tanh": 1, "identity": 2, "relu": 3, "gauss": 4}
+ACTIVATION_CODES = {name: code for code, name in enumerate(ACTIVATIONS)}  # kernels' codes
 ACTIVATION_NAMES = {code: name for name, code in ACTIVATION_CODES.items()}
+
+# Positions of the arrays in `GenomeRows.arrays()`, the tuple compiled code indexes.
+(
+    CONN_COUNT,
+    INN,
+    SRC,
+    DST,
+    WEIGHT,
+    ENABLED,
+    NODE_COUNT,
+    NODE_ID,
+    NODE_TYPE,
+    NODE_ACT,
+    NODE_RESP,
+    FITNESS,
+    SORTED_INN,
+    SORTED_WEIGHT,
+    RANK,
+) = range(15)
 
 
 class GenomeRows:
@@ -66,7 +85,7 @@ class GenomeRows:
         return int(self.node_id.shape[1])
 
     def arrays(self) -> tuple[np.ndarray, ...]:
-        """Every array, in the order compiled code takes them."""
+        """Every array, in the order compiled code takes them (indexed by `CONN_COUNT`...)."""
         return (
             self.conn_count,
             self.inn,

@@ -18,11 +18,23 @@ from typing import Any
 import numpy as np
 
 from rtneat.genome.row_kernels import find
+from rtneat.genome.rows import (
+    CONN_COUNT,
+    DST,
+    ENABLED,
+    INN,
+    NODE_COUNT,
+    NODE_ID,
+    NODE_TYPE,
+    SRC,
+    WEIGHT,
+)
 from rtneat.jit import njit
 from rtneat.mutation.eda import EDAModel, GeneStats
 from rtneat.mutation.kernels import _free_pairs, _keep_genes
 
-GENOMES, SEEN = 0, 1
+COUNT, MEAN, M2, PAIR_SRC, PAIR_DST, ORDER, SIZES = range(7)  # the model tuple's arrays
+GENOMES, SEEN = 0, 1  # the two entries of `sizes`
 
 
 def model_arrays(model: EDAModel, capacity: int) -> tuple[np.ndarray, ...]:
@@ -63,7 +75,7 @@ def grow_model(arrays: tuple[np.ndarray, ...], capacity: int) -> tuple[np.ndarra
 @njit
 def model_reset(model: Any) -> None:
     """An empty model (`EDAMutator.build_model(reset=True)`)."""
-    count, order, sizes = model[0], model[5], model[6]
+    count, order, sizes = model[COUNT], model[ORDER], model[SIZES]
     for k in range(sizes[SEEN]):
         count[order[k]] = 0
     sizes[GENOMES] = 0
@@ -75,8 +87,8 @@ def model_add(pop: Any, row: int, model: Any) -> None:
     """`EDAModel.add` of the row's genome: Welford updates of its genes in innovation order."""
     count, mean, m2, src, dst, order, sizes = model
     sizes[GENOMES] += 1
-    n = pop[0][row]
-    inn, g_src, g_dst, weight = pop[1][row], pop[2][row], pop[3][row], pop[4][row]
+    n = pop[CONN_COUNT][row]
+    inn, g_src, g_dst, weight = pop[INN][row], pop[SRC][row], pop[DST][row], pop[WEIGHT][row]
     for g in np.argsort(inn[:n]):
         i = inn[g]
         if count[i] == 0:
@@ -92,14 +104,14 @@ def model_add(pop: Any, row: int, model: Any) -> None:
 
 @njit
 def _existence(model: Any, i: int) -> float:
-    genomes = model[6][GENOMES]
-    return model[0][i] / genomes if genomes else 0.0
+    genomes = model[SIZES][GENOMES]
+    return model[COUNT][i] / genomes if genomes else 0.0
 
 
 @njit
 def _deviation(model: Any, i: int) -> float:
-    n = model[0][i]
-    return math.sqrt(max(model[2][i], 0.0) / n) if n else 0.0
+    n = model[COUNT][i]
+    return math.sqrt(max(model[M2][i], 0.0) / n) if n else 0.0
 
 
 @njit
@@ -107,7 +119,7 @@ def eda_mutate_row(pop: Any, row: int, model: Any, power: float, structure: bool
                    rng: Any) -> bool:  # fmt: skip
     """`EDAMutator.mutate` of the row's genome; whether it changed. The caller guarantees room
     for every model gene the genome lacks."""
-    if power == 0.0 or model[6][GENOMES] == 0:
+    if power == 0.0 or model[SIZES][GENOMES] == 0:
         return False
     changed = _mutate_weights(pop, row, model, power, rng)
     if structure:
@@ -120,9 +132,9 @@ def eda_mutate_row(pop: Any, row: int, model: Any, power: float, structure: bool
 @njit
 def _mutate_weights(pop: Any, row: int, model: Any, power: float, rng: Any) -> bool:
     """w ← N(w + power·(μ − w), power·σ) for each gene the model holds, in gene order."""
-    count, mean = model[0], model[1]
-    n = pop[0][row]
-    inn, weight = pop[1][row], pop[4][row]
+    count, mean = model[COUNT], model[MEAN]
+    n = pop[CONN_COUNT][row]
+    inn, weight = pop[INN][row], pop[WEIGHT][row]
     held = [g for g in range(n) if count[inn[g]] > 0]
     if len(held) == 0:
         return False
@@ -137,10 +149,10 @@ def _mutate_weights(pop: Any, row: int, model: Any, power: float, rng: Any) -> b
 @njit
 def _remove_connections(pop: Any, row: int, model: Any, power: float, rng: Any) -> Any:
     """Remove each gene with probability (1 − p)·power, in innovation order; the removed ones."""
-    n = pop[0][row]
+    n = pop[CONN_COUNT][row]
     if n == 0:
         return np.empty(0, dtype=np.int64)
-    inn = pop[1][row]
+    inn = pop[INN][row]
     draws = rng.random(n)
     keep = np.ones(n, dtype=np.bool_)
     removed = []
@@ -149,15 +161,19 @@ def _remove_connections(pop: Any, row: int, model: Any, power: float, rng: Any) 
             keep[g] = False
             removed.append(inn[g])
     if len(removed):
-        _keep_genes(pop[0], pop[1], pop[2], pop[3], pop[4], pop[5], row, keep)
+        _keep_genes(
+            pop[CONN_COUNT], pop[INN], pop[SRC], pop[DST], pop[WEIGHT], pop[ENABLED], row, keep
+        )
     return np.array(removed, dtype=np.int64)
 
 
 @njit
 def _valid(pop: Any, row: int) -> Any:
     """`valid_new_pairs` of the row as a matrix over node positions (see `_free_pairs`)."""
-    n, m = pop[0][row], pop[6][row]
-    return _free_pairs(pop[2][row, :n], pop[3][row, :n], pop[7][row, :m], pop[8][row, :m])
+    n, m = pop[CONN_COUNT][row], pop[NODE_COUNT][row]
+    return _free_pairs(
+        pop[SRC][row, :n], pop[DST][row, :n], pop[NODE_ID][row, :m], pop[NODE_TYPE][row, :m]
+    )
 
 
 @njit
@@ -165,9 +181,10 @@ def _add_connections(pop: Any, row: int, model: Any, power: float, rng: Any,
                      removed: Any) -> bool:  # fmt: skip
     """Add each valid model gene the genome lacks with probability p·power, in innovation
     order, weight N(μ, σ); validity is taken again after each addition."""
-    count, mean, src, dst, order, sizes = model[0], model[1], model[3], model[4], model[5], model[6]
-    n = pop[0][row]
-    inn = pop[1][row]
+    count, mean, order, sizes = model[COUNT], model[MEAN], model[ORDER], model[SIZES]
+    src, dst = model[PAIR_SRC], model[PAIR_DST]
+    n = pop[CONN_COUNT][row]
+    inn = pop[INN][row]
     held = set()
     for g in range(n):
         held.add(inn[g])
@@ -177,21 +194,21 @@ def _add_connections(pop: Any, row: int, model: Any, power: float, rng: Any,
     if len(candidates) == 0:
         return False
     candidates.sort()
-    ids = pop[7][row]
+    ids = pop[NODE_ID][row]
     free = _valid(pop, row)
     added = False
     for i in candidates:
-        m = pop[6][row]
+        m = pop[NODE_COUNT][row]
         a, b = find(ids, m, src[i]), find(ids, m, dst[i])
         if a < 0 or b < 0 or not free[a, b]:
             continue
         if rng.random() >= _existence(model, i) * power:
             continue
         weight = mean[i] + _deviation(model, i) * rng.standard_normal()
-        g = pop[0][row]
-        pop[1][row, g], pop[2][row, g], pop[3][row, g] = i, src[i], dst[i]
-        pop[4][row, g], pop[5][row, g] = weight, True
-        pop[0][row] = g + 1
+        g = pop[CONN_COUNT][row]
+        pop[INN][row, g], pop[SRC][row, g], pop[DST][row, g] = i, src[i], dst[i]
+        pop[WEIGHT][row, g], pop[ENABLED][row, g] = weight, True
+        pop[CONN_COUNT][row] = g + 1
         free = _valid(pop, row)
         added = True
     return added

@@ -27,7 +27,6 @@ from numpy.typing import NDArray
 from rtneat.jit import kernel
 
 # Activation codes shared with network/population.py and tasks/truth_table.py.
-ACTIVATION_CODES = {"sigmoid": 0, "tanh": 1, "identity": 2, "relu": 3, "gauss": 4}
 
 # float32 exp(t) for t in [-87, 0]: t = k·ln2 + r with k = floor(t·log2(e) + 1/2), |r| ≤ ln2/2
 # (Cody-Waite: ln2 = LN2_HI + LN2_LO, LN2_HI exact in few bits so k·LN2_HI is exact), then

@@ -24,10 +24,10 @@ from numpy.typing import DTypeLike, NDArray
 
 from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import MODES, Genome, Mode
+from rtneat.genome.rows import ACTIVATION_CODES
 from rtneat.jit import warm_up
 from rtneat.network.activations import ACTIVATION_FUNCTIONS
 from rtneat.network.kernels import (
-    ACTIVATION_CODES,
     CHUNK,
     EDGE_ROOM,
     EDGE_START,

@@ -26,9 +26,9 @@ import numpy as np
 
 from rtneat.genome.genes import NodeGene, NodeType
 from rtneat.genome.genome import Genome
-from rtneat.genome.rows import NODE_CODES
+from rtneat.genome.rows import ACTIVATION_CODES, NODE_CODES
 from rtneat.jit import kernel
-from rtneat.network.kernels import ACTIVATION_CODES, activate
+from rtneat.network.kernels import activate
 
 WRONG_SHAPE = -1.0  # what the kernel returns instead of a fitness (fitness is never negative)
 CYCLIC = -2.0
