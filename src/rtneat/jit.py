@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -125,11 +126,47 @@ def warm_up(*, wait: bool = False) -> bool:
     return True
 
 
-def njit(fn: Callable[..., Any]) -> Any:
-    """`numba.njit` for the helpers of loops compiled end to end (compiled on first use, cached).
+def jit_enabled() -> bool:
+    """False when `RTNEAT_NO_JIT=1`: the core then runs as plain Python, the same bits, slowly
+    (for debugging with pdb and tracebacks into the algorithm)."""
+    return os.environ.get("RTNEAT_NO_JIT", "") in ("", "0")
 
-    Only modules imported when numba is available use it (`rtneat.evolution.compiled`).
-    """
+
+def debug_checks() -> bool:
+    """`RTNEAT_DEBUG=1`: bounds checks on in compiled code, and every row is validated after
+    every replacement (`evolution.core`). Off in normal runs."""
+    return os.environ.get("RTNEAT_DEBUG", "") not in ("", "0")
+
+
+def jit(fn: Callable[..., Any]) -> Any:
+    """The one decorator of the core: `numba.njit`, compiled on first use and cached on disk
+    (numba's cache, so a machine compiles once), or `fn` itself when `RTNEAT_NO_JIT=1`."""
+    if not jit_enabled():
+        return fn
     import numba
 
-    return numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)(fn)
+    return numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=debug_checks())(fn)
+
+
+njit = jit  # the name the compiled modules used before the core was one
+
+
+def announce_compiling(work: Callable[[], None], say: Callable[[str], None]) -> None:
+    """Run `work` (which compiles or loads the core); if it takes longer than a cache load
+    (half a second), say once that this machine is compiling, and then how long it took."""
+    done = threading.Event()
+    started = time.perf_counter()
+
+    def watch() -> None:
+        if not done.wait(0.5):
+            say("compiling rtneat's core for this machine, once (about a minute on 2 cores)...")
+            done.wait()
+            say(f"compiled in {time.perf_counter() - started:.0f} s; later runs load it from the cache")
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        work()
+    finally:
+        done.set()
+        watcher.join(timeout=1.0)

@@ -318,14 +318,14 @@ def replace(pop: Any, reps: Any, species_ids: Any, species_pos: Any, species_of:
     sid = _parent_species(species_ids, species_pos, species_of, fitness, ints, rng)
     parents = _parents(sid, species_of, fitness, params, rng)
     for p in parents:
-        pop[FITNESS][p] = fitness[p]
+        pop.fitness[p] = fitness[p]
     if parents.shape[0] == 2:
         crossover_row(pop, parents[0], parents[1], slot, params[BLEND])
     else:
         copy_row(pop, parents[0], pop, slot)
     mutate_row(*pop[:FITNESS], slot, connections, splits, counters, rng, mutation)
     sort_row(pop, slot)
-    pop[FITNESS][slot] = np.nan
+    pop.fitness[slot] = np.nan
     fitness[slot] = 0.0
     age[slot] = 0
     assign(pop, slot, reps, species_ids, species_pos, species_of, ints, floats, params, dense)

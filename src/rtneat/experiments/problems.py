@@ -13,7 +13,8 @@ from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.innovation import InnovationRegistry
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
 from rtneat.mutation.neat import NEATMutator
-from rtneat.tasks.truth_table import TruthTable
+from rtneat.mutation.kernels import Registry
+from rtneat.tasks.truth_table import Table, TruthTable
 from rtneat.tasks.vector_agents import circle_edge_fitness
 
 
@@ -36,26 +37,23 @@ class Problem(Protocol):
     def load_state(self, data: dict[str, Any]) -> None: ...
 
 
-class TruthTableProblem:
+class TruthTableTask:
     """NEAT networks scored on a truth table (thesis §4.6, §5.1)."""
 
     def __init__(self, config: Config) -> None:
         self.config = config
-        self.table = TruthTable.from_rows(config.task.inputs, config.task.outputs)
-        net = config.network
-        self.registry = InnovationRegistry(
-            next_node=first_hidden_id(self.table.num_inputs, self.table.num_outputs)
-        )
-        self.mutator = NEATMutator(config.mutation, self.registry, net.activation, net.response)
-        self.ops = NeatOps(config.speciation, self.mutator, config.mutation.weight_blend_factor)
+        truth = TruthTable.from_rows(config.task.inputs, config.task.outputs)
+        self.table = Table(truth.inputs, truth.outputs)
+        self.num_inputs, self.num_outputs = truth.num_inputs, truth.num_outputs
+        self.first_hidden_id = first_hidden_id(self.num_inputs, self.num_outputs)
 
-    def initial_genomes(self, rng: np.random.Generator) -> list[Genome]:
+    def initial_genomes(self, registry: Registry, rng: np.random.Generator) -> list[Genome]:
         c, net = self.config, self.config.network
         return [
             initial_genome(
-                self.table.num_inputs,
-                self.table.num_outputs,
-                self.registry,
+                self.num_inputs,
+                self.num_outputs,
+                registry,  # type: ignore[arg-type]
                 rng,
                 connected=c.population.initial_connections == "full",
                 weight_dev=c.population.initial_weight_dev,
@@ -65,26 +63,6 @@ class TruthTableProblem:
             )
             for _ in range(c.population.size)
         ]
-
-    def evaluate(self, genome: Genome) -> float:
-        return self.table.genome_fitness(genome)
-
-    def encode(self, genome: Genome) -> dict[str, Any]:
-        return genome_to_dict(genome)
-
-    def decode(self, data: dict[str, Any]) -> Genome:
-        return genome_from_dict(data)
-
-    def size(self, genome: Genome) -> tuple[int, int]:
-        return len(genome.nodes), sum(c.enabled for c in genome.connections.values())
-
-    def state(self) -> dict[str, Any]:
-        return {"registry": self.registry.to_dict()}
-
-    def load_state(self, data: dict[str, Any]) -> None:
-        restored = InnovationRegistry.from_dict(data["registry"])
-        # The mutator holds the registry: update it in place rather than rebinding.
-        self.registry.__dict__.update(restored.__dict__)
 
 
 class VectorAgentProblem:

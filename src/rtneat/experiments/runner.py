@@ -17,22 +17,47 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from rtneat import __version__
 from rtneat.config import Config, config_from_dict
 from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
-from rtneat.evolution.rtneat import ReplacementHook, RtNeat
-from rtneat.evolution.schedules import Schedule, make_schedule
-from rtneat.experiments.problems import Problem, TruthTableProblem, make_problem
-from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
-from rtneat.jit import loops_ready
-from rtneat.mutation.neat import NEATMutator
-
-if TYPE_CHECKING:  # numba's modules: imported only once numba has compiled them
-    from rtneat.evolution.compiled import CompiledLoop
+from rtneat.evolution.core import Core
+from rtneat.evolution.state import (
+    build_core,
+    core_to_dict,
+    genome_at,
+    grow,
+    load_core,
+    model_state,
+    pass_count,
+    put_best,
+    registry_state,
+    with_model,
+    with_registry,
+)
+from rtneat.experiments.problems import TruthTableTask
+from rtneat.genome.genome import Genome
+from rtneat.io.jsonio import (
+    genome_from_dict,
+    genome_to_dict,
+    load_checkpoint,
+    save_checkpoint,
+    write_json,
+)
+from rtneat.mutation.kernels import new_registry
+from rtneat.tasks.truth_table import (
+    INVALID,
+    NEED_ROOM,
+    evolve,
+    metrics_rows,
+    new_metrics_log,
+    record,
+    score,
+    track_best,
+)
 
 METRICS_FIELDS = (
     "reproduction",
@@ -116,71 +141,65 @@ def interrupt_between_steps() -> Iterator[Callable[[], bool]]:
 
 
 class Run:
-    """An experiment in progress; `advance()` evolves it, `write_outputs()` saves everything."""
+    """An experiment in progress; `advance()` evolves it, `write_outputs()` saves everything.
+
+    The population lives in the compiled core (`evolution.core`) from the first replacement to
+    the last; `Genome` objects appear only in checkpoints, `best.json` and the best genome.
+    """
 
     def __init__(self, config: Config, seed: int, out_dir: Path | None) -> None:
         self.config = config
         self.seed = seed
         self.out_dir = out_dir
-        self.problem: Problem = make_problem(config)
+        self.task = TruthTableTask(config)
         init_rng, evo_rng, self.schedule_rng = seed_streams(seed)
-        genomes = self.problem.initial_genomes(init_rng)
-        self.loop: RtNeat[Any] = RtNeat(
+        registry = new_registry(self.task.first_hidden_id)
+        genomes = self.task.initial_genomes(registry, init_rng)
+        self.core: Core = build_core(
+            config,
             genomes,
-            self.problem.ops,
-            config.population,
-            config.speciation,
+            registry,
             evo_rng,
+            self.schedule_rng,
             min_lifetime=config.population.min_lifetime,
         )
-        for slot, genome in enumerate(genomes):
-            self.loop.set_fitness(slot, self.problem.evaluate(genome))
+        table = self.task.table
+        for slot in range(len(genomes)):
+            if not score(self.core, slot, table):
+                raise InvalidGenomeError(f"agent {slot}: its genome cannot be scored")
         # Scored at birth, the initial agents are fully judged: eligible for removal at once.
-        self.loop.age[:] = math.ceil(config.population.min_lifetime)
-        # A mutation schedule (SPEC §5) is the first hook; rebuilt from the config on resume.
-        registry = self.problem.registry if isinstance(self.problem, TruthTableProblem) else None
-        self.schedule: Schedule | None = make_schedule(config, registry)
-        self.hooks: list[ReplacementHook] = [self.schedule] if self.schedule is not None else []
-        self.best_fitness = -1.0
-        self.best_genome: Any = None
-        self._track_best(range(self.loop.size))
+        self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
+        self._best = np.array([-1.0])
+        for slot in range(len(genomes)):
+            track_best(self.core, slot, self._best)
         self.metrics: list[dict[str, Any]] = []
         self.wall_s = 0.0
-        self.compiled: CompiledLoop | None = None  # the loop's state while compiled code runs it
         self._record()
 
     # -- evolution -------------------------------------------------------------------------
-    def _track_best(self, slots: Any) -> None:
-        for slot in slots:
-            if self.loop.fitness[slot] > self.best_fitness:
-                self.best_fitness = float(self.loop.fitness[slot])
-                self.best_genome = self.problem.ops.copy(self.loop.genomes[slot])
+    @property
+    def size(self) -> int:
+        return int(self.core.agents.fitness.shape[0])
+
+    @property
+    def reproductions(self) -> int:
+        return int(self.core.agents.reproductions[0])
+
+    @property
+    def best_fitness(self) -> float:
+        return float(self._best[0])
+
+    @property
+    def best_genome(self) -> Genome:
+        return genome_at(self.core, self.size)
+
+    @property
+    def genomes(self) -> list[Genome]:
+        return [genome_at(self.core, slot) for slot in range(self.size)]
 
     @property
     def solved(self) -> bool:
         return self.best_fitness >= self.config.run.stop_fitness
-
-    def step(self) -> None:
-        """One replacement: remove the worst, breed a child into its slot, score it, run hooks.
-
-        The child is scored before the hooks, so a schedule ranks it by its real f'.
-        """
-        self.sync()
-        self.compiled = None  # the Python path changes the loop: compiled state is stale
-        loop = self.loop
-        replacement = loop.reproduce()
-        if replacement is None:  # nobody old enough yet: a tick without a birth
-            return
-        loop.set_fitness(replacement.slot, self.problem.evaluate(loop.genomes[replacement.slot]))
-        self._track_best([replacement.slot])
-        hooked: list[int] = []
-        for hook in self.hooks:
-            hooked.extend(hook(loop, self.schedule_rng))
-        for slot in dict.fromkeys(hooked):
-            loop.set_fitness(slot, self.problem.evaluate(loop.genomes[slot]))
-        self._track_best(hooked)
-        if loop.reproductions % self.config.run.metrics_every == 0:
-            self._record()
 
     def advance(
         self,
@@ -188,118 +207,62 @@ class Run:
         reporter: Reporter | None = None,
         on_checkpoint: Callable[[], None] | None = None,
     ) -> None:
-        """Evolve until `budget` reproductions or the stop fitness, whichever comes first."""
+        """Evolve until `budget` reproductions or the stop fitness, whichever comes first.
+
+        Compiled code runs up to 250 replacements a call (so progress shows and Ctrl-C is
+        answered within milliseconds), never past the next checkpoint.
+        """
         reporter = reporter or SilentReporter()
         every = self.config.run.checkpoint_every
-        reporter.start(budget, self.loop.reproductions)
+        reporter.start(budget, self.reproductions)
         started = time.perf_counter()
         with interrupt_between_steps() as interrupted:
             try:
-                while self.loop.reproductions < budget and not self.solved:
+                while self.reproductions < budget and not self.solved:
                     if interrupted():  # Ctrl-C lands between replacements, never inside one
                         raise KeyboardInterrupt
-                    compiled = self.can_compile()
-                    if compiled:
-                        self._compiled_steps(budget, every)
-                    else:
-                        self.step()
-                    if compiled or self.loop.reproductions % 25 == 0:
-                        reporter.update(self.loop.reproductions, self.best_fitness)
-                    if every and self.loop.reproductions % every == 0 and on_checkpoint:
+                    until = min(budget, self.reproductions + 250)
+                    if every:
+                        until = min(until, _next_multiple(self.reproductions, every))
+                    self._evolve(until)
+                    reporter.update(self.reproductions, self.best_fitness)
+                    if every and self.reproductions % every == 0 and on_checkpoint:
                         self.wall_s += time.perf_counter() - started
                         started = time.perf_counter()
-                        self.sync()
                         on_checkpoint()
             finally:
-                self.sync()
                 self.wall_s += time.perf_counter() - started
-                reporter.update(self.loop.reproductions, self.best_fitness)
+                reporter.update(self.reproductions, self.best_fitness)
                 reporter.finish()
-        if self.metrics[-1]["reproduction"] != self.loop.reproductions:
+        if self.metrics[-1]["reproduction"] != self.reproductions:
             self._record()
 
-    # -- the compiled path -------------------------------------------------------------------
-    def can_compile(self) -> bool:
-        """Whether the compiled loop may run this run: a feed-forward truth table, with or
-        without a schedule but no other hook, once numba has compiled it. Both paths give the
-        same bits."""
-        schedule = self.schedule
-        return (
-            isinstance(self.problem, TruthTableProblem)
-            and type(self.problem.mutator) is NEATMutator
-            and self.config.network.mode == "feedforward"
-            and self.hooks == ([] if schedule is None else [schedule])
-            and loops_ready()
-        )
-
-    def _compiled_steps(self, budget: int, checkpoint_every: int) -> None:
-        """Replacements in compiled code, up to the next point where `advance` does something
-        in Python (a checkpoint, the budget), or 250 of them, so progress still shows."""
-        from rtneat.evolution.compiled import CompiledLoop
-        from rtneat.tasks.compiled import INVALID, NEED_ROOM, run_compiled
-
-        assert isinstance(self.problem, TruthTableProblem)
-        if self.compiled is None:
-            mutator = self.problem.mutator
-            self.compiled = CompiledLoop(
-                self.loop, self.problem.registry, self.config.mutation,
-                mutator.hidden_activation, mutator.hidden_response,
-                self.best_genome, self.best_fitness, self.schedule, self.schedule_rng,
-            )  # fmt: skip
-        compiled, loop, run = self.compiled, self.loop, self.config.run
-        done = loop.reproductions
-        until = min(budget, done + 250)
-        if checkpoint_every:
-            until = min(until, _next_multiple(done, checkpoint_every))
-        table = self.problem.table
+    def _evolve(self, until: int) -> None:
+        run = self.config.run
+        log = new_metrics_log(max(0, until - self.reproductions) // run.metrics_every + 1)
+        passes = pass_count(self.core)
         while True:
-            status, rows = run_compiled(
-                compiled.state(), table.inputs, table.outputs, until, run.stop_fitness,
-                run.metrics_every,
-            )  # fmt: skip
-            self.metrics.extend(
-                dict(zip(METRICS_FIELDS, _metric_types(row), strict=True)) for row in rows
-            )
+            status = evolve(self.core, self.task.table, self._best, until, run.stop_fitness,
+                            run.metrics_every, log, passes)  # fmt: skip
             if status != NEED_ROOM:
                 break
-            compiled.grow()
-        loop.ticks, loop.reproductions = int(compiled.ints[0]), compiled.reproductions
-        self.best_fitness = compiled.best_fitness
+            self.core = grow(self.core)
+        self.metrics.extend(metrics_rows(log))
         if status == INVALID:
-            raise InvalidGenomeError("the compiled loop bred a genome it cannot score")
-
-    def sync(self) -> None:
-        """Bring the loop, registry and best genome up to date from the compiled state."""
-        compiled = self.compiled
-        if compiled is None:
-            return
-        compiled.store()
-        if self.best_genome is None or compiled.best_fitness > self.best_genome.fitness:
-            self.best_genome = compiled.best()
+            raise InvalidGenomeError("the core bred a genome it cannot score")
 
     def _record(self) -> None:
-        """A metrics row of the loop as it is (synced: the compiled loop records its own)."""
-        loop = self.loop
-        best_slot = int(np.argmax(loop.fitness))
-        nodes, connections = self.problem.size(loop.genomes[best_slot])
-        self.metrics.append(
-            {
-                "reproduction": loop.reproductions,
-                "best_fitness": float(loop.fitness[best_slot]),
-                "mean_fitness": float(loop.fitness.mean()),
-                "species": len(loop.speciation.species),
-                "threshold": float(loop.speciation.threshold),
-                "best_nodes": nodes,
-                "best_connections": connections,
-            }
-        )
+        """A metrics row of the population as it is."""
+        log = new_metrics_log(1)
+        record(self.core, log)
+        self.metrics.extend(metrics_rows(log))
 
     def summary(self) -> Summary:
         return Summary(
             experiment=self.config.experiment.name,
             seed=self.seed,
             solved=self.solved,
-            reproductions=self.loop.reproductions,
+            reproductions=self.reproductions,
             best_fitness=self.best_fitness,
             wall_s=round(self.wall_s, 3),
         )
@@ -310,12 +273,12 @@ class Run:
             "rtneat_version": __version__,
             "config": self.config.to_dict(),
             "seed": self.seed,
-            "problem": self.problem.state(),
-            "population": self.loop.to_dict(self.problem.encode),
+            "problem": {"registry": registry_state(self.core)},
+            "population": core_to_dict(self.core, genome_to_dict),
             "schedule_rng": self.schedule_rng.bit_generator.state,
-            "schedule": self.schedule.state() if self.schedule is not None else {},
+            "schedule": model_state(self.core),
             "best_fitness": self.best_fitness,
-            "best_genome": self.problem.encode(self.best_genome),
+            "best_genome": genome_to_dict(self.best_genome),
             "metrics": self.metrics,
             "wall_s": self.wall_s,
         }
@@ -326,13 +289,13 @@ class Run:
         try:
             config = config_from_dict(data["config"])
             run = cls(config, int(data["seed"]), path.parent)
-            run.problem.load_state(data["problem"])
-            run.loop.load_dict(data["population"], run.problem.decode)
+            core = with_registry(run.core, data["problem"]["registry"])
+            core = load_core(core, data["population"], genome_from_dict)
+            core = with_model(core, data.get("schedule", {}))
             run.schedule_rng.bit_generator.state = data["schedule_rng"]
-            if run.schedule is not None:
-                run.schedule.load_state(data.get("schedule", {}))
-            run.best_fitness = float(data["best_fitness"])
-            run.best_genome = run.problem.decode(data["best_genome"])
+            run._best[0] = float(data["best_fitness"])
+            core = put_best(core, genome_from_dict(data["best_genome"]))
+            run.core = core
             run.metrics = list(data["metrics"])
             run.wall_s = float(data["wall_s"])
         except ConfigError as exc:
@@ -349,7 +312,7 @@ class Run:
         # would not have written it, so drop it to keep resumed files equal to straight runs.
         every = config.run.metrics_every
         if run.metrics and run.metrics[-1]["reproduction"] % every and len(run.metrics) > 1:
-            if run.metrics[-1]["reproduction"] == run.loop.reproductions and not run.solved:
+            if run.metrics[-1]["reproduction"] == run.reproductions and not run.solved:
                 run.metrics.pop()
         return run
 
@@ -380,17 +343,11 @@ class Run:
 
         assert self.out_dir is not None
         self.write_checkpoint()
-        write_json(self.out_dir / "best.json", self.problem.encode(self.best_genome))
+        write_json(self.out_dir / "best.json", genome_to_dict(self.best_genome))
         plot_fitness(self.metrics, self.out_dir / "fitness.png", self.config.experiment.name)
         summary = self.summary()
         write_json(self.out_dir / "summary.json", asdict(summary))
         return summary
-
-
-def _metric_types(row: list[float]) -> list[Any]:
-    """A compiled metrics row with `_record`'s types: counts as ints, the rest floats."""
-    reproduction, best, mean, species, threshold, nodes, connections = row
-    return [int(reproduction), best, mean, int(species), threshold, int(nodes), int(connections)]
 
 
 def _next_multiple(value: int, every: int) -> int:
@@ -402,11 +359,9 @@ def run_experiment(
     seed: int,
     out_dir: Path | None = None,
     reporter: Reporter | None = None,
-    hooks: list[ReplacementHook] | None = None,
 ) -> Run:
     """Run one experiment to its budget or stop fitness; writes files when `out_dir` is given."""
     run = Run(config, seed, out_dir)
-    run.hooks.extend(hooks or [])
     if out_dir is not None:
         run.write_config()
         run.write_checkpoint()

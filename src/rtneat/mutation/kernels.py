@@ -1,46 +1,85 @@
-"""Compiled NEAT mutation: `NEATMutator.mutate` on one row of a `GenomeRows` store (numba).
+"""NEAT mutation (thesis fig. 20, table 2) on one row of a `GenomeStore`, compiled (numba).
 
-Bit for bit the Python mutator on feed-forward genomes: the same random draws in the same order,
-the same genes in the same dict order, the same registry. That lets a compiled rtNEAT loop mutate
-rows in place while a run stays identical to one through `Genome` objects. Dict semantics are
-kept: a gene changed in place keeps its position, a new gene or node goes last, and a deletion
-compacts the row keeping the order of the rest.
+The six operators in the thesis's order, each drawing from the run's Generator, and the run's
+innovation registry. Dict semantics are kept, as a `Genome` would have them: a gene changed in
+place keeps its position, a new gene or node goes last, and a deletion compacts the row keeping
+the order of the rest.
 
-The registry is compiled too: two numba typed dicts keyed by `a * PAIR_BASE + b` (insertion order
-is kept, as in the Python dicts), `connections` (pair → innovation) and `splits` (pair → node),
-and `counters = [next_node, next_innovation]`. `registry_to_typed` and `registry_from_typed`
-convert exactly, so `to_dict()` round-trips.
-
-Only import this module when numba is installed (it is a fast path; see `rtneat.jit`).
+The registry (`Registry`) is two numba typed dicts keyed by `a * PAIR_BASE + b` (insertion
+order kept), `connections` (pair → innovation) and `splits` (pair → node), and the two
+counters. `registry_to_dict` and `registry_from_dict` are its JSON form.
 """
 
 from __future__ import annotations
+
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import types
 from numba.typed import Dict
 
 from rtneat.config import MutationConfig
-from rtneat.genome.genes import NodeType
-from rtneat.genome.innovation import InnovationRegistry
-from rtneat.genome.rows import NODE_CODES
-from rtneat.jit import njit
+from rtneat.genome.store import BIAS, HIDDEN, INPUT, OUTPUT, GenomeStore
+from rtneat.jit import jit
 
-# Layout of the `params` array (`mutation_params`).
-ADD_CONNECTION_PROB = 0
-REMOVE_CONNECTION_PROB = 1
-ADD_NODE_PROB = 2
-REMOVE_NODE_PROB = 3
-REMOVE_NODE_THRESHOLD = 4
-MUTATE_STATE_PROB = 5
-MUTATE_WEIGHT_PROB = 6
-PERTURB_WEIGHT_PROB = 7
-PERTURB_WEIGHT_DEV = 8
-MUTATE_WEIGHT_MEAN = 9
-MUTATE_WEIGHT_DEV = 10
-HIDDEN_ACTIVATION = 11
-HIDDEN_RESPONSE = 12
-PARAM_COUNT = 13
+
+class MutationParams(NamedTuple):
+    """One mutator's probabilities and weight distributions (thesis table 2), as compiled code
+    reads them; `hidden_activation` is an `ACTIVATION_CODES` code."""
+
+    add_connection_prob: float
+    remove_connection_prob: float
+    add_node_prob: float
+    remove_node_prob: float
+    remove_node_threshold: float
+    mutate_state_prob: float
+    mutate_weight_prob: float
+    perturb_weight_prob: float
+    perturb_weight_dev: float
+    mutate_weight_mean: float
+    mutate_weight_dev: float
+    hidden_activation: int
+    hidden_response: float
+    recurrent: bool
+
+
+def mutation_params(
+    config: MutationConfig, hidden_activation_code: int, hidden_response: float, recurrent: bool
+) -> MutationParams:
+    """The `MutationParams` of a `[mutation]`-style config section (types fixed, so compiled
+    code is typed once)."""
+    return MutationParams(
+        float(config.add_connection_prob),
+        float(config.remove_connection_prob),
+        float(config.add_node_prob),
+        float(config.remove_node_prob),
+        float(config.remove_node_threshold),
+        float(config.mutate_state_prob),
+        float(config.mutate_weight_prob),
+        float(config.perturb_weight_prob),
+        float(config.perturb_weight_dev),
+        float(config.mutate_weight_mean),
+        float(config.mutate_weight_dev),
+        int(hidden_activation_code),
+        float(hidden_response),
+        bool(recurrent),
+    )
+
+
+class Registry(NamedTuple):
+    """The run-wide innovation registry (historical marking, thesis §4.5.1, Stanley 2002 §3.2):
+    the same node pair gets the same innovation and the same split the same node id in every
+    genome of the run. `next_node[0]`, `next_innovation[0]`: the next ids to hand out."""
+
+    connections: Any
+    splits: Any
+    next_node: np.ndarray
+    next_innovation: np.ndarray
+
+    def connection(self, in_node: int, out_node: int) -> int:
+        """The pair's innovation (for `Genome` builders at the edge, as `initial_genome`)."""
+        return int(connection_innovation(self, in_node, out_node))
+
 
 # Bit k of `mutate_row`'s result: the k-th operator (thesis fig. 20 order) changed the genome.
 OPERATORS = (
@@ -52,88 +91,68 @@ OPERATORS = (
     "mutate_weight",
 )
 
-# Layout of the `counters` array.
-NEXT_NODE = 0
-NEXT_INNOVATION = 1
-
 # A node pair (a, b) as one int64 key, a * 2**32 + b (node ids are below 2**31).
 PAIR_BASE = 2**32
 
-# Most a single `mutate_row` call adds: add_connection's gene plus add_node's two genes and node.
+# The growth bound of one `mutate_row` call: add_connection's gene plus add_node's two genes
+# and its node. Every capacity check of the core uses these.
 MAX_NEW_GENES = 3
 MAX_NEW_NODES = 1
 
-_OUTPUT = NODE_CODES[NodeType.OUTPUT]
-_HIDDEN = NODE_CODES[NodeType.HIDDEN]
-
-
-def mutation_params(
-    config: MutationConfig, hidden_activation_code: int, hidden_response: float
-) -> np.ndarray:
-    """The `params` array of `mutate_row`, in the layout of the constants above."""
-    params = np.empty(PARAM_COUNT, dtype=np.float64)
-    params[ADD_CONNECTION_PROB] = config.add_connection_prob
-    params[REMOVE_CONNECTION_PROB] = config.remove_connection_prob
-    params[ADD_NODE_PROB] = config.add_node_prob
-    params[REMOVE_NODE_PROB] = config.remove_node_prob
-    params[REMOVE_NODE_THRESHOLD] = config.remove_node_threshold
-    params[MUTATE_STATE_PROB] = config.mutate_state_prob
-    params[MUTATE_WEIGHT_PROB] = config.mutate_weight_prob
-    params[PERTURB_WEIGHT_PROB] = config.perturb_weight_prob
-    params[PERTURB_WEIGHT_DEV] = config.perturb_weight_dev
-    params[MUTATE_WEIGHT_MEAN] = config.mutate_weight_mean
-    params[MUTATE_WEIGHT_DEV] = config.mutate_weight_dev
-    params[HIDDEN_ACTIVATION] = hidden_activation_code
-    params[HIDDEN_RESPONSE] = hidden_response
-    return params
-
 
 def operator_names(applied: int) -> list[str]:
-    """The names in a `mutate_row` bitmask, in order, as `NEATMutator.mutate` returns them."""
+    """The names in a `mutate_row` bitmask, in order."""
     return [name for k, name in enumerate(OPERATORS) if applied >> k & 1]
 
 
-def registry_to_typed(registry: InnovationRegistry) -> tuple[Dict, Dict, np.ndarray]:
-    """The registry as `(connections, splits, counters)` for `mutate_row`, in the same order."""
-    counters = np.array([registry.next_node, registry.next_innovation], dtype=np.int64)
-    return _typed(registry.connections), _typed(registry.splits), counters
-
-
-def registry_from_typed(
-    connections: Dict, splits: Dict, counters: np.ndarray
-) -> InnovationRegistry:
-    """The `InnovationRegistry` that `registry_to_typed` gave, as `mutate_row` left it."""
-    return InnovationRegistry(
-        next_node=int(counters[NEXT_NODE]),
-        next_innovation=int(counters[NEXT_INNOVATION]),
-        connections=_untyped(connections),
-        splits=_untyped(splits),
+def new_registry(next_node: int) -> Registry:
+    """An empty registry whose first new node id is `next_node` (after the fixed nodes)."""
+    return registry_from_dict(
+        {"next_node": next_node, "next_innovation": 0, "connections": [], "splits": []}
     )
 
 
-def _typed(pairs: dict[tuple[int, int], int]) -> Dict:
-    keys = np.array([a * PAIR_BASE + b for a, b in pairs], dtype=np.int64)
-    values = np.array(list(pairs.values()), dtype=np.int64)
+def registry_to_dict(registry: Registry) -> dict[str, Any]:
+    """The JSON form (pairs in first-seen order)."""
+    return {
+        "next_node": int(registry.next_node[0]),
+        "next_innovation": int(registry.next_innovation[0]),
+        "connections": _pairs(registry.connections),
+        "splits": _pairs(registry.splits),
+    }
+
+
+def registry_from_dict(data: dict[str, Any]) -> Registry:
+    return Registry(
+        _typed(data["connections"]),
+        _typed(data["splits"]),
+        np.array([int(data["next_node"])], dtype=np.int64),
+        np.array([int(data["next_innovation"])], dtype=np.int64),
+    )
+
+
+def _typed(triples: list[list[int]]) -> Any:
+    keys = np.array([int(a) * PAIR_BASE + int(b) for a, b, _ in triples], dtype=np.int64)
+    values = np.array([int(v) for _, _, v in triples], dtype=np.int64)
     return _dict_from_arrays(keys, values)
 
 
-def _untyped(typed: Dict) -> dict[tuple[int, int], int]:
+def _pairs(typed: Any) -> list[list[int]]:
     keys, values = _dict_to_arrays(typed)
     firsts, seconds = np.divmod(keys, PAIR_BASE)
-    pairs = zip(firsts.tolist(), seconds.tolist(), strict=True)
-    return dict(zip(pairs, values.tolist(), strict=True))
+    return [list(t) for t in zip(firsts.tolist(), seconds.tolist(), values.tolist(), strict=True)]
 
 
-@njit
-def _dict_from_arrays(keys: np.ndarray, values: np.ndarray) -> Dict:
+@jit
+def _dict_from_arrays(keys: np.ndarray, values: np.ndarray) -> Any:
     typed = Dict.empty(key_type=types.int64, value_type=types.int64)
     for k in range(keys.shape[0]):
         typed[keys[k]] = values[k]
     return typed
 
 
-@njit
-def _dict_to_arrays(typed: Dict) -> tuple[np.ndarray, np.ndarray]:
+@jit
+def _dict_to_arrays(typed: Any) -> tuple[np.ndarray, np.ndarray]:
     keys = np.empty(len(typed), dtype=np.int64)
     values = np.empty(len(typed), dtype=np.int64)
     k = 0
@@ -144,263 +163,184 @@ def _dict_to_arrays(typed: Dict) -> tuple[np.ndarray, np.ndarray]:
     return keys, values
 
 
-@njit
+@jit
 def mutate_row(
-    conn_count: np.ndarray,
-    inn: np.ndarray,
-    src: np.ndarray,
-    dst: np.ndarray,
-    weight: np.ndarray,
-    enabled: np.ndarray,
-    node_count: np.ndarray,
-    node_id: np.ndarray,
-    node_type: np.ndarray,
-    node_act: np.ndarray,
-    node_resp: np.ndarray,
-    row: int,
-    connections: Dict,
-    splits: Dict,
-    counters: np.ndarray,
-    rng: np.random.Generator,
-    params: np.ndarray,
+    store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
 ) -> int:
-    """`NEATMutator.mutate` on the feed-forward genome in `row`; the bitmask of applied operators.
+    """The NEAT mutator (thesis fig. 20) on the genome in `row`: each of the six operators is
+    tried with its probability, in order, from six uniforms drawn first. The bitmask of the
+    operators that changed it (`OPERATORS`).
 
-    The arrays are `GenomeRows.arrays()` without `fitness`; `params` is `mutation_params(...)`.
-    The caller guarantees room: `MAX_NEW_GENES` free gene slots and `MAX_NEW_NODES` free node
-    slots after the row's counts (nothing is checked; writing past the capacity is undefined).
+    The caller guarantees room for `MAX_NEW_GENES` genes and `MAX_NEW_NODES` nodes after the
+    row's counts (the core's capacity checks); nothing is checked here.
     """
     draws = rng.random(6)
     applied = 0
-    if draws[0] < params[ADD_CONNECTION_PROB] and _add_connection(
-        conn_count, inn, src, dst, weight, enabled, node_count, node_id, node_type, row,
-        connections, counters, rng, params,
-    ):  # fmt: skip
+    if draws[0] < params.add_connection_prob and add_connection(store, row, registry, rng, params):
         applied |= 1
-    if draws[1] < params[REMOVE_CONNECTION_PROB] and _remove_connection(
-        conn_count, inn, src, dst, weight, enabled, row, rng
-    ):
+    if draws[1] < params.remove_connection_prob and remove_connection(store, row, rng):
         applied |= 2
-    if draws[2] < params[ADD_NODE_PROB] and _add_node(
-        conn_count, inn, src, dst, weight, enabled, node_count, node_id, node_type, node_act,
-        node_resp, row, connections, splits, counters, rng, params,
-    ):  # fmt: skip
+    if draws[2] < params.add_node_prob and add_node(store, row, registry, rng, params):
         applied |= 4
-    if draws[3] < params[REMOVE_NODE_PROB] and _remove_node(
-        conn_count, inn, src, dst, weight, enabled, node_count, node_id, node_type, node_act,
-        node_resp, row, rng, params[REMOVE_NODE_THRESHOLD],
-    ):  # fmt: skip
-        applied |= 8
-    if draws[4] < params[MUTATE_STATE_PROB] and _mutate_state(conn_count, enabled, row, rng):
-        applied |= 16
-    if draws[5] < params[MUTATE_WEIGHT_PROB] and _mutate_weight(
-        conn_count, weight, row, rng, params
+    if draws[3] < params.remove_node_prob and remove_node(
+        store, row, rng, params.remove_node_threshold
     ):
+        applied |= 8
+    if draws[4] < params.mutate_state_prob and mutate_state(store, row, rng):
+        applied |= 16
+    if draws[5] < params.mutate_weight_prob and mutate_weight(store, row, rng, params):
         applied |= 32
     return applied
 
 
-@njit
-def _add_connection(
-    conn_count: np.ndarray,
-    inn: np.ndarray,
-    src: np.ndarray,
-    dst: np.ndarray,
-    weight: np.ndarray,
-    enabled: np.ndarray,
-    node_count: np.ndarray,
-    node_id: np.ndarray,
-    node_type: np.ndarray,
-    row: int,
-    connections: Dict,
-    counters: np.ndarray,
-    rng: np.random.Generator,
-    params: np.ndarray,
+@jit
+def add_connection(
+    store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
 ) -> bool:
-    """Connect a pair drawn uniformly from `valid_new_pairs`, weight from N(mean, dev)."""
-    n, m = conn_count[row], node_count[row]
-    free = _free_pairs(src[row, :n], dst[row, :n], node_id[row, :m], node_type[row, :m])
+    """Connect a pair drawn uniformly from all valid unconnected pairs (thesis §4.2, fig. 17:
+    it fails only when none is left), weight from N(mutate_weight_mean, mutate_weight_dev)."""
+    free = free_pairs(store, row, params.recurrent)
     total = np.count_nonzero(free)
     if total == 0:
         return False
-    k, b = divmod(_nth_true(free.ravel(), int(rng.integers(0, total))), free.shape[1])
-    a_id, b_id = node_id[row, k], node_id[row, b]
-    innovation = _connection(connections, counters, a_id, b_id)
-    w = rng.normal(params[MUTATE_WEIGHT_MEAN], params[MUTATE_WEIGHT_DEV])
-    _append_gene(conn_count, inn, src, dst, weight, enabled, row, innovation, a_id, b_id, w)
+    k, b = divmod(nth_true(free.ravel(), int(rng.integers(0, total))), free.shape[1])
+    a_id, b_id = store.node_id[row, k], store.node_id[row, b]
+    innovation = connection_innovation(registry, a_id, b_id)
+    w = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
+    append_gene(store, row, innovation, a_id, b_id, w)
     return True
 
 
-@njit
-def _remove_connection(
-    conn_count: np.ndarray,
-    inn: np.ndarray,
-    src: np.ndarray,
-    dst: np.ndarray,
-    weight: np.ndarray,
-    enabled: np.ndarray,
-    row: int,
-    rng: np.random.Generator,
-) -> bool:
-    """Delete a random gene, keeping the order of the rest."""
-    n = conn_count[row]
+@jit
+def remove_connection(store: GenomeStore, row: int, rng: Any) -> bool:
+    """Delete a random gene physically, keeping the order of the rest."""
+    n = store.conn_count[row]
     if n == 0:
         return False
     keep = np.ones(n, dtype=np.bool_)
     keep[rng.integers(0, n)] = False
-    _keep_genes(conn_count, inn, src, dst, weight, enabled, row, keep)
+    keep_genes(store, row, keep)
     return True
 
 
-@njit
-def _add_node(
-    conn_count: np.ndarray,
-    inn: np.ndarray,
-    src: np.ndarray,
-    dst: np.ndarray,
-    weight: np.ndarray,
-    enabled: np.ndarray,
-    node_count: np.ndarray,
-    node_id: np.ndarray,
-    node_type: np.ndarray,
-    node_act: np.ndarray,
-    node_resp: np.ndarray,
-    row: int,
-    connections: Dict,
-    splits: Dict,
-    counters: np.ndarray,
-    rng: np.random.Generator,
-    params: np.ndarray,
+@jit
+def add_node(
+    store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
 ) -> bool:
     """Split a random enabled gene a→b: disable it in place; append h, a→h (1.0), h→b (w)."""
-    n, m = conn_count[row], node_count[row]
-    on = enabled[row, :n]
+    n, m = store.conn_count[row], store.node_count[row]
+    on = store.enabled[row, :n]
     total = np.count_nonzero(on)
     if total == 0:
         return False
-    old = _nth_true(on, int(rng.integers(0, total)))
-    a, b, w = src[row, old], dst[row, old], weight[row, old]
-    node = _split_node(splits, counters, a, b, node_id[row, :m])
-    node_id[row, m] = node
-    node_type[row, m] = _HIDDEN
-    node_act[row, m] = int(params[HIDDEN_ACTIVATION])
-    node_resp[row, m] = params[HIDDEN_RESPONSE]
-    node_count[row] = m + 1
-    enabled[row, old] = False
-    first = _connection(connections, counters, a, node)
-    second = _connection(connections, counters, node, b)
-    _append_gene(conn_count, inn, src, dst, weight, enabled, row, first, a, node, 1.0)
-    _append_gene(conn_count, inn, src, dst, weight, enabled, row, second, node, b, w)
+    old = nth_true(on, int(rng.integers(0, total)))
+    a, b, w = store.src[row, old], store.dst[row, old], store.weight[row, old]
+    node = split_node(registry, a, b, store.node_id[row, :m])
+    store.node_id[row, m] = node
+    store.node_type[row, m] = HIDDEN
+    store.node_act[row, m] = params.hidden_activation
+    store.node_resp[row, m] = params.hidden_response
+    store.node_count[row] = m + 1
+    store.enabled[row, old] = False
+    first = connection_innovation(registry, a, node)
+    second = connection_innovation(registry, node, b)
+    append_gene(store, row, first, a, node, 1.0)
+    append_gene(store, row, second, node, b, w)
     return True
 
 
-@njit
-def _remove_node(
-    conn_count: np.ndarray,
-    inn: np.ndarray,
-    src: np.ndarray,
-    dst: np.ndarray,
-    weight: np.ndarray,
-    enabled: np.ndarray,
-    node_count: np.ndarray,
-    node_id: np.ndarray,
-    node_type: np.ndarray,
-    node_act: np.ndarray,
-    node_resp: np.ndarray,
-    row: int,
-    rng: np.random.Generator,
-    threshold: float,
-) -> bool:
+@jit
+def remove_node(store: GenomeStore, row: int, rng: Any, threshold: float) -> bool:
     """Delete a random hidden node with at most `threshold` in+out genes, and those genes."""
-    n, m = conn_count[row], node_count[row]
-    ids = node_id[row, :m]
+    n, m = store.conn_count[row], store.node_count[row]
+    ids = store.node_id[row, :m]
     degree = np.zeros(m, dtype=np.int64)
-    for p in _positions(ids, src[row, :n]):
+    for p in positions(ids, store.src[row, :n]):
         degree[p] += 1
-    for p in _positions(ids, dst[row, :n]):
+    for p in positions(ids, store.dst[row, :n]):
         degree[p] += 1
-    candidates = (node_type[row, :m] == _HIDDEN) & (degree <= threshold)
+    candidates = (store.node_type[row, :m] == HIDDEN) & (degree <= threshold)
     total = np.count_nonzero(candidates)
     if total == 0:
         return False
-    k = _nth_true(candidates, int(rng.integers(0, total)))
+    k = nth_true(candidates, int(rng.integers(0, total)))
     node = ids[k]
     for j in range(k, m - 1):
-        node_id[row, j] = node_id[row, j + 1]
-        node_type[row, j] = node_type[row, j + 1]
-        node_act[row, j] = node_act[row, j + 1]
-        node_resp[row, j] = node_resp[row, j + 1]
-    node_count[row] = m - 1
-    keep = (src[row, :n] != node) & (dst[row, :n] != node)
-    _keep_genes(conn_count, inn, src, dst, weight, enabled, row, keep)
+        store.node_id[row, j] = store.node_id[row, j + 1]
+        store.node_type[row, j] = store.node_type[row, j + 1]
+        store.node_act[row, j] = store.node_act[row, j + 1]
+        store.node_resp[row, j] = store.node_resp[row, j + 1]
+    store.node_count[row] = m - 1
+    keep = (store.src[row, :n] != node) & (store.dst[row, :n] != node)
+    keep_genes(store, row, keep)
     return True
 
 
-@njit
-def _mutate_state(
-    conn_count: np.ndarray, enabled: np.ndarray, row: int, rng: np.random.Generator
-) -> bool:
+@jit
+def mutate_state(store: GenomeStore, row: int, rng: Any) -> bool:
     """Toggle a random gene's enabled flag."""
-    n = conn_count[row]
+    n = store.conn_count[row]
     if n == 0:
         return False
     e = rng.integers(0, n)
-    enabled[row, e] = not enabled[row, e]
+    store.enabled[row, e] = not store.enabled[row, e]
     return True
 
 
-@njit
-def _mutate_weight(
-    conn_count: np.ndarray,
-    weight: np.ndarray,
-    row: int,
-    rng: np.random.Generator,
-    params: np.ndarray,
-) -> bool:
-    """Perturb a random weight by N(0, perturb_weight_dev), or replace it by N(mean, dev)."""
-    n = conn_count[row]
+@jit
+def mutate_weight(store: GenomeStore, row: int, rng: Any, params: MutationParams) -> bool:
+    """Perturb one random weight by N(0, perturb_weight_dev), or replace it by N(mean, dev)."""
+    n = store.conn_count[row]
     if n == 0:
         return False
     e = rng.integers(0, n)
-    if rng.random() < params[PERTURB_WEIGHT_PROB]:
-        weight[row, e] = weight[row, e] + rng.normal(0.0, params[PERTURB_WEIGHT_DEV])
+    if rng.random() < params.perturb_weight_prob:
+        store.weight[row, e] = store.weight[row, e] + rng.normal(0.0, params.perturb_weight_dev)
     else:
-        weight[row, e] = rng.normal(params[MUTATE_WEIGHT_MEAN], params[MUTATE_WEIGHT_DEV])
+        store.weight[row, e] = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
     return True
 
 
-@njit
-def _free_pairs(
-    g_src: np.ndarray, g_dst: np.ndarray, ids: np.ndarray, node_types: np.ndarray
-) -> np.ndarray:
-    """`free[k, b]`: node positions k → b form a pair of `valid_new_pairs` (feed-forward).
+@jit
+def free_pairs(store: GenomeStore, row: int, recurrent: bool) -> np.ndarray:
+    """`free[k, b]`: node positions k → b may be joined by a new gene (`valid_new_pairs`).
 
-    Row-major order over `free` is `valid_new_pairs`'s order: sources in node order, each
-    source's targets in node order.
+    Feed-forward: the target is hidden or output, the source not an output, and the new edge
+    closes no cycle over all genes. Recurrent: any target but an input or the bias (self-loops
+    too). Either way the pair has no gene yet, enabled or not. Row-major order over `free` is
+    `valid_new_pairs`'s order: sources in node order, each source's targets in node order.
     """
-    m = ids.shape[0]
-    sp, dp = _positions(ids, g_src), _positions(ids, g_dst)
-    blocked = _ancestors(sp, dp, m)  # a→b closes a cycle iff b is an ancestor of a
+    n, m = store.conn_count[row], store.node_count[row]
+    ids, kinds = store.node_id[row, :m], store.node_type[row, :m]
+    sp, dp = positions(ids, store.src[row, :n]), positions(ids, store.dst[row, :n])
+    if recurrent:
+        blocked = np.zeros((m, m), dtype=np.bool_)
+    else:
+        blocked = ancestors(sp, dp, m)  # a→b closes a cycle iff b is an ancestor of a
     for e in range(sp.shape[0]):
         blocked[sp[e], dp[e]] = True  # already connected, enabled or not
     free = np.zeros((m, m), dtype=np.bool_)
     for k in range(m):
-        if node_types[k] == _OUTPUT:
+        if kinds[k] == OUTPUT and not recurrent:
             continue
         for b in range(m):
-            target = node_types[b] == _OUTPUT or node_types[b] == _HIDDEN
-            free[k, b] = target and b != k and not blocked[k, b]
+            if recurrent:
+                target = kinds[b] != INPUT and kinds[b] != BIAS
+                free[k, b] = target and not blocked[k, b]
+            else:
+                target = kinds[b] == OUTPUT or kinds[b] == HIDDEN
+                free[k, b] = target and b != k and not blocked[k, b]
     return free
 
 
-@njit
-def _ancestors(sp: np.ndarray, dp: np.ndarray, m: int) -> np.ndarray:
+@jit
+def ancestors(sp: np.ndarray, dp: np.ndarray, m: int) -> np.ndarray:
     """`ancestors[k, b]`: a path leads from node position b to k over the edges `sp[e] → dp[e]`.
 
     Kahn's order, so a node's ancestors are complete when it is taken. The graph is acyclic
     (feed-forward); a node on a cycle would keep too few ancestors.
     """
-    starts, successors = _successors(sp, dp, m)
+    starts, following = adjacency(sp, dp, m)
     indegree = np.zeros(m, dtype=np.int64)
     for b in dp:
         indegree[b] += 1
@@ -415,7 +355,7 @@ def _ancestors(sp: np.ndarray, dp: np.ndarray, m: int) -> np.ndarray:
         top -= 1
         k = stack[top]
         for j in range(starts[k], starts[k + 1]):
-            b = successors[j]
+            b = following[j]
             ancestors[b] |= ancestors[k]
             ancestors[b, k] = True
             indegree[b] -= 1
@@ -425,30 +365,30 @@ def _ancestors(sp: np.ndarray, dp: np.ndarray, m: int) -> np.ndarray:
     return ancestors
 
 
-@njit
-def _successors(sp: np.ndarray, dp: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """Adjacency lists: node k's successors are `successors[starts[k]:starts[k + 1]]`."""
+@jit
+def adjacency(sp: np.ndarray, dp: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Adjacency lists: node k's successors are `following[starts[k]:starts[k + 1]]`."""
     starts = np.zeros(m + 1, dtype=np.int64)
     for a in sp:
         starts[a + 1] += 1
     starts = np.cumsum(starts)
     fill = starts[:-1].copy()
-    successors = np.empty(sp.shape[0], dtype=np.int64)
+    following = np.empty(sp.shape[0], dtype=np.int64)
     for e in range(sp.shape[0]):
-        successors[fill[sp[e]]] = dp[e]
+        following[fill[sp[e]]] = dp[e]
         fill[sp[e]] += 1
-    return starts, successors
+    return starts, following
 
 
-@njit
-def _positions(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
+@jit
+def positions(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
     """The position in `ids` (distinct node ids) of each of `values` (all present)."""
     order = np.argsort(ids)
     return order[np.searchsorted(ids[order], values)]
 
 
-@njit
-def _nth_true(mask: np.ndarray, index: int) -> int:
+@jit
+def nth_true(mask: np.ndarray, index: int) -> int:
     """The position of the `index`-th True of the 1-D `mask` (counting from 0; there is one)."""
     seen = 0
     for j in range(mask.shape[0]):
@@ -459,86 +399,66 @@ def _nth_true(mask: np.ndarray, index: int) -> int:
     return -1
 
 
-@njit
-def _connection(connections: Dict, counters: np.ndarray, a: int, b: int) -> int:
-    """`InnovationRegistry.connection`: the pair's innovation, assigned at its first sight."""
+@jit
+def connection_innovation(registry: Registry, a: int, b: int) -> int:
+    """The pair's innovation number, assigned at its first appearance in the run."""
     key = a * PAIR_BASE + b
-    if key in connections:
-        return connections[key]
-    innovation = counters[NEXT_INNOVATION]
-    connections[key] = innovation
-    counters[NEXT_INNOVATION] = innovation + 1
+    if key in registry.connections:
+        return registry.connections[key]
+    innovation = registry.next_innovation[0]
+    registry.connections[key] = innovation
+    registry.next_innovation[0] = innovation + 1
     return innovation
 
 
-@njit
-def _split_node(splits: Dict, counters: np.ndarray, a: int, b: int, taken: np.ndarray) -> int:
-    """`InnovationRegistry.split_node`: a fresh id (not recorded) if the genome has the split's."""
+@jit
+def split_node(registry: Registry, a: int, b: int, taken: np.ndarray) -> int:
+    """The node id for splitting the pair; a fresh id (not recorded) if the genome already
+    holds the recorded one (`taken`: its node ids)."""
     key = a * PAIR_BASE + b
-    if key not in splits:
-        node = _fresh_node(counters)
-        splits[key] = node
+    if key not in registry.splits:
+        node = fresh_node(registry)
+        registry.splits[key] = node
         return node
-    node = splits[key]
+    node = registry.splits[key]
     if np.any(taken == node):
-        return _fresh_node(counters)
+        return fresh_node(registry)
     return node
 
 
-@njit
-def _fresh_node(counters: np.ndarray) -> int:
-    node = counters[NEXT_NODE]
-    counters[NEXT_NODE] = node + 1
+@jit
+def fresh_node(registry: Registry) -> int:
+    node = registry.next_node[0]
+    registry.next_node[0] = node + 1
     return node
 
 
-@njit
-def _append_gene(
-    conn_count: np.ndarray,
-    inn: np.ndarray,
-    src: np.ndarray,
-    dst: np.ndarray,
-    weight: np.ndarray,
-    enabled: np.ndarray,
-    row: int,
-    innovation: int,
-    a: int,
-    b: int,
-    w: float,
-) -> None:
+@jit
+def append_gene(store: GenomeStore, row: int, innovation: int, a: int, b: int, w: float) -> None:
     """Append an enabled gene; its innovation is a new key of the genome, as a dict appends it.
 
     New, because the registry gives each pair one innovation, and a new gene's pair is either
     unconnected in the genome or touches a node new to it.
     """
-    n = conn_count[row]
-    inn[row, n] = innovation
-    src[row, n] = a
-    dst[row, n] = b
-    weight[row, n] = w
-    enabled[row, n] = True
-    conn_count[row] = n + 1
+    n = store.conn_count[row]
+    store.inn[row, n] = innovation
+    store.src[row, n] = a
+    store.dst[row, n] = b
+    store.weight[row, n] = w
+    store.enabled[row, n] = True
+    store.conn_count[row] = n + 1
 
 
-@njit
-def _keep_genes(
-    conn_count: np.ndarray,
-    inn: np.ndarray,
-    src: np.ndarray,
-    dst: np.ndarray,
-    weight: np.ndarray,
-    enabled: np.ndarray,
-    row: int,
-    keep: np.ndarray,
-) -> None:
+@jit
+def keep_genes(store: GenomeStore, row: int, keep: np.ndarray) -> None:
     """Delete the genes not in `keep` (one flag per gene), compacting the rest in order."""
     n = 0
     for e in range(keep.shape[0]):
         if keep[e]:
-            inn[row, n] = inn[row, e]
-            src[row, n] = src[row, e]
-            dst[row, n] = dst[row, e]
-            weight[row, n] = weight[row, e]
-            enabled[row, n] = enabled[row, e]
+            store.inn[row, n] = store.inn[row, e]
+            store.src[row, n] = store.src[row, e]
+            store.dst[row, n] = store.dst[row, e]
+            store.weight[row, n] = store.weight[row, e]
+            store.enabled[row, n] = store.enabled[row, e]
             n += 1
-    conn_count[row] = n
+    store.conn_count[row] = n

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.jit import kernel
+from rtneat.jit import jit, kernel
 
 # Activation codes shared with network/population.py and tasks/truth_table.py.
 
@@ -44,6 +44,7 @@ HALF = np.float32(0.5)
 ONE = np.float32(1.0)
 
 
+@jit
 def activate(code: int, z: float) -> float:
     """Scalar activation by code; the sigmoid as `activations.sigmoid` writes it (no overflow)."""
     if code == 0:

@@ -57,19 +57,19 @@ INVALID = 3  # a child could not be scored (wrong shape or cyclic: a bug upstrea
 @njit
 def row_fitness(pop: Any, row: int, inputs: Any, expected: Any) -> float:
     """`table_fitness` of the genome in `row` (the flat `genome_table` layout, built here)."""
-    n, m = pop[CONN_COUNT][row], pop[NODE_COUNT][row]
+    n, m = pop.conn_count[row], pop.node_count[row]
     table = np.empty(5 * n + 4 * m)
     genes = table[: 5 * n].reshape(n, 5)
-    genes[:, 0] = pop[INN][row, :n]
-    genes[:, 1] = pop[SRC][row, :n]
-    genes[:, 2] = pop[DST][row, :n]
-    genes[:, 3] = pop[WEIGHT][row, :n]
-    genes[:, 4] = pop[ENABLED][row, :n]
+    genes[:, 0] = pop.inn[row, :n]
+    genes[:, 1] = pop.src[row, :n]
+    genes[:, 2] = pop.dst[row, :n]
+    genes[:, 3] = pop.weight[row, :n]
+    genes[:, 4] = pop.enabled[row, :n]
     nodes = table[5 * n :].reshape(m, 4)
-    nodes[:, 0] = pop[NODE_ID][row, :m]
-    nodes[:, 1] = pop[NODE_TYPE][row, :m]
-    nodes[:, 2] = pop[NODE_ACT][row, :m]
-    nodes[:, 3] = pop[NODE_RESP][row, :m]
+    nodes[:, 0] = pop.node_id[row, :m]
+    nodes[:, 1] = pop.node_type[row, :m]
+    nodes[:, 2] = pop.node_act[row, :m]
+    nodes[:, 3] = pop.node_resp[row, :m]
     return _table_fitness(table, n, inputs, expected)
 
 
@@ -80,11 +80,11 @@ def _room(pop: Any, size: int, counters: Any, dense: Any, species_pos: Any, ints
     schedule pass (a NEAT mutation adds at most 3 genes and a node, `mutation.kernels`; an EDA
     one at most the model's genes, from `model_size` genomes), fits the rows; every slot's
     mutations fit `dense`; a re-speciation's founders fit `species_pos`."""
-    genes = np.max(pop[CONN_COUNT][:size])
-    nodes = np.max(pop[NODE_COUNT][:size])
+    genes = np.max(pop.conn_count[:size])
+    nodes = np.max(pop.node_count[:size])
     return (
-        2 * genes + 3 * (1 + passes) + model_size * genes <= pop[INN].shape[1]
-        and 2 * nodes + 1 + passes <= pop[NODE_ID].shape[1]
+        2 * genes + 3 * (1 + passes) + model_size * genes <= pop.inn.shape[1]
+        and 2 * nodes + 1 + passes <= pop.node_id.shape[1]
         and counters[1] + 3 * (size + 1) < dense.shape[0]
         and ints[NEXT_ID] + size < species_pos.shape[0]
     )
@@ -97,7 +97,7 @@ def _score(pop: Any, slot: int, fitness: Any, floats: Any, inputs: Any, expected
     if value < 0.0:
         return False
     fitness[slot] = value
-    pop[FITNESS][slot] = value
+    pop.fitness[slot] = value
     return True
 
 
@@ -119,8 +119,8 @@ def _record(pop: Any, fitness: Any, ints: Any, floats: Any, metrics: Any, count:
     row[2] = numpy_sum(fitness) / fitness.shape[0]  # np.mean
     row[3] = ints[SPECIES]
     row[4] = floats[THRESHOLD]
-    row[5] = pop[NODE_COUNT][best]
-    row[6] = np.count_nonzero(pop[ENABLED][best, : pop[CONN_COUNT][best]])
+    row[5] = pop.node_count[best]
+    row[6] = np.count_nonzero(pop.enabled[best, : pop.conn_count[best]])
     count[0] += 1
 
 

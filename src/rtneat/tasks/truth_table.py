@@ -2,24 +2,27 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from functools import cached_property
 from itertools import product
+from typing import Any, NamedTuple, NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rtneat.errors import InvalidGenomeError
+from rtneat.evolution.core import Core, numpy_sum, reproduce, schedule
+from rtneat.evolution.state import has_room
+from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import Genome
+from rtneat.genome.row_kernels import copy_row
+from rtneat.genome.store import BIAS, INPUT, OUTPUT, GenomeStore, new_store, put_genome
+from rtneat.jit import jit
+from rtneat.network.kernels import activate
 from rtneat.network.phenotype import Network, compile_genome
-from rtneat.tasks.kernels import (
-    CYCLIC,
-    WRONG_SHAPE,
-    genome_table,
-    python_table_fitness,
-    table_fitness,
-    wrong_shape,
-)
+
+WRONG_SHAPE = -1.0  # what `row_fitness` returns instead of a fitness (fitness is never negative)
+CYCLIC = -2.0
 
 
 @dataclass(frozen=True)
@@ -44,27 +47,17 @@ class TruthTable:
         return fitness_of_outputs(network.evaluate(self.inputs), self.outputs)
 
     def genome_fitness(self, genome: Genome) -> float:
-        """Eq. 13 of a genome in one fixed order of operations (`tasks.kernels`): the same bits
-        with or without numba, on any BLAS. Recurrent genomes go through `compile_genome`."""
+        """Eq. 13 of a genome, as the core scores it (`row_fitness`: one fixed order of
+        operations, the same bits on any BLAS). Recurrent genomes go through `compile_genome`."""
         if genome.mode != "feedforward":
             return self.fitness(compile_genome(genome))
-        compiled = table_fitness.compiled
-        if compiled is None:
-            return python_table_fitness(genome, self._columns, self._rows)
-        value = float(compiled(*genome_table(genome), self.inputs, self.outputs))
+        value = float(row_fitness(put_genome(new_store(1, 1, 1), 0, genome), 0, self.inputs,
+                                  self.outputs))  # fmt: skip
         if value == WRONG_SHAPE:
             wrong_shape(genome, self.num_inputs, self.num_outputs)
         if value == CYCLIC:
             raise InvalidGenomeError("feed-forward genome has a cycle among its enabled genes")
         return value
-
-    @cached_property
-    def _columns(self) -> list[list[float]]:
-        return self.inputs.T.tolist()
-
-    @cached_property
-    def _rows(self) -> list[list[float]]:
-        return self.outputs.tolist()
 
 
 def fitness_of_outputs(actual: NDArray[np.float64], expected: NDArray[np.float64]) -> float:
@@ -81,3 +74,228 @@ def parity_one_hot(num_inputs: int) -> tuple[list[list[float]], list[list[float]
     """The thesis's n-input XOR (table 1): output 1 only when exactly one input is 1."""
     rows = [list(map(float, bits)) for bits in product((0, 1), repeat=num_inputs)]
     return rows, [[1.0 if sum(r) == 1 else 0.0] for r in rows]
+
+
+def wrong_shape(genome: Genome, inputs: int, outputs: int) -> NoReturn:
+    """Raise the error for a genome whose inputs or outputs do not fit the table."""
+    types = [n.type for n in genome.nodes.values()]
+    raise ValueError(
+        f"the genome has {types.count(NodeType.INPUT)} inputs and {types.count(NodeType.OUTPUT)}"
+        f" outputs, the truth table {inputs} and {outputs}"
+    )
+
+
+@jit
+def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.ndarray) -> float:
+    """Eq. 13 of the feed-forward genome in `row` on `inputs[rows, k]` against
+    `expected[rows, m]`, in one fixed order of floating-point operations:
+
+    - inputs take their row's values (the j-th input node in node order reads column j), bias
+      1.0;
+    - every other node is `act(response · total)`, `total` summed from 0.0, left to right over
+      its enabled incoming genes in gene order, each term one product `weight · value` (no fused
+      multiply-add), activations as `network.kernels.activate` (libm `exp`/`tanh`);
+    - fitness is `Σ exp(−(expected − output)²)` summed row by row, output by output in node
+      order, divided once by rows · outputs.
+
+    Node values do not depend on the order nodes are evaluated in, only on each node's sum
+    order. Returns WRONG_SHAPE if the genome's input count is not k or its output count not m,
+    CYCLIC if its enabled genes form a cycle.
+    """
+    total_genes, count = store.conn_count[row], store.node_count[row]
+    rows = inputs.shape[0]
+    ids = store.node_id[row, :count]
+    kinds = store.node_type[row, :count]
+    by_id = np.argsort(ids)
+    sorted_ids = ids[by_id]
+    # Enabled genes as local node indices, and each node's incoming genes in gene order (CSR).
+    src = np.empty(total_genes, dtype=np.int64)
+    dst = np.empty(total_genes, dtype=np.int64)
+    weight = np.empty(total_genes, dtype=np.float64)
+    edges = 0
+    for g in range(total_genes):
+        if store.enabled[row, g]:
+            src[edges] = by_id[np.searchsorted(sorted_ids, store.src[row, g])]
+            dst[edges] = by_id[np.searchsorted(sorted_ids, store.dst[row, g])]
+            weight[edges] = store.weight[row, g]
+            edges += 1
+    in_start = np.zeros(count + 1, dtype=np.int64)
+    out_start = np.zeros(count + 1, dtype=np.int64)
+    for e in range(edges):
+        in_start[dst[e] + 1] += 1
+        out_start[src[e] + 1] += 1
+    for n in range(count):
+        in_start[n + 1] += in_start[n]
+        out_start[n + 1] += out_start[n]
+    incoming = np.empty(edges, dtype=np.int64)
+    outgoing = np.empty(edges, dtype=np.int64)
+    in_fill = in_start[:count].copy()
+    out_fill = out_start[:count].copy()
+    for e in range(edges):  # stable: a node's incoming genes stay in gene order
+        incoming[in_fill[dst[e]]] = e
+        in_fill[dst[e]] += 1
+        outgoing[out_fill[src[e]]] = dst[e]
+        out_fill[src[e]] += 1
+    # Kahn's order; sources first take their values.
+    values = np.empty((count, rows), dtype=np.float64)
+    pending = in_start[1:] - in_start[:count]
+    ready = np.empty(count, dtype=np.int64)
+    head, tail, column, outputs = 0, 0, 0, 0
+    for n in range(count):
+        if pending[n] == 0:
+            ready[tail] = n
+            tail += 1
+        if kinds[n] == INPUT:
+            if column >= inputs.shape[1]:
+                return WRONG_SHAPE
+            values[n, :] = inputs[:, column]
+            column += 1
+        elif kinds[n] == BIAS:
+            values[n, :] = 1.0
+        elif kinds[n] == OUTPUT:
+            outputs += 1
+    if column != inputs.shape[1] or outputs != expected.shape[1]:
+        return WRONG_SHAPE
+    while head < tail:
+        n = ready[head]
+        head += 1
+        if kinds[n] != INPUT and kinds[n] != BIAS:
+            code = store.node_act[row, n]
+            response = store.node_resp[row, n]
+            for r in range(rows):
+                total = 0.0
+                for i in range(in_start[n], in_start[n + 1]):
+                    e = incoming[i]
+                    total += weight[e] * values[src[e], r]
+                values[n, r] = activate(code, response * total)
+        for i in range(out_start[n], out_start[n + 1]):
+            m = outgoing[i]
+            pending[m] -= 1
+            if pending[m] == 0:
+                ready[tail] = m
+                tail += 1
+    if tail != count:
+        return CYCLIC
+    fitness = 0.0
+    for r in range(rows):
+        j = 0
+        for n in range(count):
+            if kinds[n] == OUTPUT:
+                d = expected[r, j] - values[n, r]
+                fitness += math.exp(-(d * d))
+                j += 1
+    return fitness / (rows * expected.shape[1])
+
+
+# -- steady-state evolution on a truth table, compiled ---------------------------------------
+
+# Why `evolve` returned.
+DONE = 0  # the reproduction count reached `until`, or the best fitness reached `stop`
+NO_BIRTH = 1  # a tick passed with nobody old enough to replace
+NEED_ROOM = 2  # a replacement might not fit the rows: `state.grow` the core and call again
+INVALID = 3  # a child could not be scored (wrong shape or cyclic: a bug upstream)
+
+
+class Table(NamedTuple):
+    """A truth table as compiled code reads it: `inputs[rows, k]`, `expected[rows, m]`."""
+
+    inputs: np.ndarray
+    expected: np.ndarray
+
+
+class MetricsLog(NamedTuple):
+    """Metrics rows as `evolve` appends them (the runner's `METRICS_FIELDS`), `count[0]` so
+    far; each column has room for every row of the call."""
+
+    reproduction: np.ndarray
+    best_fitness: np.ndarray
+    mean_fitness: np.ndarray
+    species: np.ndarray
+    threshold: np.ndarray
+    best_nodes: np.ndarray
+    best_connections: np.ndarray
+    count: np.ndarray
+
+
+def new_metrics_log(rows: int) -> MetricsLog:
+    ints = [np.zeros(rows, dtype=np.int64) for _ in range(4)]
+    floats = [np.zeros(rows) for _ in range(3)]
+    return MetricsLog(
+        ints[0], floats[0], floats[1], ints[1], floats[2], ints[2], ints[3],
+        np.zeros(1, dtype=np.int64),
+    )  # fmt: skip
+
+
+def metrics_rows(log: MetricsLog) -> list[dict[str, Any]]:
+    """The rows `evolve` wrote, as the runner keeps them (counts as ints, the rest floats)."""
+    n = int(log.count[0])
+    columns = {name: getattr(log, name)[:n].tolist() for name in MetricsLog._fields[:-1]}
+    return [dict(zip(columns, row, strict=True)) for row in zip(*columns.values(), strict=True)]
+
+
+@jit
+def score(core: Core, slot: int, table: Table) -> bool:
+    """The slot's genome scored (eq. 13) into the agent's fitness; False if it cannot be."""
+    value = row_fitness(core.pop, slot, table.inputs, table.expected)
+    if value < 0.0:
+        return False
+    core.agents.fitness[slot] = value
+    core.pop.fitness[slot] = value
+    return True
+
+
+@jit
+def track_best(core: Core, slot: int, best: np.ndarray) -> None:
+    """A copy of the slot's genome in row |P| when it beats the best so far (`best[0]`)."""
+    fitness = core.agents.fitness
+    if fitness[slot] > best[0]:
+        best[0] = fitness[slot]
+        copy_row(core.pop, slot, core.pop, fitness.shape[0])
+
+
+@jit
+def record(core: Core, log: MetricsLog) -> None:
+    """A metrics row of the population as it is: the best agent now, the mean, species, δt."""
+    fitness, pop = core.agents.fitness, core.pop
+    best = np.argmax(fitness)
+    k = log.count[0]
+    log.reproduction[k] = core.agents.reproductions[0]
+    log.best_fitness[k] = fitness[best]
+    log.mean_fitness[k] = numpy_sum(fitness) / fitness.shape[0]  # np.mean
+    log.species[k] = core.species.count[0]
+    log.threshold[k] = core.species.threshold[0]
+    log.best_nodes[k] = pop.node_count[best]
+    log.best_connections[k] = np.count_nonzero(pop.enabled[best, : pop.conn_count[best]])
+    log.count[0] = k + 1
+
+
+@jit
+def evolve(core: Core, table: Table, best: np.ndarray, until: int, stop: float,
+           metrics_every: int, log: MetricsLog, passes: int) -> int:  # fmt: skip
+    """Steady state: replace and score until `until` reproductions or a best fitness ≥ `stop`
+    (or a reason to stop early, see the codes). After each child is scored, the schedule's
+    passes mutate and the mutated agents are scored again; the best genome so far is kept in
+    row |P|; every `metrics_every`-th reproduction appends a metrics row."""
+    size = core.agents.fitness.shape[0]
+    while core.agents.reproductions[0] < until and not best[0] >= stop:
+        if not has_room(core, passes):
+            return NEED_ROOM
+        slot = reproduce(core)
+        if slot < 0:
+            return NO_BIRTH
+        if not score(core, slot, table):
+            return INVALID
+        track_best(core, slot, best)
+        if passes:
+            changed = schedule(core)
+            scored = np.zeros(size, dtype=np.bool_)
+            for s in changed:
+                if not scored[s]:
+                    scored[s] = True
+                    if not score(core, s, table):
+                        return INVALID
+            for s in changed:
+                track_best(core, s, best)
+        if core.agents.reproductions[0] % metrics_every == 0:
+            record(core, log)
+    return DONE

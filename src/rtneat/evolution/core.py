@@ -1,0 +1,310 @@
+"""The rtNEAT core (thesis §2.9, fig. 12; Stanley et al. 2005), compiled: one implementation.
+
+The state of a population is a `Core`, a NamedTuple of named arrays that compiled code changes
+in place. Its entry points breed children into freed slots; the task writes fitness:
+
+- `reproduce(core)`: steady state (truth tables): one tick, one replacement, the child unscored;
+- `tick_ages(core)` then `replace(core)` as often as eq. 11 says: real time (the game);
+- `schedule(core)`: the mutation schedule's passes after a replacement (SPEC §5).
+
+A replacement: remove the agent with the lowest adjusted fitness among those alive at least m
+ticks (step 2), choose a parent species by eq. 12 (steps 3–4), one or two parents from its top
+`survival_threshold` by raw fitness, crossover or copy, mutate, speciate the child (step 5), and
+the child takes the freed slot (step 6); δt moves toward the target species count every
+`threshold_every` reproductions and the whole population is re-speciated every
+`respeciate_every`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from rtneat.evolution.speciation import (
+    SpeciesState,
+    adjust_threshold,
+    assign,
+    remove,
+    respeciate,
+)
+from rtneat.genome.row_kernels import copy_row, crossover_row, sort_row
+from rtneat.genome.store import GenomeStore
+from rtneat.jit import jit
+from rtneat.mutation.eda_kernels import EdaModel, eda_mutate_row, model_add, model_reset
+from rtneat.mutation.kernels import MutationParams, Registry, mutate_row
+
+SORT_BELOW = 64  # species smaller than this are sorted to find parents; larger ones partitioned
+
+
+class Agents(NamedTuple):
+    """Per slot: raw fitness (the task writes it) and age in ticks since the last birth; the
+    tick and reproduction counters (`ticks[0]`, `reproductions[0]`)."""
+
+    fitness: np.ndarray
+    age: np.ndarray
+    ticks: np.ndarray
+    reproductions: np.ndarray
+
+
+class LoopParams(NamedTuple):
+    """The loop's constants: m (in ticks), the parent pool, eq. 9's coefficients, δt's
+    schedule, crossover's blend factor, and the genomes' mode."""
+
+    min_lifetime: float
+    survival_threshold: float
+    crossover_prob: float
+    c1: float
+    c2: float
+    c3: float
+    threshold_floor: float
+    threshold_step: float
+    target_species: float
+    threshold_every: int
+    respeciate_every: int
+    blend: float
+    recurrent: bool
+
+
+NO_PASS, NEAT_PASS, EDA_PASS = 0, 1, 2
+MAX_PASSES = 2  # combined: exploit then explore; unused passes are NO_PASS (one type for all)
+
+
+class SchedulePasses(NamedTuple):
+    """A schedule as compiled code runs it: pass p mutates rank positions
+    `start[p]:stop[p]` (0 = best by f') with its `kind`'s mutator."""
+
+    kind: np.ndarray
+    start: np.ndarray
+    stop: np.ndarray
+    mutation: tuple[MutationParams, MutationParams]
+    eda_power: np.ndarray
+    eda_structure: np.ndarray
+    protect_young: bool
+    model_size: int
+    model_reset: bool
+
+
+class Core(NamedTuple):
+    """A population: genomes in `pop` (slot i in row i, row |P| kept for the task's best
+    genome), species, agents, the innovation registry, `dense` (NaN but while a
+    representative's weights are scattered into it for eq. 9, one entry per innovation), the
+    EDA model, the constants, and the two Generators (evolution, and the schedule's)."""
+
+    pop: GenomeStore
+    species: SpeciesState
+    agents: Agents
+    registry: Registry
+    dense: np.ndarray
+    model: EdaModel
+    params: LoopParams
+    mutation: MutationParams
+    passes: SchedulePasses
+    rng: Any
+    schedule_rng: Any
+
+
+@jit
+def numpy_sum(values: Any) -> float:
+    """`np.sum` of a contiguous float64 array, bit for bit (numpy's pairwise summation)."""
+    n = values.shape[0]
+    if n < 8:
+        total = 0.0
+        for k in range(n):
+            total += values[k]
+        return total
+    if n <= 128:
+        r = values[:8].copy()
+        i = 8
+        while i < n - n % 8:
+            for j in range(8):
+                r[j] += values[i + j]
+            i += 8
+        total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        while i < n:
+            total += values[i]
+            i += 1
+        return total
+    half = n // 2
+    half -= half % 8
+    return numpy_sum(values[:half]) + numpy_sum(values[half:])
+
+
+@jit
+def speciate_all(core: Core) -> None:
+    """The initial genome loop: every slot in order into the first species within δt."""
+    for slot in range(core.agents.fitness.shape[0]):
+        assign(core.pop, slot, core.species, core.params, core.dense, 0)
+
+
+@jit
+def worst_eligible(agents: Agents, species: SpeciesState, params: LoopParams) -> int:
+    """Step 2: the first slot of the lowest adjusted fitness f' = f / |species| (eq. 10) among
+    the agents alive at least m ticks; -1 if none is."""
+    size = agents.fitness.shape[0]
+    count = species.count[0]
+    sizes = np.zeros(count + 1, dtype=np.int64)  # the last counts unassigned slots
+    where = np.empty(size, dtype=np.int64)
+    for i in range(size):
+        where[i] = count if species.of[i] < 0 else species.pos[species.of[i]]
+        sizes[where[i]] += 1
+    best, slot = np.inf, -1
+    for i in range(size):
+        if agents.age[i] >= params.min_lifetime:
+            adjusted = agents.fitness[i] / sizes[where[i]]
+            if adjusted < best or slot < 0:
+                best, slot = adjusted, i
+    return slot
+
+
+@jit
+def parent_species(species: SpeciesState, fitness: Any, rng: Any) -> int:
+    """Roulette over species by mean raw fitness, Pr(S_k) = F̄_k / ΣF̄ (thesis eq. 12); each
+    species' fitness summed in slot order, over its size; uniform when every mean is 0."""
+    count = species.count[0]
+    sums = np.zeros(count)
+    sizes = np.zeros(count, dtype=np.int64)
+    for slot in range(species.of.shape[0]):
+        if species.of[slot] >= 0:
+            k = species.pos[species.of[slot]]
+            sums[k] += fitness[slot]
+            sizes[k] += 1
+    means = sums / sizes
+    total = numpy_sum(means)
+    if not total > 0:
+        return species.ids[rng.integers(0, count)]
+    cdf = np.empty(count)
+    running = 0.0
+    for k in range(count):
+        running = means[k] / total if k == 0 else running + means[k] / total
+        cdf[k] = running
+    u = rng.random()
+    index = 0
+    for k in range(count):  # bisect_right over cdf / last
+        if cdf[k] / running <= u:
+            index = k + 1
+    return species.ids[index]
+
+
+@jit
+def choose_parents(sid: int, species: SpeciesState, fitness: Any, params: LoopParams,
+                   rng: Any) -> Any:  # fmt: skip
+    """One or two parents from the species' top `survival_threshold` by raw fitness: the
+    members sorted best first, ties by slot, at the ranks drawn (the second, with probability
+    `crossover_prob`, a different rank)."""
+    members = np.flatnonzero(species.of == sid)
+    keep = max(1, math.ceil(params.survival_threshold * members.shape[0]))
+    i = rng.integers(0, keep)
+    ranks = [i]
+    if keep >= 2 and rng.random() < params.crossover_prob:
+        j = rng.integers(0, keep - 1)
+        ranks.append(j if j < i else j + 1)
+    keys = -fitness[members]
+    parents = np.empty(len(ranks), dtype=np.int64)
+    if members.shape[0] < SORT_BELOW:
+        pool = members[np.argsort(keys, kind="mergesort")]
+        for n, r in enumerate(ranks):
+            parents[n] = pool[r]
+        return parents
+    part = np.partition(keys, np.array(ranks))  # each rank's value, then the rank among that
+    for n, r in enumerate(ranks):  # value's ties, in slot order
+        value = part[r]
+        before = np.count_nonzero(keys < value)
+        parents[n] = members[np.flatnonzero(keys == value)[r - before]]
+    return parents
+
+
+@jit
+def tick_ages(core: Core) -> None:
+    """A tick passes: every agent is one tick older."""
+    core.agents.ticks[0] += 1
+    for i in range(core.agents.age.shape[0]):
+        core.agents.age[i] += 1
+
+
+@jit
+def replace(core: Core) -> int:
+    """One rtNEAT replacement (thesis §2.9 steps 1–6): the freed slot, now holding the unscored
+    child (fitness 0, age 0), or -1 when no agent is old enough."""
+    pop, species, agents, params, rng = core.pop, core.species, core.agents, core.params, core.rng
+    slot = worst_eligible(agents, species, params)
+    if slot < 0:
+        return -1
+    fitness = agents.fitness
+    remove(slot, species)
+    sid = parent_species(species, fitness, rng)
+    parents = choose_parents(sid, species, fitness, params, rng)
+    for p in parents:
+        pop.fitness[p] = fitness[p]
+    if parents.shape[0] == 2:
+        crossover_row(pop, parents[0], parents[1], slot, params.blend, params.recurrent)
+    else:
+        copy_row(pop, parents[0], pop, slot)
+    mutate_row(pop, slot, core.registry, rng, core.mutation)
+    sort_row(pop, slot)
+    pop.fitness[slot] = np.nan
+    fitness[slot] = 0.0
+    agents.age[slot] = 0
+    assign(pop, slot, species, params, core.dense, 0)
+    agents.reproductions[0] += 1
+    done = agents.reproductions[0]
+    if done % params.threshold_every == 0:
+        adjust_threshold(species, params.target_species, params.threshold_floor,
+                         params.threshold_step)  # fmt: skip
+    if params.respeciate_every and done % params.respeciate_every == 0:
+        respeciate(pop, species, params, core.dense, rng)
+    return slot
+
+
+@jit
+def reproduce(core: Core) -> int:
+    """Steady state (fitness known at birth, as in XOR): one tick is one replacement."""
+    tick_ages(core)
+    return replace(core)
+
+
+@jit
+def rank_by_adjusted_fitness(core: Core) -> Any:
+    """Slots from the best to the worst f' (eq. 10), ties to the lower slot."""
+    species, fitness = core.species, core.agents.fitness
+    size = fitness.shape[0]
+    sizes = np.zeros(species.pos.shape[0], dtype=np.int64)
+    for i in range(size):
+        sizes[species.pos[species.of[i]]] += 1
+    adjusted = np.empty(size)
+    for i in range(size):
+        adjusted[i] = fitness[i] / sizes[species.pos[species.of[i]]]
+    return np.argsort(-adjusted, kind="mergesort")
+
+
+@jit
+def schedule(core: Core) -> Any:
+    """The mutation schedule after a replacement (SPEC §5, thesis §5.1.2–5.1.5): rank by f'
+    once, build the EDA model from the top when a pass is EDA, then each pass mutates the
+    slots at its rank positions in rank order, skipping agents younger than m when
+    `protect_young`. The slots changed, in order (a slot twice if two passes changed it)."""
+    passes, pop, rng = core.passes, core.pop, core.schedule_rng
+    order = rank_by_adjusted_fitness(core)
+    if np.any(passes.kind == EDA_PASS):
+        if passes.model_reset:
+            model_reset(core.model)
+        for slot in order[: passes.model_size]:
+            model_add(pop, slot, core.model)
+    changed = []
+    for p in range(MAX_PASSES):
+        if passes.kind[p] == NO_PASS:
+            continue
+        for position in range(passes.start[p], passes.stop[p]):
+            slot = order[position]
+            if passes.protect_young and core.agents.age[slot] < core.params.min_lifetime:
+                continue
+            if passes.kind[p] == EDA_PASS:
+                done = eda_mutate_row(pop, slot, core.model, passes.eda_power[p],
+                                      passes.eda_structure[p], core.params.recurrent, rng)  # fmt: skip
+            else:
+                done = mutate_row(pop, slot, core.registry, rng, passes.mutation[p]) != 0
+            if done:
+                sort_row(pop, slot)
+                changed.append(slot)
+    return np.array(changed, dtype=np.int64)

@@ -1,0 +1,142 @@
+"""Speciation with a dynamic threshold (thesis §2.8, fig. 11; eq. 9), compiled.
+
+Species live in positions 0..count-1, in the order they were founded (extinct ones removed, the
+rest keeping their order): species at position k has id `ids[k]` and its representative, a
+snapshot genome rather than a live agent, in row k of `reps`; `pos[id]` is its position (-1:
+extinct); `of[slot]` the id of each slot's species (-1 while a slot is being replaced).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from rtneat.genome.row_kernels import clear_weights, copy_row, dense_distance, scatter_weights
+from rtneat.genome.store import GenomeStore
+from rtneat.jit import jit
+
+
+class SpeciesState(NamedTuple):
+    """The species of a population (see the module's docstring); `count[0]` alive,
+    `next_id[0]` the next id to found, `threshold[0]` δt."""
+
+    reps: GenomeStore
+    ids: np.ndarray
+    pos: np.ndarray
+    of: np.ndarray
+    count: np.ndarray
+    next_id: np.ndarray
+    threshold: np.ndarray
+
+
+@jit
+def _drop(species: SpeciesState, k: int) -> None:
+    """Species at position k goes extinct; the later ones move up, keeping their order."""
+    count = species.count[0]
+    species.pos[species.ids[k]] = -1
+    for j in range(k, count - 1):
+        species.ids[j] = species.ids[j + 1]
+        species.pos[species.ids[j]] = j
+        copy_row(species.reps, j + 1, species.reps, j)
+    species.count[0] = count - 1
+
+
+@jit
+def _found(pop: GenomeStore, slot: int, species: SpeciesState) -> int:
+    """A new species, last in order, represented by a copy of the slot's genome; its position."""
+    k = species.count[0]
+    new_id = species.next_id[0]
+    copy_row(pop, slot, species.reps, k)
+    species.ids[k] = new_id
+    species.pos[new_id] = k
+    species.next_id[0] = new_id + 1
+    species.count[0] = k + 1
+    return k
+
+
+@jit
+def distance_to(pop: GenomeStore, slot: int, species: SpeciesState, k: int, params: Any,
+                dense: Any) -> float:  # fmt: skip
+    """δ (eq. 9) between the slot's genome and species k's representative."""
+    scatter_weights(species.reps, k, dense)
+    d = dense_distance(pop, slot, species.reps, k, dense, params.c1, params.c2, params.c3)
+    clear_weights(species.reps, k, dense)
+    return d
+
+
+@jit
+def assign(pop: GenomeStore, slot: int, species: SpeciesState, params: Any, dense: Any,
+           start: int) -> int:  # fmt: skip
+    """The genome loop for one genome: the first species (from position `start`) whose
+    representative lies within δt, else a new species; its id."""
+    label = -1
+    for k in range(start, species.count[0]):
+        if distance_to(pop, slot, species, k, params, dense) < species.threshold[0]:
+            label = k
+            break
+    if label < 0:
+        label = _found(pop, slot, species)
+    species.of[slot] = species.ids[label]
+    return species.of[slot]
+
+
+@jit
+def remove(slot: int, species: SpeciesState) -> None:
+    """The slot leaves its species; a species left empty goes extinct."""
+    sid = species.of[slot]
+    if sid < 0:
+        return
+    species.of[slot] = -1
+    if not np.any(species.of == sid):
+        _drop(species, species.pos[sid])
+
+
+@jit
+def adjust_threshold(species: SpeciesState, target: float, floor: float, step: float) -> None:
+    """δt one step toward the target species count: lower when too few, never below the floor;
+    higher when too many."""
+    count = species.count[0]
+    if count < target:
+        species.threshold[0] = max(floor, species.threshold[0] - step)
+    elif count > target:
+        species.threshold[0] += step
+
+
+@jit
+def respeciate(pop: GenomeStore, species: SpeciesState, params: Any, dense: Any,
+               rng: Any) -> None:  # fmt: skip
+    """Whole-population re-speciation: every slot against the representatives (founders
+    appended), empty species dropped, then each species' representative drawn among its
+    members.
+
+    The genome loop runs representative by representative (each scattered once): a genome
+    takes the first species within δt either way, and founders come after every old species.
+    """
+    of = species.of
+    size = of.shape[0]
+    of[:] = -1
+    existing = species.count[0]
+    threshold = species.threshold[0]
+    for k in range(existing):
+        scatter_weights(species.reps, k, dense)
+        for slot in range(size):
+            if of[slot] < 0:
+                d = dense_distance(pop, slot, species.reps, k, dense, params.c1, params.c2,
+                                   params.c3)  # fmt: skip
+                if d < threshold:
+                    of[slot] = species.ids[k]
+        clear_weights(species.reps, k, dense)
+    for slot in range(size):
+        if of[slot] < 0:
+            assign(pop, slot, species, params, dense, existing)
+    k = 0
+    while k < species.count[0]:
+        if k < existing and not np.any(of == species.ids[k]):
+            _drop(species, k)
+            existing -= 1
+        else:
+            k += 1
+    for k in range(species.count[0]):
+        members = np.flatnonzero(of == species.ids[k])
+        copy_row(pop, members[rng.integers(0, members.shape[0])], species.reps, k)

@@ -1,0 +1,321 @@
+"""A population's `Core` from a config and genomes, its growth, and its JSON form.
+
+This is the edge of the compiled core: `build_core` puts `Genome` objects into rows once, the
+core then works on rows only, and `core_to_dict` / `load_core` give checkpoints. Capacity is
+reserved ahead by `grow`, which the drivers call whenever `has_room` says a replacement might
+not fit; every bound it uses is a named growth constant of an operator.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from rtneat.config import Config
+from rtneat.evolution.core import (
+    EDA_PASS,
+    MAX_PASSES,
+    NEAT_PASS,
+    NO_PASS,
+    Agents,
+    Core,
+    LoopParams,
+    SchedulePasses,
+    speciate_all,
+)
+from rtneat.evolution.schedules import range_positions, rank_cut, worst_positions
+from rtneat.evolution.speciation import SpeciesState
+from rtneat.genome.genome import Genome
+from rtneat.genome.store import (
+    ACTIVATION_CODES,
+    GenomeStore,
+    get_genome,
+    new_store,
+    put_genome,
+    reserve,
+)
+from rtneat.jit import jit
+from rtneat.mutation.eda_kernels import grow_model, model_from_dict, model_to_dict, new_model
+from rtneat.mutation.kernels import (
+    MAX_NEW_GENES,
+    MAX_NEW_NODES,
+    MutationParams,
+    Registry,
+    mutation_params,
+    registry_from_dict,
+    registry_to_dict,
+)
+
+
+def loop_params(config: Config, size: int, min_lifetime: float) -> LoopParams:
+    s, p = config.speciation, config.population
+    return LoopParams(
+        float(min_lifetime),
+        float(p.survival_threshold),
+        float(p.crossover_prob),
+        float(s.c1),
+        float(s.c2),
+        float(s.c3),
+        float(s.threshold_floor),
+        float(s.threshold_step),
+        float(p.target_species),
+        int(s.every(s.threshold_every, size)),
+        int(s.every(s.respeciate_every, size)),
+        float(config.mutation.weight_blend_factor),
+        config.network.mode == "recurrent",
+    )
+
+
+def offspring_mutation(config: Config) -> MutationParams:
+    """The child's mutator (`[mutation]`, thesis table 2)."""
+    return _mutation(config, config.mutation)
+
+
+def _mutation(config: Config, section: Any) -> MutationParams:
+    net = config.network
+    code = ACTIVATION_CODES[net.activation]
+    return mutation_params(section, code, net.response, net.mode == "recurrent")
+
+
+def schedule_passes(config: Config, size: int) -> SchedulePasses:
+    """The schedule `config.schedule` asks for (SPEC §5) as rank positions and mutators:
+    explore mutates the worst x, exploit the range [a, b] from the top, combined both (exploit
+    first), eda the range with the EDA mutator, its model from the top `model_fraction`."""
+    s = config.schedule
+    a, b = s.exploit_range
+    exploit = range_positions(size, a, b)
+    explore = worst_positions(size, s.explore_fraction)
+    kinds = {
+        "none": [],
+        "explore": [(NEAT_PASS, explore, config.explore_mutation)],
+        "exploit": [(NEAT_PASS, exploit, config.exploit_mutation)],
+        "combined": [
+            (NEAT_PASS, exploit, config.exploit_mutation),
+            (NEAT_PASS, explore, config.explore_mutation),
+        ],
+        "eda": [(EDA_PASS, exploit, config.mutation)],
+    }[s.kind]
+    kind = np.full(MAX_PASSES, NO_PASS, dtype=np.int64)
+    start = np.zeros(MAX_PASSES, dtype=np.int64)
+    stop = np.zeros(MAX_PASSES, dtype=np.int64)
+    mutation = [offspring_mutation(config)] * MAX_PASSES
+    for p, (k, positions, section) in enumerate(kinds):
+        kind[p], start[p], stop[p] = k, positions.start, positions.stop
+        mutation[p] = _mutation(config, section)
+    return SchedulePasses(
+        kind,
+        start,
+        stop,
+        (mutation[0], mutation[1]),
+        np.full(MAX_PASSES, float(config.eda.power)),
+        np.full(MAX_PASSES, bool(config.eda.structure)),
+        bool(s.protect_young),
+        max(1, rank_cut(config.eda.model_fraction, size)) if s.kind == "eda" else 0,
+        bool(config.eda.reset),
+    )
+
+
+def build_core(
+    config: Config,
+    genomes: Sequence[Genome],
+    registry: Registry,
+    rng: np.random.Generator,
+    schedule_rng: np.random.Generator,
+    *,
+    min_lifetime: float,
+) -> Core:
+    """A population of `genomes` (fitness 0, age 0), speciated in slot order."""
+    size = len(genomes)
+    if size < 2:
+        raise ValueError("rtNEAT needs at least two agents")
+    pop = new_store(size + 1)
+    for slot, genome in enumerate(genomes):
+        pop = put_genome(pop, slot, genome)
+    species = SpeciesState(
+        new_store(size + 2, pop.gene_capacity, pop.node_capacity),
+        np.zeros(size + 2, dtype=np.int64),
+        np.full(2 * size + 2, -1, dtype=np.int64),
+        np.full(size, -1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+        np.array([config.speciation.threshold], dtype=np.float64),
+    )
+    agents = Agents(
+        np.zeros(size), np.zeros(size, dtype=np.int64), np.zeros(1, np.int64), np.zeros(1, np.int64)
+    )
+    capacity = max(64, 2 * int(registry.next_innovation[0]) + 3 * (size + 1))
+    core = Core(
+        pop,
+        species,
+        agents,
+        registry,
+        np.full(capacity, np.nan),
+        new_model(capacity),
+        loop_params(config, size, min_lifetime),
+        offspring_mutation(config),
+        schedule_passes(config, size),
+        rng,
+        schedule_rng,
+    )
+    core = grow(core)
+    speciate_all(core)
+    return core
+
+
+def pass_count(core: Core) -> int:
+    return int(np.count_nonzero(core.passes.kind != NO_PASS))
+
+
+@jit
+def has_room(core: Core, passes: int) -> bool:
+    """Whether one replacement surely fits: a child of any two slots (crossover's bound: the
+    two parents' genes and nodes together), mutated once and by every schedule pass (at most
+    `MAX_NEW_GENES` genes and `MAX_NEW_NODES` nodes each; an EDA mutation adds at most the
+    model's genes, from `model_size` genomes), fits the rows; every slot's mutations fit
+    `dense`; a re-speciation's founders fit the species' positions."""
+    pop, size = core.pop, core.agents.fitness.shape[0]
+    genes = np.max(pop.conn_count[:size])
+    nodes = np.max(pop.node_count[:size])
+    return (
+        2 * genes + MAX_NEW_GENES * (1 + passes) + core.passes.model_size * genes
+        <= pop.inn.shape[1]
+        and 2 * nodes + MAX_NEW_NODES * (1 + passes) <= pop.node_id.shape[1]
+        and core.registry.next_innovation[0] + MAX_NEW_GENES * (size + 1) < core.dense.shape[0]
+        and core.species.next_id[0] + size < core.species.pos.shape[0]
+    )
+
+
+def grow(core: Core) -> Core:
+    """The core with room for any replacement of its current population (see `has_room`), at
+    least doubling what grew so growing is rare."""
+    size = core.agents.fitness.shape[0]
+    passes = pass_count(core)
+    pop, species = core.pop, core.species
+    needed = int(core.registry.next_innovation[0]) + MAX_NEW_GENES * (size + 1)
+    if needed >= core.dense.shape[0]:
+        core = core._replace(
+            dense=np.full(2 * needed, np.nan), model=grow_model(core.model, 2 * needed)
+        )
+    if int(species.next_id[0]) + size >= species.pos.shape[0]:
+        pos = np.full(2 * (int(species.next_id[0]) + size), -1, dtype=np.int64)
+        pos[: species.pos.shape[0]] = species.pos
+        species = species._replace(pos=pos)
+    genes = int(pop.conn_count[:size].max())
+    nodes = int(pop.node_count[:size].max())
+    room = 2 * genes + MAX_NEW_GENES * (1 + passes) + core.passes.model_size * genes
+    node_room = 2 * nodes + MAX_NEW_NODES * (1 + passes)
+    gene_capacity = max(room, pop.gene_capacity, species.reps.gene_capacity)
+    node_capacity = max(node_room, pop.node_capacity, species.reps.node_capacity)
+    if gene_capacity > pop.gene_capacity or node_capacity > pop.node_capacity:
+        gene_capacity, node_capacity = 2 * gene_capacity, 2 * node_capacity
+    pop = reserve(pop, gene_capacity, node_capacity)
+    species = species._replace(reps=reserve(species.reps, gene_capacity, node_capacity))
+    return core._replace(pop=pop, species=species)
+
+
+# -- the JSON form (checkpoints) ------------------------------------------------------------
+
+
+def core_to_dict(core: Core, encode: Callable[[Genome], dict[str, Any]]) -> dict[str, Any]:
+    """Everything needed to continue exactly: genomes, fitness, ages, counters, species, the
+    evolution Generator's state (the registry, the EDA model and the schedule's Generator are
+    given by `registry_to_dict`, `model_state` and the caller)."""
+    size = core.agents.fitness.shape[0]
+    mode = "recurrent" if core.params.recurrent else "feedforward"
+    species = core.species
+    return {
+        "genomes": [encode(get_genome(core.pop, slot, mode)) for slot in range(size)],
+        "fitness": core.agents.fitness.tolist(),
+        "age": core.agents.age.tolist(),
+        "ticks": int(core.agents.ticks[0]),
+        "reproductions": int(core.agents.reproductions[0]),
+        "speciation": {
+            "threshold": float(species.threshold[0]),
+            "next_id": int(species.next_id[0]),
+            "species": [
+                {
+                    "id": int(species.ids[k]),
+                    "representative": encode(get_genome(species.reps, k, mode)),
+                    "members": np.flatnonzero(species.of == species.ids[k]).tolist(),
+                }
+                for k in range(int(species.count[0]))
+            ],
+        },
+        "rng": core.rng.bit_generator.state,
+    }
+
+
+def load_core(
+    core: Core, data: dict[str, Any], decode: Callable[[dict[str, Any]], Genome]
+) -> Core:
+    """`core` (built from the same config) with the state of `core_to_dict`'s `data`."""
+    size = core.agents.fitness.shape[0]
+    genomes = [decode(g) for g in data["genomes"]]
+    if len(genomes) != size:
+        raise ValueError(f"checkpoint holds {len(genomes)} agents, the config {size}")
+    pop: GenomeStore = core.pop
+    for slot, genome in enumerate(genomes):
+        pop = put_genome(pop, slot, genome)
+    core.agents.fitness[:] = np.array(data["fitness"], dtype=np.float64)
+    core.agents.age[:] = np.array(data["age"], dtype=np.int64)
+    core.agents.ticks[0] = int(data["ticks"])
+    core.agents.reproductions[0] = int(data["reproductions"])
+    pop.fitness[:size] = core.agents.fitness
+    spec = data["speciation"]
+    listed = spec["species"]
+    species = core.species
+    reps = species.reps
+    ids = np.zeros(max(species.ids.shape[0], len(listed) + 2), dtype=np.int64)
+    next_id = int(spec["next_id"])
+    pos = np.full(max(species.pos.shape[0], 2 * (next_id + size) + 2), -1, dtype=np.int64)
+    of = species.of
+    of[:] = -1
+    for k, item in enumerate(listed):
+        reps = put_genome(reps, k, decode(item["representative"]))
+        ids[k] = int(item["id"])
+        pos[ids[k]] = k
+        of[np.array(item["members"], dtype=np.int64)] = ids[k]
+    species = SpeciesState(
+        reps,
+        ids,
+        pos,
+        of,
+        np.array([len(listed)], dtype=np.int64),
+        np.array([next_id], dtype=np.int64),
+        np.array([float(spec["threshold"])], dtype=np.float64),
+    )
+    core.rng.bit_generator.state = data["rng"]
+    return grow(core._replace(pop=pop, species=species))
+
+
+def with_registry(core: Core, data: dict[str, Any]) -> Core:
+    """`core` with the registry of `registry_to_dict`'s `data`."""
+    return grow(core._replace(registry=registry_from_dict(data)))
+
+
+def registry_state(core: Core) -> dict[str, Any]:
+    return registry_to_dict(core.registry)
+
+
+def model_state(core: Core) -> dict[str, Any]:
+    """The EDA model, when it lives across replacements (`eda.reset = false`); else empty."""
+    passes = core.passes
+    incremental = bool(np.any(passes.kind == EDA_PASS)) and not passes.model_reset
+    return {"eda_model": model_to_dict(core.model)} if incremental else {}
+
+
+def with_model(core: Core, data: dict[str, Any]) -> Core:
+    if "eda_model" not in data:
+        return core
+    return grow(core._replace(model=model_from_dict(data["eda_model"], core.dense.shape[0])))
+
+
+def genome_at(core: Core, row: int) -> Genome:
+    return get_genome(core.pop, row, "recurrent" if core.params.recurrent else "feedforward")
+
+
+def put_best(core: Core, genome: Genome) -> Core:
+    """`core` with `genome` in row |P|, where drivers keep the best genome of a run."""
+    return grow(core._replace(pop=put_genome(core.pop, core.agents.fitness.shape[0], genome)))
