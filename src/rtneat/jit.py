@@ -10,6 +10,8 @@ on both paths (tests check), so switching path mid-run changes nothing.
 
 from __future__ import annotations
 
+import functools
+import inspect
 import os
 import threading
 import time
@@ -17,6 +19,7 @@ from collections.abc import Callable
 from typing import Any
 
 _KERNELS: list[Kernel] = []
+_POSITIONAL = inspect.Parameter.POSITIONAL_OR_KEYWORD
 _LOCK = threading.Lock()
 _THREAD: threading.Thread | None = None
 _DONE = threading.Event()
@@ -170,3 +173,53 @@ def announce_compiling(work: Callable[[], None], say: Callable[[str], None]) -> 
     finally:
         done.set()
         watcher.join(timeout=1.0)
+
+
+def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
+    """A core operation whose implementation is chosen by the type of argument `on` (a
+    NamedTuple: a genome store, a core, a task), in compiled code (a numba overload, resolved
+    at compile time) and in plain Python alike. Each kind registers its implementation with
+    `@operation.register(TheNamedTuple)` over a `@jit` function of the same parameters; so a
+    loop written once over the policy runs on every kind of genome and task."""
+
+    def wrap(fn: Callable[..., Any]) -> Any:
+        impls: dict[type, Any] = {}
+
+        @functools.wraps(fn)
+        def stub(*args: Any) -> Any:
+            return impls[type(args[on])](*args)
+
+        def register(cls: type) -> Callable[[Any], Any]:
+            def add(impl: Any) -> Any:
+                impls[cls] = impl
+                return impl
+
+            return add
+
+        if jit_enabled():
+            from numba.extending import overload
+
+            # numba matches an overload's parameters (names and annotations) with its
+            # implementation's: both take the stub's names, unannotated.
+            names = list(inspect.signature(fn).parameters)
+            plain = inspect.Signature([inspect.Parameter(n, _POSITIONAL) for n in names])
+            adapters: dict[type, Any] = {}
+
+            def typing(*args: Any) -> Any:
+                cls = getattr(args[on], "instance_class", None)
+                if cls not in impls:
+                    return None
+                if cls not in adapters:
+                    params = ", ".join(names)
+                    source = f"def adapter({params}):\n    return impl({params})\n"
+                    scope: dict[str, Any] = {"impl": impls[cls]}
+                    exec(source, scope)  # noqa: S102 - a fixed template over the stub's names
+                    adapters[cls] = scope["adapter"]
+                return adapters[cls]
+
+            typing.__signature__ = plain  # type: ignore[attr-defined]
+            overload(stub)(typing)
+        stub.register = register  # type: ignore[attr-defined]
+        return stub
+
+    return wrap

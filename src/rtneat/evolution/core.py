@@ -31,9 +31,15 @@ from rtneat.evolution.speciation import (
 )
 from rtneat.genome.row_kernels import copy_row, crossover_row, sort_row
 from rtneat.genome.store import GenomeStore
-from rtneat.jit import jit
+from rtneat.jit import generic, jit
 from rtneat.mutation.eda_kernels import EdaModel, eda_mutate_row, model_add, model_reset
-from rtneat.mutation.kernels import MutationParams, Registry, mutate_row
+from rtneat.mutation.kernels import (
+    MAX_NEW_GENES,
+    MAX_NEW_NODES,
+    MutationParams,
+    Registry,
+    mutate_row,
+)
 
 SORT_BELOW = 64  # species smaller than this are sorted to find parents; larger ones partitioned
 
@@ -215,8 +221,75 @@ def choose_parents(sid: int, species: SpeciesState, fitness: Any, params: LoopPa
     return parents
 
 
+# -- what a kind of genome gives the loop -------------------------------------------------
+
+
+@generic()
+def breed(core: Any, parents: Any, slot: int) -> None:
+    """The child of `parents` (one or two slots, their fitness in the store) in row `slot`:
+    crossover or a copy, then mutation."""
+
+
+@generic()
+def has_room(core: Any, passes: int) -> bool:
+    """Whether one replacement, and `passes` schedule passes after it, surely fit the stores."""
+
+
+@generic()
+def run_schedule(core: Any) -> Any:
+    """The kind's mutation schedule after a replacement (`schedule`); the slots it changed."""
+
+
+@generic()
+def genome_size(pop: Any, row: int) -> Any:
+    """(nodes, enabled connections) of a genome, for metrics; (-1, -1) where it has none."""
+
+
+@breed.register(Core)
 @jit
-def tick_ages(core: Core) -> None:
+def _breed_neat(core: Core, parents: Any, slot: int) -> None:
+    """NEAT: crossover of two parents (blend of matching weights, thesis §4.2) or a copy of
+    one, then the NEAT mutator (fig. 20)."""
+    pop, params = core.pop, core.params
+    if parents.shape[0] == 2:
+        crossover_row(pop, parents[0], parents[1], slot, params.blend, params.recurrent)
+    else:
+        copy_row(pop, parents[0], pop, slot)
+    mutate_row(pop, slot, core.registry, core.rng, core.mutation)
+    sort_row(pop, slot)
+
+
+@has_room.register(Core)
+@jit
+def _neat_room(core: Core, passes: int) -> bool:
+    """A child of any two slots (crossover's bound: the two parents' genes and nodes
+    together), mutated once and by every schedule pass (at most `MAX_NEW_GENES` genes and
+    `MAX_NEW_NODES` nodes each; an EDA mutation adds at most the model's genes, from
+    `model_size` genomes), fits the rows; every slot's mutations fit `dense`; a
+    re-speciation's founders fit the species' positions."""
+    pop, size = core.pop, core.agents.fitness.shape[0]
+    genes = np.max(pop.conn_count[:size])
+    nodes = np.max(pop.node_count[:size])
+    return (
+        2 * genes + MAX_NEW_GENES * (1 + passes) + core.passes.model_size * genes
+        <= pop.inn.shape[1]
+        and 2 * nodes + MAX_NEW_NODES * (1 + passes) <= pop.node_id.shape[1]
+        and core.registry.next_innovation[0] + MAX_NEW_GENES * (size + 1) < core.dense.shape[0]
+        and core.species.next_id[0] + size < core.species.pos.shape[0]
+    )
+
+
+@genome_size.register(GenomeStore)
+@jit
+def _neat_size(pop: GenomeStore, row: int) -> Any:
+    return pop.node_count[row], np.count_nonzero(pop.enabled[row, : pop.conn_count[row]])
+
+
+# -- the loop ---------------------------------------------------------------------------------
+
+
+@jit
+def tick_ages(core: Any) -> None:
     """A tick passes: every agent is one tick older."""
     core.agents.ticks[0] += 1
     for i in range(core.agents.age.shape[0]):
@@ -224,7 +297,7 @@ def tick_ages(core: Core) -> None:
 
 
 @jit
-def replace(core: Core) -> int:
+def replace(core: Any) -> int:
     """One rtNEAT replacement (thesis §2.9 steps 1–6): the freed slot, now holding the unscored
     child (fitness 0, age 0), or -1 when no agent is old enough."""
     pop, species, agents, params, rng = core.pop, core.species, core.agents, core.params, core.rng
@@ -237,12 +310,7 @@ def replace(core: Core) -> int:
     parents = choose_parents(sid, species, fitness, params, rng)
     for p in parents:
         pop.fitness[p] = fitness[p]
-    if parents.shape[0] == 2:
-        crossover_row(pop, parents[0], parents[1], slot, params.blend, params.recurrent)
-    else:
-        copy_row(pop, parents[0], pop, slot)
-    mutate_row(pop, slot, core.registry, rng, core.mutation)
-    sort_row(pop, slot)
+    breed(core, parents, slot)
     pop.fitness[slot] = np.nan
     fitness[slot] = 0.0
     agents.age[slot] = 0
@@ -258,7 +326,7 @@ def replace(core: Core) -> int:
 
 
 @jit
-def reproduce(core: Core) -> int:
+def reproduce(core: Any) -> int:
     """Steady state (fitness known at birth, as in XOR): one tick is one replacement."""
     tick_ages(core)
     return replace(core)
@@ -278,6 +346,7 @@ def rank_by_adjusted_fitness(core: Core) -> Any:
     return np.argsort(-adjusted, kind="mergesort")
 
 
+@run_schedule.register(Core)
 @jit
 def schedule(core: Core) -> Any:
     """The mutation schedule after a replacement (SPEC §5, thesis §5.1.2–5.1.5): rank by f'

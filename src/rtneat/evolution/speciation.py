@@ -1,5 +1,9 @@
 """Speciation with a dynamic threshold (thesis §2.8, fig. 11; eq. 9), compiled.
 
+Genome-agnostic: a kind of genome (its store type) gives `copy_genome` and the distance
+(`prepare_rep`, `rep_distance`, `release_rep`); NEAT genomes (`GenomeStore`) register eq. 9
+here, the thesis's vector agents their Euclidean distance in `evolution.vector_agents`.
+
 Species live in positions 0..count-1, in the order they were founded (extinct ones removed, the
 rest keeping their order): species at position k has id `ids[k]` and its representative, a
 snapshot genome rather than a live agent, in row k of `reps`; `pos[id]` is its position (-1:
@@ -14,20 +18,62 @@ import numpy as np
 
 from rtneat.genome.row_kernels import clear_weights, copy_row, dense_distance, scatter_weights
 from rtneat.genome.store import GenomeStore
-from rtneat.jit import jit
+from rtneat.jit import generic, jit
 
 
 class SpeciesState(NamedTuple):
     """The species of a population (see the module's docstring); `count[0]` alive,
     `next_id[0]` the next id to found, `threshold[0]` δt."""
 
-    reps: GenomeStore
+    reps: Any
     ids: np.ndarray
     pos: np.ndarray
     of: np.ndarray
     count: np.ndarray
     next_id: np.ndarray
     threshold: np.ndarray
+
+
+@generic()
+def copy_genome(source: Any, row: int, target: Any, to: int) -> None:
+    """Row `to` of store `target` becomes a copy of row `row` of `source` (fitness included)."""
+
+
+@generic()
+def prepare_rep(reps: Any, k: int, dense: Any) -> None:
+    """Get representative k ready for `rep_distance` (NEAT: scatter its weights into `dense`)."""
+
+
+@generic()
+def release_rep(reps: Any, k: int, dense: Any) -> None:
+    """Undo `prepare_rep`."""
+
+
+@generic()
+def rep_distance(pop: Any, slot: int, reps: Any, k: int, dense: Any, params: Any) -> float:
+    """The compatibility distance between the slot's genome and the prepared representative."""
+
+
+copy_genome.register(GenomeStore)(copy_row)
+
+
+@prepare_rep.register(GenomeStore)
+@jit
+def _scatter(reps: GenomeStore, k: int, dense: Any) -> None:
+    scatter_weights(reps, k, dense)
+
+
+@release_rep.register(GenomeStore)
+@jit
+def _clear(reps: GenomeStore, k: int, dense: Any) -> None:
+    clear_weights(reps, k, dense)
+
+
+@rep_distance.register(GenomeStore)
+@jit
+def _eq9(pop: GenomeStore, slot: int, reps: GenomeStore, k: int, dense: Any, params: Any) -> float:
+    """δ of eq. 9, the representative's weights scattered in `dense`."""
+    return dense_distance(pop, slot, reps, k, dense, params.c1, params.c2, params.c3)
 
 
 @jit
@@ -38,16 +84,16 @@ def _drop(species: SpeciesState, k: int) -> None:
     for j in range(k, count - 1):
         species.ids[j] = species.ids[j + 1]
         species.pos[species.ids[j]] = j
-        copy_row(species.reps, j + 1, species.reps, j)
+        copy_genome(species.reps, j + 1, species.reps, j)
     species.count[0] = count - 1
 
 
 @jit
-def _found(pop: GenomeStore, slot: int, species: SpeciesState) -> int:
+def _found(pop: Any, slot: int, species: SpeciesState) -> int:
     """A new species, last in order, represented by a copy of the slot's genome; its position."""
     k = species.count[0]
     new_id = species.next_id[0]
-    copy_row(pop, slot, species.reps, k)
+    copy_genome(pop, slot, species.reps, k)
     species.ids[k] = new_id
     species.pos[new_id] = k
     species.next_id[0] = new_id + 1
@@ -56,17 +102,17 @@ def _found(pop: GenomeStore, slot: int, species: SpeciesState) -> int:
 
 
 @jit
-def distance_to(pop: GenomeStore, slot: int, species: SpeciesState, k: int, params: Any,
+def distance_to(pop: Any, slot: int, species: SpeciesState, k: int, params: Any,
                 dense: Any) -> float:  # fmt: skip
-    """δ (eq. 9) between the slot's genome and species k's representative."""
-    scatter_weights(species.reps, k, dense)
-    d = dense_distance(pop, slot, species.reps, k, dense, params.c1, params.c2, params.c3)
-    clear_weights(species.reps, k, dense)
+    """The distance between the slot's genome and species k's representative."""
+    prepare_rep(species.reps, k, dense)
+    d = rep_distance(pop, slot, species.reps, k, dense, params)
+    release_rep(species.reps, k, dense)
     return d
 
 
 @jit
-def assign(pop: GenomeStore, slot: int, species: SpeciesState, params: Any, dense: Any,
+def assign(pop: Any, slot: int, species: SpeciesState, params: Any, dense: Any,
            start: int) -> int:  # fmt: skip
     """The genome loop for one genome: the first species (from position `start`) whose
     representative lies within δt, else a new species; its id."""
@@ -104,7 +150,7 @@ def adjust_threshold(species: SpeciesState, target: float, floor: float, step: f
 
 
 @jit
-def respeciate(pop: GenomeStore, species: SpeciesState, params: Any, dense: Any,
+def respeciate(pop: Any, species: SpeciesState, params: Any, dense: Any,
                rng: Any) -> None:  # fmt: skip
     """Whole-population re-speciation: every slot against the representatives (founders
     appended), empty species dropped, then each species' representative drawn among its
@@ -119,14 +165,11 @@ def respeciate(pop: GenomeStore, species: SpeciesState, params: Any, dense: Any,
     existing = species.count[0]
     threshold = species.threshold[0]
     for k in range(existing):
-        scatter_weights(species.reps, k, dense)
+        prepare_rep(species.reps, k, dense)
         for slot in range(size):
-            if of[slot] < 0:
-                d = dense_distance(pop, slot, species.reps, k, dense, params.c1, params.c2,
-                                   params.c3)  # fmt: skip
-                if d < threshold:
-                    of[slot] = species.ids[k]
-        clear_weights(species.reps, k, dense)
+            if of[slot] < 0 and rep_distance(pop, slot, species.reps, k, dense, params) < threshold:
+                of[slot] = species.ids[k]
+        release_rep(species.reps, k, dense)
     for slot in range(size):
         if of[slot] < 0:
             assign(pop, slot, species, params, dense, existing)
@@ -139,4 +182,4 @@ def respeciate(pop: GenomeStore, species: SpeciesState, params: Any, dense: Any,
             k += 1
     for k in range(species.count[0]):
         members = np.flatnonzero(of == species.ids[k])
-        copy_row(pop, members[rng.integers(0, members.shape[0])], species.reps, k)
+        copy_genome(pop, members[rng.integers(0, members.shape[0])], species.reps, k)

@@ -36,7 +36,6 @@ from rtneat.genome.store import (
     put_genome,
     reserve,
 )
-from rtneat.jit import jit
 from rtneat.mutation.eda_kernels import grow_model, model_from_dict, model_to_dict, new_model
 from rtneat.mutation.kernels import (
     MAX_NEW_GENES,
@@ -166,25 +165,6 @@ def build_core(
 
 def pass_count(core: Core) -> int:
     return int(np.count_nonzero(core.passes.kind != NO_PASS))
-
-
-@jit
-def has_room(core: Core, passes: int) -> bool:
-    """Whether one replacement surely fits: a child of any two slots (crossover's bound: the
-    two parents' genes and nodes together), mutated once and by every schedule pass (at most
-    `MAX_NEW_GENES` genes and `MAX_NEW_NODES` nodes each; an EDA mutation adds at most the
-    model's genes, from `model_size` genomes), fits the rows; every slot's mutations fit
-    `dense`; a re-speciation's founders fit the species' positions."""
-    pop, size = core.pop, core.agents.fitness.shape[0]
-    genes = np.max(pop.conn_count[:size])
-    nodes = np.max(pop.node_count[:size])
-    return (
-        2 * genes + MAX_NEW_GENES * (1 + passes) + core.passes.model_size * genes
-        <= pop.inn.shape[1]
-        and 2 * nodes + MAX_NEW_NODES * (1 + passes) <= pop.node_id.shape[1]
-        and core.registry.next_innovation[0] + MAX_NEW_GENES * (size + 1) < core.dense.shape[0]
-        and core.species.next_id[0] + size < core.species.pos.shape[0]
-    )
 
 
 def grow(core: Core) -> Core:

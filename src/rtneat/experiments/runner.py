@@ -48,7 +48,7 @@ from rtneat.io.jsonio import (
     write_json,
 )
 from rtneat.mutation.kernels import new_registry
-from rtneat.tasks.truth_table import (
+from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
     evolve,

@@ -5,21 +5,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import product
-from typing import Any, NamedTuple, NoReturn
+from typing import NamedTuple, NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rtneat.errors import InvalidGenomeError
-from rtneat.evolution.core import Core, numpy_sum, reproduce, schedule
-from rtneat.evolution.state import has_room
+from rtneat.evolution.core import Core
 from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import Genome
-from rtneat.genome.row_kernels import copy_row
 from rtneat.genome.store import BIAS, INPUT, OUTPUT, GenomeStore, new_store, put_genome
 from rtneat.jit import jit
 from rtneat.network.kernels import activate
 from rtneat.network.phenotype import Network, compile_genome
+from rtneat.tasks.steady_state import score
 
 WRONG_SHAPE = -1.0  # what `row_fitness` returns instead of a fitness (fitness is never negative)
 CYCLIC = -2.0
@@ -187,13 +186,7 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
     return fitness / (rows * expected.shape[1])
 
 
-# -- steady-state evolution on a truth table, compiled ---------------------------------------
-
-# Why `evolve` returned.
-DONE = 0  # the reproduction count reached `until`, or the best fitness reached `stop`
-NO_BIRTH = 1  # a tick passed with nobody old enough to replace
-NEED_ROOM = 2  # a replacement might not fit the rows: `state.grow` the core and call again
-INVALID = 3  # a child could not be scored (wrong shape or cyclic: a bug upstream)
+# -- the truth table as a steady-state task of the core ---------------------------------------
 
 
 class Table(NamedTuple):
@@ -203,99 +196,13 @@ class Table(NamedTuple):
     expected: np.ndarray
 
 
-class MetricsLog(NamedTuple):
-    """Metrics rows as `evolve` appends them (the runner's `METRICS_FIELDS`), `count[0]` so
-    far; each column has room for every row of the call."""
-
-    reproduction: np.ndarray
-    best_fitness: np.ndarray
-    mean_fitness: np.ndarray
-    species: np.ndarray
-    threshold: np.ndarray
-    best_nodes: np.ndarray
-    best_connections: np.ndarray
-    count: np.ndarray
-
-
-def new_metrics_log(rows: int) -> MetricsLog:
-    ints = [np.zeros(rows, dtype=np.int64) for _ in range(4)]
-    floats = [np.zeros(rows) for _ in range(3)]
-    return MetricsLog(
-        ints[0], floats[0], floats[1], ints[1], floats[2], ints[2], ints[3],
-        np.zeros(1, dtype=np.int64),
-    )  # fmt: skip
-
-
-def metrics_rows(log: MetricsLog) -> list[dict[str, Any]]:
-    """The rows `evolve` wrote, as the runner keeps them (counts as ints, the rest floats)."""
-    n = int(log.count[0])
-    columns = {name: getattr(log, name)[:n].tolist() for name in MetricsLog._fields[:-1]}
-    return [dict(zip(columns, row, strict=True)) for row in zip(*columns.values(), strict=True)]
-
-
+@score.register(Table)
 @jit
-def score(core: Core, slot: int, table: Table) -> bool:
-    """The slot's genome scored (eq. 13) into the agent's fitness; False if it cannot be."""
+def _score_table(core: Core, slot: int, table: Table) -> bool:
+    """Eq. 13 of the slot's genome into the agent's fitness; False if it cannot be scored."""
     value = row_fitness(core.pop, slot, table.inputs, table.expected)
     if value < 0.0:
         return False
     core.agents.fitness[slot] = value
     core.pop.fitness[slot] = value
     return True
-
-
-@jit
-def track_best(core: Core, slot: int, best: np.ndarray) -> None:
-    """A copy of the slot's genome in row |P| when it beats the best so far (`best[0]`)."""
-    fitness = core.agents.fitness
-    if fitness[slot] > best[0]:
-        best[0] = fitness[slot]
-        copy_row(core.pop, slot, core.pop, fitness.shape[0])
-
-
-@jit
-def record(core: Core, log: MetricsLog) -> None:
-    """A metrics row of the population as it is: the best agent now, the mean, species, δt."""
-    fitness, pop = core.agents.fitness, core.pop
-    best = np.argmax(fitness)
-    k = log.count[0]
-    log.reproduction[k] = core.agents.reproductions[0]
-    log.best_fitness[k] = fitness[best]
-    log.mean_fitness[k] = numpy_sum(fitness) / fitness.shape[0]  # np.mean
-    log.species[k] = core.species.count[0]
-    log.threshold[k] = core.species.threshold[0]
-    log.best_nodes[k] = pop.node_count[best]
-    log.best_connections[k] = np.count_nonzero(pop.enabled[best, : pop.conn_count[best]])
-    log.count[0] = k + 1
-
-
-@jit
-def evolve(core: Core, table: Table, best: np.ndarray, until: int, stop: float,
-           metrics_every: int, log: MetricsLog, passes: int) -> int:  # fmt: skip
-    """Steady state: replace and score until `until` reproductions or a best fitness ≥ `stop`
-    (or a reason to stop early, see the codes). After each child is scored, the schedule's
-    passes mutate and the mutated agents are scored again; the best genome so far is kept in
-    row |P|; every `metrics_every`-th reproduction appends a metrics row."""
-    size = core.agents.fitness.shape[0]
-    while core.agents.reproductions[0] < until and not best[0] >= stop:
-        if not has_room(core, passes):
-            return NEED_ROOM
-        slot = reproduce(core)
-        if slot < 0:
-            return NO_BIRTH
-        if not score(core, slot, table):
-            return INVALID
-        track_best(core, slot, best)
-        if passes:
-            changed = schedule(core)
-            scored = np.zeros(size, dtype=np.bool_)
-            for s in changed:
-                if not scored[s]:
-                    scored[s] = True
-                    if not score(core, s, table):
-                        return INVALID
-            for s in changed:
-                track_best(core, s, best)
-        if core.agents.reproductions[0] % metrics_every == 0:
-            record(core, log)
-    return DONE
