@@ -11,11 +11,13 @@ on both paths (tests check), so switching path mid-run changes nothing.
 from __future__ import annotations
 
 import functools
+import hashlib
 import inspect
 import os
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 _KERNELS: list[Kernel] = []
@@ -52,6 +54,8 @@ class Kernel:
 
     def compile(self) -> None:
         import numba
+
+        _use_cache_dir()
 
         namespace = self.py_func.__globals__
         for name in self.helpers:  # plain functions the kernel calls: compiled alongside it
@@ -141,13 +145,50 @@ def debug_checks() -> bool:
     return os.environ.get("RTNEAT_DEBUG", "") not in ("", "0")
 
 
+def cache_dir() -> Path:
+    """Where numba keeps the compiled core: one folder per content of rtneat's sources (and
+    debug mode), so a change to any module, a callee included, never loads a stale caller
+    (numba checks only the caller's own file). `RTNEAT_CACHE_DIR` moves it."""
+    package = Path(__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        digest.update(path.relative_to(package).as_posix().encode())
+        digest.update(path.read_bytes())
+    tag = digest.hexdigest()[:16] + ("-debug" if debug_checks() else "")
+    base = os.environ.get("RTNEAT_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache", "rtneat"
+    )
+    return Path(base) / "numba" / tag
+
+
+_CACHE_SET = False
+
+
+def _use_cache_dir() -> None:
+    global _CACHE_SET
+    if _CACHE_SET:
+        return
+    _CACHE_SET = True
+    import numba
+
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return  # the user's choice
+    folder = cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return  # not writable: numba's default (beside the sources, or none)
+    numba.config.CACHE_DIR = str(folder)
+
+
 def jit(fn: Callable[..., Any]) -> Any:
     """The one decorator of the core: `numba.njit`, compiled on first use and cached on disk
-    (numba's cache, so a machine compiles once), or `fn` itself when `RTNEAT_NO_JIT=1`."""
+    (`cache_dir`, so a machine compiles once), or `fn` itself when `RTNEAT_NO_JIT=1`."""
     if not jit_enabled():
         return fn
     import numba
 
+    _use_cache_dir()
     return numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=debug_checks())(fn)
 
 

@@ -28,6 +28,7 @@ from rtneat.genome.genes import NodeGene, NodeType
 from rtneat.genome.genome import Genome
 from rtneat.genome.store import ACTIVATION_CODES, NODE_CODES
 from rtneat.network.kernels import activate
+from rtneat.network.phenotype import node_order
 
 WRONG_SHAPE = -1.0  # what the kernel returns instead of a fitness (fitness is never negative)
 CYCLIC = -2.0
@@ -63,9 +64,10 @@ def python_table_fitness(
 ) -> float:
     """`table_fitness` in plain Python, the same bits: `columns[j]` is input j over the rows,
     `expected[r]` row r's outputs. Only the outputs' ancestors are evaluated (depth-first)."""
+    back = node_order(genome)[1] if genome.mode == "recurrent" else set()
     incoming: dict[int, list[tuple[int, float]]] = {}
     for c in genome.connections.values():
-        if c.enabled:
+        if c.enabled and c.innovation not in back:
             incoming.setdefault(c.out_node, []).append((c.in_node, c.weight))
     rows = len(expected)
     values: dict[int, Sequence[float]] = {}

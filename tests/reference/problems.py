@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any, Protocol
 
 import numpy as np
@@ -12,11 +13,9 @@ from reference.vector_agents import VectorAgent, VectorOps
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from reference.innovation import InnovationRegistry
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
-from rtneat.network.phenotype import compile_genome
 from reference.fitness import python_table_fitness
 from reference.neat import NEATMutator
 from rtneat.tasks.truth_table import TruthTable
-from rtneat.tasks.vector_agents import circle_edge_fitness
 
 
 class Problem(Protocol):
@@ -69,8 +68,6 @@ class TruthTableProblem:
         ]
 
     def evaluate(self, genome: Genome) -> float:
-        if genome.mode != "feedforward":
-            return self.table.fitness(compile_genome(genome))
         table = self.table
         return python_table_fitness(genome, table.inputs.T.tolist(), table.outputs.tolist())
 
@@ -105,7 +102,8 @@ class VectorAgentProblem:
         return [VectorAgent(rng.uniform(-r, r, size=2)) for _ in range(self.config.population.size)]
 
     def evaluate(self, genome: VectorAgent) -> float:
-        return circle_edge_fitness(genome.position, self.config.task.radius)
+        x, y = genome.position.tolist()
+        return 1.0 / (1.0 + abs(math.sqrt(x * x + y * y) - self.config.task.radius))
 
     def encode(self, genome: VectorAgent) -> dict[str, Any]:
         return genome.to_dict()

@@ -7,6 +7,7 @@ Euclidean distance.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,7 +39,8 @@ class VectorOps:
     blend: float = 0.5
 
     def distance(self, a: VectorAgent, b: VectorAgent) -> float:
-        return float(np.linalg.norm(a.position - b.position))
+        dx, dy = (a.position - b.position).tolist()
+        return math.sqrt(dx * dx + dy * dy)
 
     def crossover(self, a: VectorAgent, b: VectorAgent, rng: np.random.Generator) -> VectorAgent:
         fa, fb = a.fitness or 0.0, b.fitness or 0.0

@@ -138,7 +138,7 @@ def numpy_sum(values: Any) -> float:
 
 
 @jit
-def speciate_all(core: Core) -> None:
+def speciate_all(core: Any) -> None:
     """The initial genome loop: every slot in order into the first species within δt."""
     for slot in range(core.agents.fitness.shape[0]):
         assign(core.pop, slot, core.species, core.params, core.dense, 0)

@@ -27,6 +27,7 @@ from rtneat.evolution.core import (
 )
 from rtneat.evolution.schedules import range_positions, rank_cut, worst_positions
 from rtneat.evolution.speciation import SpeciesState
+from rtneat.evolution.vector_agents import Jump, VectorCore, new_vector_store
 from rtneat.genome.genome import Genome
 from rtneat.genome.store import (
     ACTIVATION_CODES,
@@ -132,18 +133,9 @@ def build_core(
     pop = new_store(size + 1)
     for slot, genome in enumerate(genomes):
         pop = put_genome(pop, slot, genome)
-    species = SpeciesState(
-        new_store(size + 2, pop.gene_capacity, pop.node_capacity),
-        np.zeros(size + 2, dtype=np.int64),
-        np.full(2 * size + 2, -1, dtype=np.int64),
-        np.full(size, -1, dtype=np.int64),
-        np.zeros(1, dtype=np.int64),
-        np.zeros(1, dtype=np.int64),
-        np.array([config.speciation.threshold], dtype=np.float64),
-    )
-    agents = Agents(
-        np.zeros(size), np.zeros(size, dtype=np.int64), np.zeros(1, np.int64), np.zeros(1, np.int64)
-    )
+    reps = new_store(size + 2, pop.gene_capacity, pop.node_capacity)
+    species = new_species(reps, size, config.speciation.threshold)
+    agents = new_agents(size)
     capacity = max(64, 2 * int(registry.next_innovation[0]) + 3 * (size + 1))
     core = Core(
         pop,
@@ -163,8 +155,40 @@ def build_core(
     return core
 
 
-def pass_count(core: Core) -> int:
+def pass_count(core: Any) -> int:
+    if not isinstance(core, Core):
+        return 0
     return int(np.count_nonzero(core.passes.kind != NO_PASS))
+
+
+def grow_species(core: Any) -> Any:
+    """Room for a re-speciation's founders among the species' positions (ids grow)."""
+    size = core.agents.fitness.shape[0]
+    species = core.species
+    if int(species.next_id[0]) + size >= species.pos.shape[0]:
+        pos = np.full(2 * (int(species.next_id[0]) + size), -1, dtype=np.int64)
+        pos[: species.pos.shape[0]] = species.pos
+        core = core._replace(species=species._replace(pos=pos))
+    return core
+
+
+def new_species(reps: Any, size: int, threshold: float) -> SpeciesState:
+    """No species yet, room for |P| + 2 (representatives in `reps`)."""
+    return SpeciesState(
+        reps,
+        np.zeros(size + 2, dtype=np.int64),
+        np.full(2 * size + 2, -1, dtype=np.int64),
+        np.full(size, -1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+        np.array([threshold], dtype=np.float64),
+    )
+
+
+def new_agents(size: int) -> Agents:
+    return Agents(
+        np.zeros(size), np.zeros(size, dtype=np.int64), np.zeros(1, np.int64), np.zeros(1, np.int64)
+    )
 
 
 def grow(core: Core) -> Core:
@@ -172,16 +196,13 @@ def grow(core: Core) -> Core:
     least doubling what grew so growing is rare."""
     size = core.agents.fitness.shape[0]
     passes = pass_count(core)
-    pop, species = core.pop, core.species
     needed = int(core.registry.next_innovation[0]) + MAX_NEW_GENES * (size + 1)
     if needed >= core.dense.shape[0]:
         core = core._replace(
             dense=np.full(2 * needed, np.nan), model=grow_model(core.model, 2 * needed)
         )
-    if int(species.next_id[0]) + size >= species.pos.shape[0]:
-        pos = np.full(2 * (int(species.next_id[0]) + size), -1, dtype=np.int64)
-        pos[: species.pos.shape[0]] = species.pos
-        species = species._replace(pos=pos)
+    core = grow_species(core)
+    pop, species = core.pop, core.species
     genes = int(pop.conn_count[:size].max())
     nodes = int(pop.node_count[:size].max())
     room = 2 * genes + MAX_NEW_GENES * (1 + passes) + core.passes.model_size * genes
@@ -198,15 +219,18 @@ def grow(core: Core) -> Core:
 # -- the JSON form (checkpoints) ------------------------------------------------------------
 
 
-def core_to_dict(core: Core, encode: Callable[[Genome], dict[str, Any]]) -> dict[str, Any]:
-    """Everything needed to continue exactly: genomes, fitness, ages, counters, species, the
-    evolution Generator's state (the registry, the EDA model and the schedule's Generator are
-    given by `registry_to_dict`, `model_state` and the caller)."""
+RowToDict = Callable[[Any, int], dict[str, Any]]
+DictToRow = Callable[[Any, int, dict[str, Any]], Any]
+
+
+def core_to_dict(core: Any, encode: RowToDict) -> dict[str, Any]:
+    """Everything needed to continue exactly: genomes (`encode(store, row)`), fitness, ages,
+    counters, species, the evolution Generator's state (the registry, the EDA model and the
+    schedule's Generator are given by `registry_state`, `model_state` and the caller)."""
     size = core.agents.fitness.shape[0]
-    mode = "recurrent" if core.params.recurrent else "feedforward"
     species = core.species
     return {
-        "genomes": [encode(get_genome(core.pop, slot, mode)) for slot in range(size)],
+        "genomes": [encode(core.pop, slot) for slot in range(size)],
         "fitness": core.agents.fitness.tolist(),
         "age": core.agents.age.tolist(),
         "ticks": int(core.agents.ticks[0]),
@@ -217,7 +241,7 @@ def core_to_dict(core: Core, encode: Callable[[Genome], dict[str, Any]]) -> dict
             "species": [
                 {
                     "id": int(species.ids[k]),
-                    "representative": encode(get_genome(species.reps, k, mode)),
+                    "representative": encode(species.reps, k),
                     "members": np.flatnonzero(species.of == species.ids[k]).tolist(),
                 }
                 for k in range(int(species.count[0]))
@@ -227,17 +251,16 @@ def core_to_dict(core: Core, encode: Callable[[Genome], dict[str, Any]]) -> dict
     }
 
 
-def load_core(
-    core: Core, data: dict[str, Any], decode: Callable[[dict[str, Any]], Genome]
-) -> Core:
-    """`core` (built from the same config) with the state of `core_to_dict`'s `data`."""
+def load_core(core: Any, data: dict[str, Any], put: DictToRow) -> Any:
+    """`core` (built from the same config) with the state of `core_to_dict`'s `data`; each
+    genome written by `put(store, row, genome_dict)`, which returns the (widened) store."""
     size = core.agents.fitness.shape[0]
-    genomes = [decode(g) for g in data["genomes"]]
+    genomes = data["genomes"]
     if len(genomes) != size:
         raise ValueError(f"checkpoint holds {len(genomes)} agents, the config {size}")
-    pop: GenomeStore = core.pop
+    pop = core.pop
     for slot, genome in enumerate(genomes):
-        pop = put_genome(pop, slot, genome)
+        pop = put(pop, slot, genome)
     core.agents.fitness[:] = np.array(data["fitness"], dtype=np.float64)
     core.agents.age[:] = np.array(data["age"], dtype=np.int64)
     core.agents.ticks[0] = int(data["ticks"])
@@ -253,7 +276,7 @@ def load_core(
     of = species.of
     of[:] = -1
     for k, item in enumerate(listed):
-        reps = put_genome(reps, k, decode(item["representative"]))
+        reps = put(reps, k, item["representative"])
         ids[k] = int(item["id"])
         pos[ids[k]] = k
         of[np.array(item["members"], dtype=np.int64)] = ids[k]
@@ -267,7 +290,8 @@ def load_core(
         np.array([float(spec["threshold"])], dtype=np.float64),
     )
     core.rng.bit_generator.state = data["rng"]
-    return grow(core._replace(pop=pop, species=species))
+    core = core._replace(pop=pop, species=species)
+    return grow(core) if isinstance(core, Core) else grow_species(core)
 
 
 def with_registry(core: Core, data: dict[str, Any]) -> Core:
@@ -279,15 +303,17 @@ def registry_state(core: Core) -> dict[str, Any]:
     return registry_to_dict(core.registry)
 
 
-def model_state(core: Core) -> dict[str, Any]:
+def model_state(core: Any) -> dict[str, Any]:
     """The EDA model, when it lives across replacements (`eda.reset = false`); else empty."""
+    if not isinstance(core, Core):
+        return {}
     passes = core.passes
     incremental = bool(np.any(passes.kind == EDA_PASS)) and not passes.model_reset
     return {"eda_model": model_to_dict(core.model)} if incremental else {}
 
 
-def with_model(core: Core, data: dict[str, Any]) -> Core:
-    if "eda_model" not in data:
+def with_model(core: Any, data: dict[str, Any]) -> Any:
+    if "eda_model" not in data or not isinstance(core, Core):
         return core
     return grow(core._replace(model=model_from_dict(data["eda_model"], core.dense.shape[0])))
 
@@ -296,6 +322,34 @@ def genome_at(core: Core, row: int) -> Genome:
     return get_genome(core.pop, row, "recurrent" if core.params.recurrent else "feedforward")
 
 
-def put_best(core: Core, genome: Genome) -> Core:
+def put_best(core: Any, genome: dict[str, Any], put: DictToRow) -> Any:
     """`core` with `genome` in row |P|, where drivers keep the best genome of a run."""
-    return grow(core._replace(pop=put_genome(core.pop, core.agents.fitness.shape[0], genome)))
+    core = core._replace(pop=put(core.pop, core.agents.fitness.shape[0], genome))
+    return grow(core) if isinstance(core, Core) else core
+
+
+def build_vector_core(
+    config: Config,
+    positions: np.ndarray,
+    rng: np.random.Generator,
+    schedule_rng: np.random.Generator,
+) -> VectorCore:
+    """A population of the thesis's vector agents (§4.1) at `positions`, speciated in order."""
+    size = positions.shape[0]
+    if size < 2:
+        raise ValueError("rtNEAT needs at least two agents")
+    pop = new_vector_store(size + 1)
+    pop.position[:size] = positions
+    t = config.task
+    core = VectorCore(
+        pop,
+        new_species(new_vector_store(size + 2), size, config.speciation.threshold),
+        new_agents(size),
+        np.zeros(1),
+        loop_params(config, size, config.population.min_lifetime),
+        Jump(float(t.jump_max), float(t.jump_min), 0.5),
+        rng,
+        schedule_rng,
+    )
+    speciate_all(core)
+    return core

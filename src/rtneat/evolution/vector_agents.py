@@ -1,56 +1,152 @@
 """The thesis's 2D vector agents (§4.1, figs. 15–16): the rtNEAT loop without networks.
 
-An agent is a point; crossover blends two points, mutation jumps by a Gaussian step whose size
-shrinks as fitness grows (explore when poor, exploit when good: fig. 16), and compatibility is
-Euclidean distance.
+An agent is a point; crossover blends two points toward the fitter, mutation jumps by a
+Gaussian step whose size shrinks as fitness grows (explore when poor, exploit when good: fig.
+16), and compatibility is Euclidean distance. The loop itself, its selection and its speciation
+are the core's (`evolution.core`, `evolution.speciation`): this module only gives the genome
+kind's operations, registered for `VectorStore` and `VectorCore`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+import math
+from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+
+from rtneat.evolution.core import Agents, LoopParams, breed, genome_size, has_room, run_schedule
+from rtneat.evolution.speciation import (
+    SpeciesState,
+    copy_genome,
+    prepare_rep,
+    release_rep,
+    rep_distance,
+)
+from rtneat.jit import jit
 
 
-class VectorAgent:
-    __slots__ = ("position", "fitness")
+class VectorStore(NamedTuple):
+    """Points, one per row: `position[r]` (x, y) and `fitness[r]` (NaN: none)."""
 
-    def __init__(self, position: NDArray[np.float64], fitness: float | None = None) -> None:
-        self.position = position
-        self.fitness = fitness
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"position": self.position.tolist(), "fitness": self.fitness}
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> VectorAgent:
-        return cls(np.array(data["position"], dtype=np.float64), data["fitness"])
+    position: np.ndarray
+    fitness: np.ndarray
 
 
-@dataclass
-class VectorOps:
-    """GenomeOps for vector agents; the jump σ falls linearly from jump_max at f=0 to jump_min at f=1."""
+def new_vector_store(rows: int) -> VectorStore:
+    return VectorStore(np.zeros((rows, 2)), np.full(rows, np.nan))
+
+
+class Jump(NamedTuple):
+    """The jump's σ falls linearly from `jump_max` at fitness 0 to `jump_min` at fitness 1;
+    crossover moves `blend` of the way to the fitter parent."""
 
     jump_max: float
     jump_min: float
-    blend: float = 0.5
+    blend: float
 
-    def distance(self, a: VectorAgent, b: VectorAgent) -> float:
-        return float(np.linalg.norm(a.position - b.position))
 
-    def crossover(self, a: VectorAgent, b: VectorAgent, rng: np.random.Generator) -> VectorAgent:
-        fa, fb = a.fitness or 0.0, b.fitness or 0.0
+class VectorCore(NamedTuple):
+    """A population of vector agents, as `evolution.core.Core` is one of networks."""
+
+    pop: VectorStore
+    species: SpeciesState
+    agents: Agents
+    dense: np.ndarray
+    params: LoopParams
+    jump: Jump
+    rng: Any
+    schedule_rng: Any
+
+
+@copy_genome.register(VectorStore)
+@jit
+def copy_point(source: VectorStore, row: int, target: VectorStore, to: int) -> None:
+    target.position[to, 0] = source.position[row, 0]
+    target.position[to, 1] = source.position[row, 1]
+    target.fitness[to] = source.fitness[row]
+
+
+@prepare_rep.register(VectorStore)
+@jit
+def _no_preparation(reps: VectorStore, k: int, dense: Any) -> None:
+    return None
+
+
+release_rep.register(VectorStore)(_no_preparation)
+
+
+@rep_distance.register(VectorStore)
+@jit
+def euclidean(pop: VectorStore, slot: int, reps: VectorStore, k: int, dense: Any,
+              params: Any) -> float:  # fmt: skip
+    """‖a − b‖, as sqrt(dx² + dy²)."""
+    dx = pop.position[slot, 0] - reps.position[k, 0]
+    dy = pop.position[slot, 1] - reps.position[k, 1]
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@jit
+def _known(fitness: float) -> float:
+    return 0.0 if np.isnan(fitness) else fitness
+
+
+@breed.register(VectorCore)
+@jit
+def _breed_point(core: VectorCore, parents: Any, slot: int) -> None:
+    """Blend toward the fitter of two parents (the child inherits their mean fitness, which
+    sets its jump) or copy one; then jump by N(0, σ(f)) in each coordinate."""
+    pop, jump = core.pop, core.jump
+    if parents.shape[0] == 2:
+        a, b = parents[0], parents[1]
+        fa, fb = _known(pop.fitness[a]), _known(pop.fitness[b])
         fitter, other = (b, a) if fb > fa else (a, b)
-        position = self.blend * fitter.position + (1 - self.blend) * other.position
-        return VectorAgent(position, (fa + fb) / 2)  # inherited fitness sets the child's jump
+        rest = 1 - jump.blend
+        for d in range(2):
+            pop.position[slot, d] = (
+                jump.blend * pop.position[fitter, d] + rest * pop.position[other, d]
+            )
+        pop.fitness[slot] = (fa + fb) / 2
+    else:
+        copy_point(pop, parents[0], pop, slot)
+    f = min(max(_known(pop.fitness[slot]), 0.0), 1.0)
+    sigma = jump.jump_max + (jump.jump_min - jump.jump_max) * f
+    step = core.rng.normal(0.0, sigma, 2)
+    pop.position[slot, 0] = pop.position[slot, 0] + step[0]
+    pop.position[slot, 1] = pop.position[slot, 1] + step[1]
 
-    def mutate(self, agent: VectorAgent, rng: np.random.Generator) -> list[str]:
-        f = min(max(agent.fitness or 0.0, 0.0), 1.0)
-        sigma = self.jump_max + (self.jump_min - self.jump_max) * f
-        agent.position = agent.position + rng.normal(0.0, sigma, size=agent.position.shape)
-        return ["jump"]
 
-    def copy(self, agent: VectorAgent) -> VectorAgent:
-        return VectorAgent(agent.position.copy(), agent.fitness)
+@has_room.register(VectorCore)
+@jit
+def _fixed_size(core: VectorCore, passes: int) -> bool:
+    """Points never grow; only species ids need room."""
+    return core.species.next_id[0] + core.agents.fitness.shape[0] < core.species.pos.shape[0]
+
+
+@run_schedule.register(VectorCore)
+@jit
+def _no_schedule(core: VectorCore) -> Any:
+    return np.empty(0, dtype=np.int64)
+
+
+@genome_size.register(VectorStore)
+@jit
+def _no_size(pop: VectorStore, row: int) -> Any:
+    return -1, -1
+
+
+def point_to_dict(store: VectorStore, row: int) -> dict[str, Any]:
+    fitness = float(store.fitness[row])
+    return {
+        "position": store.position[row].tolist(),
+        "fitness": None if np.isnan(fitness) else fitness,
+    }
+
+
+def put_point(store: VectorStore, row: int, data: dict[str, Any]) -> VectorStore:
+    position = [float(v) for v in data["position"]]
+    if len(position) != 2 or not all(math.isfinite(v) for v in position):
+        raise ValueError(f"a vector agent is two finite numbers, not {data['position']!r}")
+    store.position[row] = position
+    fitness = data.get("fitness")
+    store.fitness[row] = np.nan if fitness is None else float(fitness)
+    return store

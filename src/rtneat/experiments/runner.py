@@ -24,30 +24,9 @@ import numpy as np
 from rtneat import __version__
 from rtneat.config import Config, config_from_dict
 from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
-from rtneat.evolution.core import Core
-from rtneat.evolution.state import (
-    build_core,
-    core_to_dict,
-    genome_at,
-    grow,
-    load_core,
-    model_state,
-    pass_count,
-    put_best,
-    registry_state,
-    with_model,
-    with_registry,
-)
-from rtneat.experiments.problems import TruthTableTask
-from rtneat.genome.genome import Genome
-from rtneat.io.jsonio import (
-    genome_from_dict,
-    genome_to_dict,
-    load_checkpoint,
-    save_checkpoint,
-    write_json,
-)
-from rtneat.mutation.kernels import new_registry
+from rtneat.evolution.state import core_to_dict, load_core, model_state, pass_count, put_best, with_model
+from rtneat.experiments.problems import Problem, make_problem
+from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
 from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
@@ -151,26 +130,17 @@ class Run:
         self.config = config
         self.seed = seed
         self.out_dir = out_dir
-        self.task = TruthTableTask(config)
+        self.problem: Problem = make_problem(config)
         init_rng, evo_rng, self.schedule_rng = seed_streams(seed)
-        registry = new_registry(self.task.first_hidden_id)
-        genomes = self.task.initial_genomes(registry, init_rng)
-        self.core: Core = build_core(
-            config,
-            genomes,
-            registry,
-            evo_rng,
-            self.schedule_rng,
-            min_lifetime=config.population.min_lifetime,
-        )
-        table = self.task.table
-        for slot in range(len(genomes)):
-            if not score(self.core, slot, table):
+        self.core: Any = self.problem.build(init_rng, evo_rng, self.schedule_rng)
+        task = self.problem.task
+        for slot in range(self.size):
+            if not score(self.core, slot, task):
                 raise InvalidGenomeError(f"agent {slot}: its genome cannot be scored")
         # Scored at birth, the initial agents are fully judged: eligible for removal at once.
         self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
         self._best = np.array([-1.0])
-        for slot in range(len(genomes)):
+        for slot in range(self.size):
             track_best(self.core, slot, self._best)
         self.metrics: list[dict[str, Any]] = []
         self.wall_s = 0.0
@@ -190,12 +160,14 @@ class Run:
         return float(self._best[0])
 
     @property
-    def best_genome(self) -> Genome:
-        return genome_at(self.core, self.size)
+    def best_genome(self) -> dict[str, Any]:
+        """The best genome so far, in its JSON form (`best.json`)."""
+        return self.problem.encode(self.core.pop, self.size)
 
     @property
-    def genomes(self) -> list[Genome]:
-        return [genome_at(self.core, slot) for slot in range(self.size)]
+    def genomes(self) -> list[dict[str, Any]]:
+        """The population's genomes, in their JSON form."""
+        return [self.problem.encode(self.core.pop, slot) for slot in range(self.size)]
 
     @property
     def solved(self) -> bool:
@@ -242,11 +214,11 @@ class Run:
         log = new_metrics_log(max(0, until - self.reproductions) // run.metrics_every + 1)
         passes = pass_count(self.core)
         while True:
-            status = evolve(self.core, self.task.table, self._best, until, run.stop_fitness,
+            status = evolve(self.core, self.problem.task, self._best, until, run.stop_fitness,
                             run.metrics_every, log, passes)  # fmt: skip
             if status != NEED_ROOM:
                 break
-            self.core = grow(self.core)
+            self.core = self.problem.grow(self.core)
         self.metrics.extend(metrics_rows(log))
         if status == INVALID:
             raise InvalidGenomeError("the core bred a genome it cannot score")
@@ -273,12 +245,12 @@ class Run:
             "rtneat_version": __version__,
             "config": self.config.to_dict(),
             "seed": self.seed,
-            "problem": {"registry": registry_state(self.core)},
-            "population": core_to_dict(self.core, genome_to_dict),
+            "problem": self.problem.state(self.core),
+            "population": core_to_dict(self.core, self.problem.encode),
             "schedule_rng": self.schedule_rng.bit_generator.state,
             "schedule": model_state(self.core),
             "best_fitness": self.best_fitness,
-            "best_genome": genome_to_dict(self.best_genome),
+            "best_genome": self.best_genome,
             "metrics": self.metrics,
             "wall_s": self.wall_s,
         }
@@ -289,12 +261,13 @@ class Run:
         try:
             config = config_from_dict(data["config"])
             run = cls(config, int(data["seed"]), path.parent)
-            core = with_registry(run.core, data["problem"]["registry"])
-            core = load_core(core, data["population"], genome_from_dict)
+            problem = run.problem
+            core = problem.load_state(run.core, data["problem"])
+            core = load_core(core, data["population"], problem.put)
             core = with_model(core, data.get("schedule", {}))
             run.schedule_rng.bit_generator.state = data["schedule_rng"]
             run._best[0] = float(data["best_fitness"])
-            core = put_best(core, genome_from_dict(data["best_genome"]))
+            core = put_best(core, data["best_genome"], problem.put)
             run.core = core
             run.metrics = list(data["metrics"])
             run.wall_s = float(data["wall_s"])
@@ -343,7 +316,7 @@ class Run:
 
         assert self.out_dir is not None
         self.write_checkpoint()
-        write_json(self.out_dir / "best.json", genome_to_dict(self.best_genome))
+        write_json(self.out_dir / "best.json", self.best_genome)
         plot_fitness(self.metrics, self.out_dir / "fitness.png", self.config.experiment.name)
         summary = self.summary()
         write_json(self.out_dir / "summary.json", asdict(summary))

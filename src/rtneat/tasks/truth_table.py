@@ -17,7 +17,7 @@ from rtneat.genome.genome import Genome
 from rtneat.genome.store import BIAS, INPUT, OUTPUT, GenomeStore, new_store, put_genome
 from rtneat.jit import jit
 from rtneat.network.kernels import activate
-from rtneat.network.phenotype import Network, compile_genome
+from rtneat.network.phenotype import Network
 from rtneat.tasks.steady_state import score
 
 WRONG_SHAPE = -1.0  # what `row_fitness` returns instead of a fitness (fitness is never negative)
@@ -47,11 +47,10 @@ class TruthTable:
 
     def genome_fitness(self, genome: Genome) -> float:
         """Eq. 13 of a genome, as the core scores it (`row_fitness`: one fixed order of
-        operations, the same bits on any BLAS). Recurrent genomes go through `compile_genome`."""
-        if genome.mode != "feedforward":
-            return self.fitness(compile_genome(genome))
-        value = float(row_fitness(put_genome(new_store(1, 1, 1), 0, genome), 0, self.inputs,
-                                  self.outputs))  # fmt: skip
+        operations, the same bits on any BLAS), feed-forward or recurrent."""
+        store = put_genome(new_store(1, 1, 1), 0, genome)
+        recurrent = genome.mode == "recurrent"
+        value = float(row_fitness(store, 0, self.inputs, self.outputs, recurrent))
         if value == WRONG_SHAPE:
             wrong_shape(genome, self.num_inputs, self.num_outputs)
         if value == CYCLIC:
@@ -85,9 +84,50 @@ def wrong_shape(genome: Genome, inputs: int, outputs: int) -> NoReturn:
 
 
 @jit
-def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.ndarray) -> float:
-    """Eq. 13 of the feed-forward genome in `row` on `inputs[rows, k]` against
-    `expected[rows, m]`, in one fixed order of floating-point operations:
+def back_edges(store: GenomeStore, row: int) -> np.ndarray:
+    """Which genes of a recurrent genome are back edges (`network.phenotype.node_order`'s):
+    enabled ones, taken in innovation order, whose out node already leads to their in node over
+    the enabled genes kept before them (a self-loop included). One flag per gene."""
+    count = store.conn_count[row]
+    src, dst, enabled = store.src[row], store.dst[row], store.enabled[row]
+    back = np.zeros(count, dtype=np.bool_)
+    kept = np.empty(count, dtype=np.int64)  # the forward genes so far
+    stack = np.empty(count + 1, dtype=np.int64)
+    seen = np.zeros(count, dtype=np.bool_)  # per kept gene: its out node is already stacked
+    kept_count = 0
+    for g in np.argsort(store.inn[row, :count]):
+        if not enabled[g]:
+            continue
+        start, target = dst[g], src[g]
+        found = start == target
+        stack[0] = start
+        top = 1
+        seen[:kept_count] = False
+        while top > 0 and not found:
+            top -= 1
+            node = stack[top]
+            for k in range(kept_count):
+                e = kept[k]
+                if src[e] == node and not seen[k]:
+                    if dst[e] == target:
+                        found = True
+                        break
+                    seen[k] = True
+                    stack[top] = dst[e]
+                    top += 1
+        if found:
+            back[g] = True
+        else:
+            kept[kept_count] = g
+            kept_count += 1
+    return back
+
+
+@jit
+def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.ndarray,
+                recurrent: bool) -> float:  # fmt: skip
+    """Eq. 13 of the genome in `row` on `inputs[rows, k]` against `expected[rows, m]`, in one
+    fixed order of floating-point operations:
 
     - inputs take their row's values (the j-th input node in node order reads column j), bias
       1.0;
@@ -98,10 +138,14 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
       order, divided once by rows · outputs.
 
     Node values do not depend on the order nodes are evaluated in, only on each node's sum
-    order. Returns WRONG_SHAPE if the genome's input count is not k or its output count not m,
-    CYCLIC if its enabled genes form a cycle.
+    order. A recurrent genome's back edges (`back_edges`) read the previous step, all zeros
+    since every row is its own episode: their terms `weight · 0.0` are ±0.0, and a total summed
+    from +0.0 is never −0.0, so they are skipped (the network is its acyclic forward part).
+    Returns WRONG_SHAPE if the genome's input count is not k or its output count not m,
+    CYCLIC if its enabled genes form a cycle (never for a recurrent genome).
     """
     total_genes, count = store.conn_count[row], store.node_count[row]
+    back = back_edges(store, row) if recurrent else np.zeros(total_genes, dtype=np.bool_)
     rows = inputs.shape[0]
     ids = store.node_id[row, :count]
     kinds = store.node_type[row, :count]
@@ -113,7 +157,7 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
     weight = np.empty(total_genes, dtype=np.float64)
     edges = 0
     for g in range(total_genes):
-        if store.enabled[row, g]:
+        if store.enabled[row, g] and not back[g]:
             src[edges] = by_id[np.searchsorted(sorted_ids, store.src[row, g])]
             dst[edges] = by_id[np.searchsorted(sorted_ids, store.dst[row, g])]
             weight[edges] = store.weight[row, g]
@@ -200,7 +244,7 @@ class Table(NamedTuple):
 @jit
 def _score_table(core: Core, slot: int, table: Table) -> bool:
     """Eq. 13 of the slot's genome into the agent's fitness; False if it cannot be scored."""
-    value = row_fitness(core.pop, slot, table.inputs, table.expected)
+    value = row_fitness(core.pop, slot, table.inputs, table.expected, core.params.recurrent)
     if value < 0.0:
         return False
     core.agents.fitness[slot] = value

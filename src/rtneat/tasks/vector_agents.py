@@ -2,10 +2,31 @@
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import NDArray
+import math
+from typing import NamedTuple
+
+from rtneat.evolution.vector_agents import VectorCore
+from rtneat.jit import jit
+from rtneat.tasks.steady_state import score
 
 
-def circle_edge_fitness(position: NDArray[np.float64], radius: float) -> float:
-    """1 / (1 + |‖x‖ − r|): 1 on the circle of radius r around the origin, falling off with distance."""
-    return 1.0 / (1.0 + abs(float(np.linalg.norm(position)) - radius))
+class Circle(NamedTuple):
+    """The circle of radius `radius` around the origin."""
+
+    radius: float
+
+
+@jit
+def circle_edge_fitness(x: float, y: float, radius: float) -> float:
+    """1 / (1 + |‖(x, y)‖ − r|): 1 on the circle, falling off with the distance to it."""
+    return 1.0 / (1.0 + abs(math.sqrt(x * x + y * y) - radius))
+
+
+@score.register(Circle)
+@jit
+def _score_circle(core: VectorCore, slot: int, circle: Circle) -> bool:
+    value = circle_edge_fitness(core.pop.position[slot, 0], core.pop.position[slot, 1],
+                                circle.radius)  # fmt: skip
+    core.agents.fitness[slot] = value
+    core.pop.fitness[slot] = value
+    return True
