@@ -9,8 +9,12 @@ import rtneat
 
 LAYERS = [
     "errors", "jit", "config", "genome", "mutation", "network", "evolution", "io", "tasks",
-    "game", "experiments", "cli",
+    "game", "experiments", "sweeps", "analysis", "cli",
 ]  # fmt: skip
+
+# The one import against the flow: a finished run draws its fitness plot. It stays inside
+# `write_outputs`, so importing the runner (a sweep's workers, `rtneat resume`) loads no matplotlib.
+LAZY_UPWARD = {("experiments/runner.py", "analysis")}
 
 
 def test_no_module_imports_a_later_layer():
@@ -18,12 +22,16 @@ def test_no_module_imports_a_later_layer():
     root = Path(rtneat.__file__).parent
     wrong = []
     for path in root.rglob("*.py"):
-        layer = path.relative_to(root).parts[0].removesuffix(".py")
+        module = path.relative_to(root).as_posix()
+        layer = module.split("/")[0].removesuffix(".py")
         if layer not in rank:
             continue
-        for target in re.findall(r"^\s*(?:from|import) rtneat\.(\w+)", path.read_text(), re.M):
+        text = path.read_text()
+        for indent, target in re.findall(r"^(\s*)(?:from|import) rtneat\.(\w+)", text, re.M):
             if target in rank and rank[target] > rank[layer]:
-                wrong.append(f"{path.relative_to(root)} imports rtneat.{target}")
+                if (module, target) in LAZY_UPWARD and indent:
+                    continue
+                wrong.append(f"{module} imports rtneat.{target}")
     assert not wrong
 
 

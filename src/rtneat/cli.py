@@ -224,7 +224,7 @@ def show(
     ] = None,
 ) -> None:
     """Draw a genome's network to a PNG."""
-    from rtneat.experiments.plots import draw_network
+    from rtneat.analysis.plots import draw_network
     from rtneat.io.jsonio import load_genome
 
     try:
@@ -275,7 +275,7 @@ def sweep(
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
 ) -> None:
     """Run every experiment over many seeds in parallel; rerun the same command to continue."""
-    from rtneat.experiments.sweep import Backend, LocalPool, plan_sweep, run_sweep
+    from rtneat.sweeps.sweep import Backend, LocalPool, plan_sweep, run_sweep
 
     try:
         tasks = plan_sweep(experiments, seeds, first_seed, set_ or [])
@@ -283,7 +283,7 @@ def sweep(
             fail("--workers sets the local pool; a Dask cluster has the workers started on it")
         backend: Backend
         if scheduler is not None:
-            from rtneat.experiments.cluster import DaskCluster
+            from rtneat.sweeps.cluster import DaskCluster
 
             backend = DaskCluster(scheduler)
         else:
@@ -309,7 +309,7 @@ def report(
     ] = None,
 ) -> None:
     """Write report.md and plots from a sweep's results: success, medians, rank tests."""
-    from rtneat.experiments.report import write_report
+    from rtneat.analysis.report import write_report
 
     try:
         path = write_report(results_dir, baseline)

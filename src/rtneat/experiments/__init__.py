@@ -1,1 +1,1 @@
-"""Named experiments (the thesis's chapter 5), the runner, plots and reports."""
+"""Named experiments (the thesis's chapter 5) and the runner: one run, one path."""

@@ -376,7 +376,7 @@ class Run:
 
     def write_outputs(self) -> Summary:
         """Checkpoint, metrics, best genome, plot and summary: everything a finished run leaves."""
-        from rtneat.experiments.plots import plot_fitness
+        from rtneat.analysis.plots import plot_fitness
 
         assert self.out_dir is not None
         self.write_checkpoint()

@@ -14,12 +14,12 @@ from pathlib import Path
 import pytest
 
 import rtneat
+from rtneat.analysis.report import write_report
 from rtneat.errors import CheckpointError
 from rtneat.experiments.registry import load_experiment
-from rtneat.experiments.report import write_report
-from rtneat.experiments.results import RESULTS_FILE, ResultsDB
 from rtneat.experiments.runner import run_experiment
-from rtneat.experiments.sweep import SweepError, execute_run, plan_sweep
+from rtneat.sweeps.results import RESULTS_FILE, ResultsDB
+from rtneat.sweeps.sweep import SweepError, execute_run, plan_sweep
 
 SRC = Path(rtneat.__file__).resolve().parents[1]
 EXPERIMENTS = ["xor2-connected", "vector-agents"]
@@ -175,7 +175,7 @@ def test_a_run_row_is_never_written_without_its_metrics(tmp_path: Path) -> None:
 def test_a_local_sweep_never_imports_dask(tmp_path: Path) -> None:
     code = (
         "import sys; from pathlib import Path\n"
-        "from rtneat.experiments.sweep import LocalPool, plan_sweep, run_sweep\n"
+        "from rtneat.sweeps.sweep import LocalPool, plan_sweep, run_sweep\n"
         "tasks = plan_sweep(['vector-agents'], 1, 1, ['run.reproductions=20'])\n"
         f"print(run_sweep(tasks, Path({str(tmp_path)!r}), LocalPool(1)).line())\n"
         "assert 'dask' not in sys.modules and 'distributed' not in sys.modules\n"
@@ -205,7 +205,7 @@ def test_a_worker_of_another_version_refuses_the_run() -> None:
 
 
 def test_scheduler_without_dask_installed_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
-    from rtneat.experiments.cluster import DaskCluster
+    from rtneat.sweeps.cluster import DaskCluster
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
     with pytest.raises(SweepError, match=r"rtneat\[dask\]"):
@@ -215,7 +215,7 @@ def test_scheduler_without_dask_installed_is_a_clear_error(monkeypatch: pytest.M
 
 def test_a_scheduler_address_without_a_port_is_a_config_error() -> None:
     from rtneat.errors import ConfigError
-    from rtneat.experiments.cluster import check_address
+    from rtneat.sweeps.cluster import check_address
 
     assert check_address("tcp://127.0.0.1:8786") == "tcp://127.0.0.1:8786"
     assert check_address("10.0.0.5:8786") == "10.0.0.5:8786"

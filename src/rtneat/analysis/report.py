@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from rtneat.analysis import stats
 from rtneat.errors import RtneatError
-from rtneat.experiments import stats
-from rtneat.experiments.results import RESULTS_FILE, RunRecord, open_existing
+from rtneat.sweeps.results import RESULTS_FILE, RunRecord, open_existing
 
 REPORT_FILE = "report.md"
 FITNESS_PLOT = "fitness.png"

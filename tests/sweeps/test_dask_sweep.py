@@ -17,11 +17,11 @@ import pytest
 pytest.importorskip("distributed", reason="the Dask sweep needs the optional rtneat[dask] extra")
 
 import rtneat  # noqa: E402
-from rtneat.experiments.cluster import check_worker_versions  # noqa: E402
 from rtneat.experiments.registry import load_experiment  # noqa: E402
-from rtneat.experiments.results import RESULTS_FILE, ResultsDB  # noqa: E402
 from rtneat.experiments.runner import run_experiment  # noqa: E402
-from rtneat.experiments.sweep import SweepError  # noqa: E402
+from rtneat.sweeps.cluster import check_worker_versions  # noqa: E402
+from rtneat.sweeps.results import RESULTS_FILE, ResultsDB  # noqa: E402
+from rtneat.sweeps.sweep import SweepError  # noqa: E402
 
 SRC = Path(rtneat.__file__).resolve().parents[1]
 DASK = Path(sys.executable).with_name("dask")

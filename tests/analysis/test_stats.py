@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rtneat.experiments import stats
+from rtneat.analysis import stats
+from rtneat.analysis.report import choose_baseline, compare, group_runs, write_report
 from rtneat.experiments.registry import load_experiment
-from rtneat.experiments.report import choose_baseline, compare, group_runs, write_report
-from rtneat.experiments.results import RESULTS_FILE, ResultsDB
+from rtneat.sweeps.results import RESULTS_FILE, ResultsDB
 
 
 def test_wilson_interval_matches_hand_computed_values() -> None:

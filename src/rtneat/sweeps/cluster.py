@@ -14,7 +14,7 @@ from urllib.parse import urlsplit
 
 from rtneat import __version__
 from rtneat.errors import ConfigError
-from rtneat.experiments.sweep import SweepError, SweepTask, execute_run
+from rtneat.sweeps.sweep import SweepError, SweepTask, execute_run
 
 INSTALL_HINT = "install it with `pip install 'rtneat[dask]'`"
 

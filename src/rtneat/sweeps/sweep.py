@@ -23,8 +23,8 @@ from rtneat import __version__
 from rtneat.config import config_from_dict
 from rtneat.errors import ConfigError, RtneatError
 from rtneat.experiments.registry import load_experiment
-from rtneat.experiments.results import RESULTS_FILE, ResultsDB, RunKey
 from rtneat.experiments.runner import run_experiment
+from rtneat.sweeps.results import RESULTS_FILE, ResultsDB, RunKey
 
 
 class SweepError(RtneatError):

@@ -1,0 +1,1 @@
+"""Many seeds of many experiments: the sweep, its Dask cluster backend, the results ledger."""
