@@ -15,11 +15,6 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
 	touch $@
 
-# The numba kernels (`fast` extra) change no result, only the time: long sweeps install them.
-$(VENV)/.installed-fast: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[fast]"
-	touch $@ $(VENV)/.installed
-
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $@ $(VENV)/.installed
@@ -52,7 +47,7 @@ XOR3_EXPERIMENTS := xor3 xor3-explore-10 xor3-explore-20 xor3-explore-40 \
 	xor3-combined-1 xor3-combined-2 xor3-combined-3 \
 	xor3-eda-0-10 xor3-eda-10-30 xor3-eda-20-60 xor3-tuned
 SEEDS ?= 30
-results: $(VENV)/.installed-fast
+results: $(VENV)/.installed
 	$(BIN)/rtneat sweep $(XOR3_EXPERIMENTS) --seeds $(SEEDS) --set run.reproductions=5000 --out runs/results-xor3
 	$(BIN)/rtneat report runs/results-xor3 --baseline xor3
 	mkdir -p docs/results/xor3

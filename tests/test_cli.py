@@ -188,3 +188,14 @@ def test_ctrl_c_keeps_a_consistent_checkpoint_and_resume_finishes_the_run_exactl
     assert invoke("resume", str(out), "--quiet").exit_code == 0
     for name in ("metrics.csv", "best.json"):
         assert (out / name).read_bytes() == (straight / name).read_bytes()
+
+
+def test_the_game_window_without_arcade_is_one_line_naming_the_viewer_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "arcade", None)  # import arcade -> ImportError
+    monkeypatch.delitem(sys.modules, "rtneat.game.viewer", raising=False)
+    result = invoke("game", "game-circle-100", "--ticks", "5")
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines() == [
+        "error: the game window needs Arcade: pip install 'rtneat[viewer]' "
+        "(or use --headless --ticks T)"
+    ]

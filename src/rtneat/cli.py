@@ -397,6 +397,8 @@ def game(
     from rtneat.experiments.registry import load_experiment
 
     _check_game_options(headless, ticks, screenshot, gif, gif_every)
+    if not headless:
+        _require_viewer()
     if agents is not None and agents < 2:
         fail(f"--agents: {agents}; rtNEAT needs at least 2 agents")
     try:
@@ -441,13 +443,24 @@ def _run_game_headless(
     typer.echo(_game_summary_line(run_.summary(), target))
 
 
-def _run_game_window(session: EvolvingGame, ticks: int | None, screenshot: Path | None) -> None:
+def _require_viewer() -> None:
+    """Arcade is the `viewer` extra: without it the window is refused before any work starts."""
     try:
-        from rtneat.game.viewer import run_viewer
-
-        saved = run_viewer(session, ticks=ticks, screenshot=screenshot)
+        import rtneat.game.viewer  # noqa: F401
     except ImportError as exc:
-        fail(f"the window needs Arcade ({exc}); install arcade==3.3.3 or use --headless")
+        missing = (exc.name or "").partition(".")[0]
+        detail = "" if missing == "arcade" else f" ({exc})"
+        fail(
+            f"the game window needs Arcade{detail}: pip install 'rtneat[viewer]' "
+            "(or use --headless --ticks T)"
+        )
+
+
+def _run_game_window(session: EvolvingGame, ticks: int | None, screenshot: Path | None) -> None:
+    from rtneat.game.viewer import run_viewer
+
+    try:
+        saved = run_viewer(session, ticks=ticks, screenshot=screenshot)
     except Exception as exc:  # pyglet's NoSuchDisplayException and friends: no screen here
         if "display" not in f"{type(exc).__name__} {exc}".lower():
             raise

@@ -213,7 +213,7 @@ class PopulationNetwork:
         self._brains = [_Brain() for _ in range(n)]
         use_numba = backend == "numba" or (backend == "auto" and warm_up())
         if use_numba and not warm_up():
-            raise ValueError("backend 'numba' needs numba installed (pip install 'rtneat[fast]')")
+            raise ValueError("backend 'numba' needs numba (unset RTNEAT_NO_NUMBA)")
         self._packed = PackedPopulation(n, k, m, self.dtype) if use_numba else None
 
     @property
