@@ -51,14 +51,27 @@ def python(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[s
     return subprocess.run(command, capture_output=True, text=True, timeout=120, cwd=cwd, env=env)
 
 
-def test_importing_rtneat_and_its_cli_loads_no_arcade():
-    code = (
-        "import sys, rtneat, rtneat.cli, rtneat.experiments.runner\n"
-        f"loaded = sorted({{m.partition('.')[0] for m in sys.modules}} & {WINDOW_ONLY!r})\n"
-        "assert not loaded, loaded\n"
+def loads_none_of(modules: set[str], code: str) -> None:
+    """Run `code` in a fresh interpreter; fail if it imported any of `modules`."""
+    check = f"loaded = sorted({{m.partition('.')[0] for m in sys.modules}} & {modules!r})"
+    result = python("-c", f"import sys\n{code}\n{check}\nassert not loaded, loaded\n")
+    assert result.returncode == 0, result.stderr[-2000:]
+
+
+def test_importing_rtneat_and_its_cli_loads_no_arcade_and_no_matplotlib():
+    loads_none_of(
+        WINDOW_ONLY | {"matplotlib"}, "import rtneat, rtneat.cli, rtneat.experiments.runner"
     )
-    result = python("-c", code)
-    assert result.returncode == 0, result.stderr
+
+
+def test_a_run_that_writes_no_plot_never_imports_matplotlib():
+    # A sweep's worker: run_experiment without an output directory draws nothing.
+    code = (
+        "from rtneat.experiments.registry import load_experiment\n"
+        "from rtneat.experiments.runner import run_experiment\n"
+        "run_experiment(load_experiment('xor2-empty', ['run.reproductions=50']), 1)"
+    )
+    loads_none_of({"matplotlib"}, code)
 
 
 def test_rtneat_run_never_imports_arcade(tmp_path):
