@@ -12,11 +12,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from rtneat.experiments.game import EvolvingGame, min_lifetime_ticks
 from rtneat.experiments.registry import load_experiment
 from rtneat.game.render import render_frame
 from rtneat.game.session import evaluate_per_agent, evaluate_shared, random_game_networks
 from rtneat.game.world import World
+from rtneat.tasks.game import EvolvingGame, min_lifetime_ticks
 
 Row = tuple[str, float, str]
 

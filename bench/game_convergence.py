@@ -14,8 +14,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
-from rtneat.experiments.game import run_headless
 from rtneat.experiments.registry import load_experiment
+from rtneat.tasks.game import run_headless
 
 
 @dataclass(frozen=True)

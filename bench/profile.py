@@ -24,13 +24,13 @@ from typing import Any
 from rtneat.evolution import rtneat as loop_module
 from rtneat.evolution import species as species_module
 from rtneat.evolution.protocol import NeatOps
-from rtneat.experiments import game as game_module
 from rtneat.experiments.problems import TruthTableProblem
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import Run
 from rtneat.game.world import World
 from rtneat.jit import warm_up
 from rtneat.network.population import PopulationNetwork
+from rtneat.tasks import game as game_module
 
 LOOP_PARTS = [
     (loop_module.RtNeat, "replace"),

@@ -12,14 +12,25 @@ from pathlib import Path
 import rtneat
 
 LAYERS = [
-    "errors", "jit", "config", "genome", "mutation", "network", "evolution", "io", "tasks",
-    "game", "experiments", "sweeps", "analysis", "cli",
+    "errors", "jit", "config", "genome", "mutation", "network", "evolution", "io", "game",
+    "tasks", "experiments", "sweeps", "analysis", "game.viewer", "cli",
 ]  # fmt: skip
+# game/ (world, objectives, render, session) sits below tasks/, whose game session evolves in it;
+# game/viewer.py, the Arcade window over any session, is a leaf only the CLI opens.
 
 # The one import against the flow: a finished run draws its fitness plot. It stays inside
 # `write_outputs`, so importing the runner (a sweep's workers, `rtneat resume`) loads no matplotlib.
 LAZY_UPWARD = {("experiments/runner.py", "analysis")}
 WINDOW_ONLY = {"arcade", "pyglet"}  # the `viewer` extra and what it brings
+
+
+def layer_of(dotted: str) -> str | None:
+    """The layer of a module path below rtneat (`game.viewer`, `tasks.game`): its longest prefix."""
+    parts = dotted.split(".")
+    for end in range(len(parts), 0, -1):
+        if ".".join(parts[:end]) in LAYERS:
+            return ".".join(parts[:end])
+    return None
 
 
 def test_no_module_imports_a_later_layer():
@@ -28,21 +39,31 @@ def test_no_module_imports_a_later_layer():
     wrong = []
     for path in root.rglob("*.py"):
         module = path.relative_to(root).as_posix()
-        layer = module.split("/")[0].removesuffix(".py")
-        if layer not in rank:
+        layer = layer_of(module.removesuffix(".py").replace("/", "."))
+        if layer is None:
             continue
         text = path.read_text()
-        for indent, target in re.findall(r"^(\s*)(?:from|import) rtneat\.(\w+)", text, re.M):
-            if target in rank and rank[target] > rank[layer]:
+        for indent, name in re.findall(r"^(\s*)(?:from|import) rtneat\.([\w.]+)", text, re.M):
+            target = layer_of(name)
+            if target is not None and rank[target] > rank[layer]:
                 if (module, target) in LAZY_UPWARD and indent:
                     continue
-                wrong.append(f"{module} imports rtneat.{target}")
+                wrong.append(f"{module} imports rtneat.{name}")
     assert not wrong
 
 
 def test_the_headless_world_never_imports_arcade():
     world = Path(rtneat.__file__).parent / "game" / "world.py"
     assert "arcade" not in world.read_text()
+
+
+def test_only_the_viewer_imports_arcade_or_pyglet():
+    root = Path(rtneat.__file__).parent
+    pattern = re.compile(r"^\s*(?:from|import) (?:arcade|pyglet)\b", re.M)
+    importers = {
+        p.relative_to(root).as_posix() for p in root.rglob("*.py") if pattern.search(p.read_text())
+    }
+    assert importers == {"game/viewer.py"}
 
 
 def python(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:

@@ -23,7 +23,7 @@ from rtneat.errors import RtneatError
 
 if TYPE_CHECKING:
     from rtneat.config import Config
-    from rtneat.experiments.game import EvolvingGame, GameSummary
+    from rtneat.tasks.game import EvolvingGame, GameSummary
 
 app = typer.Typer(
     add_completion=False,
@@ -393,8 +393,8 @@ def game(
     ] = None,
 ) -> None:
     """Evolve agents in the real-time game: in a window, or headless with metrics and a frame."""
-    from rtneat.experiments.game import EvolvingGame, require_game
     from rtneat.experiments.registry import load_experiment
+    from rtneat.tasks.game import EvolvingGame, require_game
 
     _check_game_options(headless, ticks, screenshot, gif, gif_every)
     if not headless:
@@ -423,8 +423,8 @@ def _run_game_headless(
     gif: Path | None,
     gif_every: int,
 ) -> None:
-    from rtneat.experiments.game import run_headless
     from rtneat.game.render import GifRecorder
+    from rtneat.tasks.game import run_headless
 
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
     recorder = GifRecorder(gif, every=gif_every) if gif is not None else None

@@ -11,14 +11,14 @@ from PIL import Image
 from typer.testing import CliRunner
 
 from rtneat.cli import app
-from rtneat.experiments.game import (
+from rtneat.experiments.registry import load_experiment
+from rtneat.game.session import GameSession
+from rtneat.tasks.game import (
     METRICS_FIELDS,
     EvolvingGame,
     min_lifetime_ticks,
     run_headless,
 )
-from rtneat.experiments.registry import load_experiment
-from rtneat.game.session import GameSession
 
 runner = CliRunner()
 
