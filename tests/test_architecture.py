@@ -1,16 +1,36 @@
-"""Dependencies point one way (DESIGN.md): each layer imports only the layers before it."""
+"""Dependencies point one way (DESIGN.md): each layer imports only the layers before it; and
+start-up loads only what a command uses (no Arcade outside the game's window)."""
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import rtneat
 
 LAYERS = [
-    "errors", "jit", "config", "genome", "mutation", "network", "evolution", "io", "tasks",
-    "game", "experiments", "cli",
+    "errors", "jit", "config", "genome", "mutation", "network", "evolution", "io", "game",
+    "tasks", "experiments", "sweeps", "analysis", "game.viewer", "cli",
 ]  # fmt: skip
+# game/ (world, objectives, render, session) sits below tasks/, whose game session evolves in it;
+# game/viewer.py, the Arcade window over any session, is a leaf only the CLI opens.
+
+# The one import against the flow: a finished run draws its fitness plot. It stays inside
+# `write_outputs`, so importing the runner (a sweep's workers, `rtneat resume`) loads no matplotlib.
+LAZY_UPWARD = {("experiments/runner.py", "analysis")}
+WINDOW_ONLY = {"arcade", "pyglet"}  # the `viewer` extra and what it brings
+
+
+def layer_of(dotted: str) -> str | None:
+    """The layer of a module path below rtneat (`game.viewer`, `tasks.game`): its longest prefix."""
+    parts = dotted.split(".")
+    for end in range(len(parts), 0, -1):
+        if ".".join(parts[:end]) in LAYERS:
+            return ".".join(parts[:end])
+    return None
 
 
 def test_no_module_imports_a_later_layer():
@@ -18,15 +38,71 @@ def test_no_module_imports_a_later_layer():
     root = Path(rtneat.__file__).parent
     wrong = []
     for path in root.rglob("*.py"):
-        layer = path.relative_to(root).parts[0].removesuffix(".py")
-        if layer not in rank:
+        module = path.relative_to(root).as_posix()
+        layer = layer_of(module.removesuffix(".py").replace("/", "."))
+        if layer is None:
             continue
-        for target in re.findall(r"^\s*(?:from|import) rtneat\.(\w+)", path.read_text(), re.M):
-            if target in rank and rank[target] > rank[layer]:
-                wrong.append(f"{path.relative_to(root)} imports rtneat.{target}")
+        text = path.read_text()
+        for indent, name in re.findall(r"^(\s*)(?:from|import) rtneat\.([\w.]+)", text, re.M):
+            target = layer_of(name)
+            if target is not None and rank[target] > rank[layer]:
+                if (module, target) in LAZY_UPWARD and indent:
+                    continue
+                wrong.append(f"{module} imports rtneat.{name}")
     assert not wrong
 
 
 def test_the_headless_world_never_imports_arcade():
     world = Path(rtneat.__file__).parent / "game" / "world.py"
     assert "arcade" not in world.read_text()
+
+
+def test_only_the_viewer_imports_arcade_or_pyglet():
+    root = Path(rtneat.__file__).parent
+    pattern = re.compile(r"^\s*(?:from|import) (?:arcade|pyglet)\b", re.M)
+    importers = {
+        p.relative_to(root).as_posix() for p in root.rglob("*.py") if pattern.search(p.read_text())
+    }
+    assert importers == {"game/viewer.py"}
+
+
+def python(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(Path(rtneat.__file__).parents[1])}
+    command = [sys.executable, *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=120, cwd=cwd, env=env)
+
+
+def loads_none_of(modules: set[str], code: str) -> None:
+    """Run `code` in a fresh interpreter; fail if it imported any of `modules`."""
+    check = f"loaded = sorted({{m.partition('.')[0] for m in sys.modules}} & {modules!r})"
+    result = python("-c", f"import sys\n{code}\n{check}\nassert not loaded, loaded\n")
+    assert result.returncode == 0, result.stderr[-2000:]
+
+
+def test_importing_rtneat_and_its_cli_loads_no_arcade_and_no_matplotlib():
+    loads_none_of(
+        WINDOW_ONLY | {"matplotlib"}, "import rtneat, rtneat.cli, rtneat.experiments.runner"
+    )
+
+
+def test_a_run_that_writes_no_plot_never_imports_matplotlib():
+    # A sweep's worker: run_experiment without an output directory draws nothing.
+    code = (
+        "from rtneat.experiments.registry import load_experiment\n"
+        "from rtneat.experiments.runner import run_experiment\n"
+        "run_experiment(load_experiment('xor2-empty', ['run.reproductions=50']), 1)"
+    )
+    loads_none_of({"matplotlib"}, code)
+
+
+def test_rtneat_run_never_imports_arcade(tmp_path):
+    args = ["run", "xor2-empty", "--quiet", "--set", "run.reproductions=50"]
+    result = python("-X", "importtime", "-m", "rtneat", *args, "--out", "run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-2000:]
+    imported = {
+        line.rpartition("|")[2].strip().partition(".")[0]
+        for line in result.stderr.splitlines()
+        if line.startswith("import time:")
+    }
+    assert "rtneat" in imported and not imported & WINDOW_ONLY
+    assert (tmp_path / "run" / "summary.json").exists()

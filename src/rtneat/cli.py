@@ -23,7 +23,7 @@ from rtneat.errors import RtneatError
 
 if TYPE_CHECKING:
     from rtneat.config import Config
-    from rtneat.experiments.game import EvolvingGame, GameSummary
+    from rtneat.tasks.game import EvolvingGame, GameSummary
 
 app = typer.Typer(
     add_completion=False,
@@ -224,7 +224,7 @@ def show(
     ] = None,
 ) -> None:
     """Draw a genome's network to a PNG."""
-    from rtneat.experiments.plots import draw_network
+    from rtneat.analysis.plots import draw_network
     from rtneat.io.jsonio import load_genome
 
     try:
@@ -275,7 +275,7 @@ def sweep(
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
 ) -> None:
     """Run every experiment over many seeds in parallel; rerun the same command to continue."""
-    from rtneat.experiments.sweep import Backend, LocalPool, plan_sweep, run_sweep
+    from rtneat.sweeps.sweep import Backend, LocalPool, plan_sweep, run_sweep
 
     try:
         tasks = plan_sweep(experiments, seeds, first_seed, set_ or [])
@@ -283,7 +283,7 @@ def sweep(
             fail("--workers sets the local pool; a Dask cluster has the workers started on it")
         backend: Backend
         if scheduler is not None:
-            from rtneat.experiments.cluster import DaskCluster
+            from rtneat.sweeps.cluster import DaskCluster
 
             backend = DaskCluster(scheduler)
         else:
@@ -309,7 +309,7 @@ def report(
     ] = None,
 ) -> None:
     """Write report.md and plots from a sweep's results: success, medians, rank tests."""
-    from rtneat.experiments.report import write_report
+    from rtneat.analysis.report import write_report
 
     try:
         path = write_report(results_dir, baseline)
@@ -393,10 +393,12 @@ def game(
     ] = None,
 ) -> None:
     """Evolve agents in the real-time game: in a window, or headless with metrics and a frame."""
-    from rtneat.experiments.game import EvolvingGame, require_game
     from rtneat.experiments.registry import load_experiment
+    from rtneat.tasks.game import EvolvingGame, require_game
 
     _check_game_options(headless, ticks, screenshot, gif, gif_every)
+    if not headless:
+        _require_viewer()
     if agents is not None and agents < 2:
         fail(f"--agents: {agents}; rtNEAT needs at least 2 agents")
     try:
@@ -421,8 +423,8 @@ def _run_game_headless(
     gif: Path | None,
     gif_every: int,
 ) -> None:
-    from rtneat.experiments.game import run_headless
     from rtneat.game.render import GifRecorder
+    from rtneat.tasks.game import run_headless
 
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
     recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
@@ -441,13 +443,24 @@ def _run_game_headless(
     typer.echo(_game_summary_line(run_.summary(), target))
 
 
-def _run_game_window(session: EvolvingGame, ticks: int | None, screenshot: Path | None) -> None:
+def _require_viewer() -> None:
+    """Arcade is the `viewer` extra: without it the window is refused before any work starts."""
     try:
-        from rtneat.game.viewer import run_viewer
-
-        saved = run_viewer(session, ticks=ticks, screenshot=screenshot)
+        import rtneat.game.viewer  # noqa: F401
     except ImportError as exc:
-        fail(f"the window needs Arcade ({exc}); install arcade==3.3.3 or use --headless")
+        missing = (exc.name or "").partition(".")[0]
+        detail = "" if missing == "arcade" else f" ({exc})"
+        fail(
+            f"the game window needs Arcade{detail}: pip install 'rtneat[viewer]' "
+            "(or use --headless --ticks T)"
+        )
+
+
+def _run_game_window(session: EvolvingGame, ticks: int | None, screenshot: Path | None) -> None:
+    from rtneat.game.viewer import run_viewer
+
+    try:
+        saved = run_viewer(session, ticks=ticks, screenshot=screenshot)
     except Exception as exc:  # pyglet's NoSuchDisplayException and friends: no screen here
         if "display" not in f"{type(exc).__name__} {exc}".lower():
             raise
