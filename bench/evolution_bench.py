@@ -10,80 +10,13 @@
 
 from __future__ import annotations
 
-import math
-import os
-import tempfile
+import importlib.util
 import time
-from typing import Any
 
 from rtneat.config import Config
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import Run, run_experiment
 from rtneat.jit import warm_up
-from rtneat.tasks.truth_table import parity_one_hot
-
-NEAT_XOR3_CONFIG = """
-[NEAT]
-fitness_criterion     = max
-fitness_threshold     = 2.0
-pop_size              = 50
-reset_on_extinction   = False
-no_fitness_termination = True
-
-[DefaultGenome]
-activation_default      = sigmoid
-activation_mutate_rate  = 0.0
-activation_options      = sigmoid
-aggregation_default     = sum
-aggregation_mutate_rate = 0.0
-aggregation_options     = sum
-bias_init_mean          = 0.0
-bias_init_stdev         = 1.0
-bias_max_value          = 30.0
-bias_min_value          = -30.0
-bias_mutate_power       = 0.5
-bias_mutate_rate        = 0.7
-bias_replace_rate       = 0.1
-compatibility_disjoint_coefficient = 1.0
-compatibility_weight_coefficient   = 0.5
-conn_add_prob           = 0.5
-conn_delete_prob        = 0.5
-enabled_default         = True
-enabled_mutate_rate     = 0.01
-feed_forward            = True
-initial_connection      = full
-node_add_prob           = 0.2
-node_delete_prob        = 0.2
-num_hidden              = 0
-num_inputs              = 3
-num_outputs             = 1
-response_init_mean      = 1.0
-response_init_stdev     = 0.0
-response_max_value      = 30.0
-response_min_value      = -30.0
-response_mutate_power   = 0.0
-response_mutate_rate    = 0.0
-response_replace_rate   = 0.0
-weight_init_mean        = 0.0
-weight_init_stdev       = 1.0
-weight_max_value        = 30
-weight_min_value        = -30
-weight_mutate_power     = 0.5
-weight_mutate_rate      = 0.8
-weight_replace_rate     = 0.1
-
-[DefaultSpeciesSet]
-compatibility_threshold = 3.0
-
-[DefaultStagnation]
-species_fitness_func = max
-max_stagnation       = 20
-species_elitism      = 2
-
-[DefaultReproduction]
-elitism            = 2
-survival_threshold = 0.2
-"""
 
 
 def _xor3_config(size: int, reproductions: int, respeciate_every: int | None = None) -> Config:
@@ -152,49 +85,16 @@ def xor3_marginal_seconds(repeats: int, seeds: tuple[int, ...] = (1, 2, 3)) -> f
 
 def neat_python_marginal_seconds(repeats: int, seeds: tuple[int, ...] = (1, 2, 3)) -> float | None:
     """neat-python 2.0 on XOR3 (pop 50): slope between 20 and 120 generations, per evaluation."""
-    try:
-        import neat
-    except ImportError:  # the `bench` extra
+    if importlib.util.find_spec("neat") is None:  # the `bench` extra
         return None
-    rows, expected = parity_one_hot(3)
-    table = [(tuple(r), e[0]) for r, e in zip(rows, expected, strict=True)]
+    from neat_python_baseline import POPULATION, run_generations
 
-    def eval_genomes(genomes: Any, config: Any) -> None:
-        for _, genome in genomes:
-            net = neat.nn.FeedForwardNetwork.create(genome, config)
-            total = 0.0
-            for inputs, want in table:
-                out = net.activate(inputs)[0]
-                total += math.exp(-((want - out) ** 2))
-            genome.fitness = total / len(table)
-
-    with tempfile.NamedTemporaryFile("w", suffix=".ini", delete=False) as f:
-        f.write(NEAT_XOR3_CONFIG)
-        path = f.name
-    try:
-
-        def seconds(generations: int, seed: int) -> float:
-            config = neat.Config(
-                neat.DefaultGenome,
-                neat.DefaultReproduction,
-                neat.DefaultSpeciesSet,
-                neat.DefaultStagnation,
-                path,
-            )
-            config.seed = seed
-            population = neat.Population(config)
-            start = time.perf_counter()
-            population.run(eval_genomes, generations)
-            return time.perf_counter() - start
-
-        slopes = []
-        for seed in seeds:
-            short = min(seconds(20, seed) for _ in range(repeats))
-            long = min(seconds(120, seed) for _ in range(repeats))
-            slopes.append((long - short) / (100 * 50))
-        return sorted(slopes)[len(slopes) // 2]
-    finally:
-        os.unlink(path)
+    slopes = []
+    for seed in seeds:
+        short = min(run_generations(20, seed) for _ in range(repeats))
+        long = min(run_generations(120, seed) for _ in range(repeats))
+        slopes.append((long - short) / (100 * POPULATION))
+    return sorted(slopes)[len(slopes) // 2]
 
 
 def ensure_compiled() -> bool:
