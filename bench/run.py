@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from bench_table import print_lines
 from rtneat.config import MutationConfig
 from rtneat.genome import Genome, InnovationRegistry, initial_genome
 from rtneat.genome.genome import first_hidden_id
@@ -367,11 +368,7 @@ def print_table(rows: list[Row], notes: list[str]) -> None:
         )
         for r in rows
     ]
-    widths = [max(len(x) for x in column) for column in zip(header, *lines, strict=True)]
-    for line in (header, tuple("-" * w for w in widths), *lines):
-        print("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)).rstrip())
-    for note in notes:
-        print(f"note: {note}")
+    print_lines(header, lines, notes)
 
 
 def main(argv: list[str] | None = None) -> int:
