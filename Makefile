@@ -37,6 +37,9 @@ test: $(VENV)/.installed-test
 bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/run.py $(ARGS)
 
+bench-process: $(VENV)/.installed-bench  # whole `rtneat` processes against neat-python ones
+	$(BIN)/python bench/whole_process.py $(ARGS)
+
 lint: $(VENV)/.installed-test
 	$(BIN)/python -m pip install --quiet "ruff>=0.17,<0.18" "mypy>=1.10"
 	$(BIN)/ruff check src tests bench
