@@ -6,7 +6,7 @@ simulation tick:
 1. every agent's brain is evaluated on `world.observe()` in ONE batched call
    (`PopulationNetwork.activate`, SPEC §8), and `world.step(actions)` moves the bodies;
 2. the world's lifetime fitness (mean of eq. 14 over each agent's life) is written into the rtNEAT
-   loop's `fitness`, and `RtNeat.tick()` performs eq. 11's replacements (several per tick when
+   core's `fitness`, and eq. 11's replacements run (`evolution.core.replace`, several per tick when
    n < 1): the removed agent's slot gets the child's brain (`set_genome`, O(genome)) and
    `world.respawn_brain(slot)` restarts its age and fitness while the body stays where it is
    (§2.9 step 6, §4.3 "NEATAgent");
@@ -28,30 +28,29 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
 from rtneat.config import Config
-from rtneat.errors import ConfigError
-from rtneat.evolution.protocol import NeatOps
-from rtneat.evolution.rtneat import Replacement, ReplacementHook, RtNeat
-from rtneat.evolution.schedules import make_schedule
+from rtneat.errors import ConfigError, FitnessError
+from rtneat.evolution.core import has_room, replace, schedule, tick_ages
+from rtneat.evolution.state import build_core, grow, pass_count
 from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
-from rtneat.genome.innovation import InnovationRegistry
+from rtneat.genome.store import get_genome
 from rtneat.io.jsonio import write_json
 from rtneat.jit import warm_up
-from rtneat.mutation.neat import NEATMutator
+from rtneat.mutation.kernels import Registry, new_registry
 from rtneat.network.population import PopulationNetwork
-
-HookFactory = Callable[[Config, InnovationRegistry], Sequence[ReplacementHook]]
 
 METRICS_FIELDS = (
     "tick",
@@ -93,47 +92,37 @@ class GameStreams:
         return cls(*(np.random.default_rng(s) for s in (init, evolution, schedule, world)))
 
 
-class GameGenomes:
+def initial_genomes(config: Config, size: int, registry: Registry,
+                    rng: np.random.Generator) -> list[Genome]:  # fmt: skip
     """The game's NEAT genomes: 2 inputs + bias, 2 identity outputs (the world applies tanh).
 
     Hidden nodes take `network.activation` (sigmoid in the thesis). The outputs are identity
     because the world maps them through tanh to a signed velocity (§2.1, §5.2); a sigmoid output
     would only ever move agents up and to the right.
     """
-
-    def __init__(self, config: Config) -> None:
-        self.config = config
-        net = config.network
-        self.registry = InnovationRegistry(next_node=first_hidden_id(OBSERVATION_SIZE, ACTION_SIZE))
-        self.mutator = NEATMutator(config.mutation, self.registry, net.activation, net.response)
-        self.ops = NeatOps(config.speciation, self.mutator, config.mutation.weight_blend_factor)
-
-    def initial(self, size: int, rng: np.random.Generator) -> list[Genome]:
-        pop, net = self.config.population, self.config.network
-        return [
-            initial_genome(
-                OBSERVATION_SIZE,
-                ACTION_SIZE,
-                self.registry,
-                rng,
-                connected=pop.initial_connections == "full",
-                weight_dev=pop.initial_weight_dev,
-                activation="identity",
-                response=1.0,
-                mode=net.mode,
-            )
-            for _ in range(size)
-        ]
+    pop, net = config.population, config.network
+    return [
+        initial_genome(
+            OBSERVATION_SIZE,
+            ACTION_SIZE,
+            registry,  # type: ignore[arg-type]
+            rng,
+            connected=pop.initial_connections == "full",
+            weight_dev=pop.initial_weight_dev,
+            activation="identity",
+            response=1.0,
+            mode=net.mode,
+        )
+        for _ in range(size)
+    ]
 
 
-def schedule_hooks(config: Config, registry: InnovationRegistry) -> list[ReplacementHook]:
-    """The mutation schedule `config.schedule` asks for (SPEC §5), sharing the run's registry.
-
-    `protect_young` reads the loop's ages, which are the world's, so agents younger than 3.0
-    simulated seconds (newborn or freshly mutated) are spared unless it is switched off (§6.2.2).
-    """
-    schedule = make_schedule(config, registry)
-    return [] if schedule is None else [schedule]
+def replacement_rate(size: int, ineligible_fraction: float, min_lifetime: int) -> Fraction:
+    """Replacements per tick, |P|·I/m (the inverse of eq. 11's n = m/(|P|·I)), exact: n may be
+    fractional, and summing floats drifts."""
+    if min_lifetime <= 0:
+        return Fraction(1)
+    return Fraction(size) * Fraction(ineligible_fraction) / Fraction(min_lifetime)
 
 
 def brain_dtype() -> np.dtype:
@@ -152,7 +141,6 @@ class EvolvingGame:
         *,
         seed: int,
         num_agents: int | None = None,
-        hooks: HookFactory = schedule_hooks,
     ) -> None:
         require_game(config)
         self.config = config
@@ -161,7 +149,6 @@ class EvolvingGame:
         if self.num_agents < 2:
             raise ConfigError(f"population.size: {self.num_agents} agents; rtNEAT needs at least 2")
         self.min_lifetime = min_lifetime_ticks(config)
-        self._hook_factory = hooks
         self._world = World.from_config(config.game, self.num_agents)
         self.restart()
 
@@ -177,45 +164,70 @@ class EvolvingGame:
         The objective stays where it is (a user may have moved it with the mouse).
         """
         streams = GameStreams.from_seed(self.seed)
-        self.genomes = GameGenomes(self.config)
-        initial = self.genomes.initial(self.num_agents, streams.init)
-        self.loop: RtNeat[Genome] = RtNeat(
+        registry = new_registry(first_hidden_id(OBSERVATION_SIZE, ACTION_SIZE))
+        initial = initial_genomes(self.config, self.num_agents, registry, streams.init)
+        self.core = build_core(
+            self.config,
             initial,
-            self.genomes.ops,
-            self.config.population,
-            self.config.speciation,
+            registry,
             streams.evolution,
+            streams.schedule,
             min_lifetime=self.min_lifetime,
         )
-        self.hooks = list(self._hook_factory(self.config, self.genomes.registry))
-        self.schedule_rng = streams.schedule
+        self._passes = pass_count(self.core)
+        self._rate = replacement_rate(
+            self.num_agents, self.config.population.ineligible_fraction, self.min_lifetime
+        )
+        self._mode = self.config.network.mode
         self.brains = PopulationNetwork.from_genomes(initial, dtype=brain_dtype())
         self._world.reset(seed=streams.world)
         self.schedule_mutations = 0
 
-    def step(self) -> list[Replacement]:
-        """One tick: brains (one batched call), world, fitness, replacements, schedules."""
+    @property
+    def reproductions(self) -> int:
+        return int(self.core.agents.reproductions[0])
+
+    @property
+    def species(self) -> int:
+        return int(self.core.species.count[0])
+
+    def genome(self, slot: int) -> Genome:
+        return get_genome(self.core.pop, slot, self._mode)
+
+    def step(self) -> list[int]:
+        """One tick: brains (one batched call), world, fitness, then eq. 11's replacements
+        (several per tick when n < 1) and, after each, the schedule; the slots replaced."""
         world = self._world
         world.step(self.brains.activate(world.observe()))
-        self.loop.fitness[:] = world.lifetime_fitness()
-        self.loop.check_fitness()
-        replacements = self.loop.tick()
-        for replacement in replacements:
-            self._swap_brain(replacement.slot)
-            self._apply_hooks()
-        return replacements
+        agents = self.core.agents
+        agents.fitness[:] = world.lifetime_fitness()
+        check_fitness(agents.fitness)
+        tick_ages(self.core)
+        tick = int(agents.ticks[0])
+        due = math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
+        replaced = []
+        for _ in range(due):
+            if not has_room(self.core, self._passes):
+                self.core = grow(self.core)
+            slot = replace(self.core)
+            if slot >= 0:
+                replaced.append(slot)
+        for slot in replaced:
+            self._swap_brain(slot)
+            self._apply_schedule()
+        return replaced
 
     def stats(self) -> SessionStats:
-        return world_stats(self._world, self.loop.reproductions, len(self.loop.speciation.species))
+        return world_stats(self._world, self.reproductions, self.species)
 
     # -- evolution in the world -------------------------------------------------------------
 
     def _swap_brain(self, slot: int) -> None:
         """rtNEAT step 6 (§2.9, §4.3): the child's network in the freed slot; the body stays."""
-        self.brains.set_genome(slot, self.loop.genomes[slot])
+        self.brains.set_genome(slot, self.genome(slot))
         self._world.respawn_brain(slot)
 
-    def _apply_hooks(self) -> None:
+    def _apply_schedule(self) -> None:
         """Schedule mutations after a replacement (SPEC §5): each changed brain is re-set and its
         life restarts, body in place, exactly as a brain swap (§2.9 step 6).
 
@@ -223,13 +235,13 @@ class EvolvingGame:
         age restarts so that `protect_young` and the minimum lifetime protect it as a newborn:
         the lesson of §6.2.2 ("the minimum lifespan is crucial in protecting newborn agents").
         """
-        for hook in self.hooks:
-            changed = dict.fromkeys(hook(self.loop, self.schedule_rng))
-            for slot in changed:
-                self.brains.set_genome(slot, self.loop.genomes[slot])
-                self._world.respawn_brain(slot)
-                self.loop.age[slot] = 0  # the loop's ages stay the world's
-            self.schedule_mutations += len(changed)
+        if not self._passes:
+            return
+        changed = dict.fromkeys(schedule(self.core).tolist())
+        for slot in changed:
+            self._swap_brain(slot)
+            self.core.agents.age[slot] = 0  # the loop's ages stay the world's
+        self.schedule_mutations += len(changed)
 
     def move_objective(self, x: float, y: float) -> None:
         """Put the objective's centre at `(x, y)` (the viewer's click; the NERO idea, SPEC §8)."""
@@ -337,8 +349,7 @@ class HeadlessRun:
             reporter.finish()
 
     def hud(self) -> str:
-        loop = self.game.loop
-        return hud_text(self.game.world, loop.reproductions, len(loop.speciation.species))
+        return hud_text(self.game.world, self.game.reproductions, self.game.species)
 
     def summary(self) -> GameSummary:
         stats = self.game.stats()
@@ -394,3 +405,11 @@ def run_headless(
     if out_dir is not None:
         run.write_outputs(out_dir)
     return run
+
+
+def check_fitness(fitness: np.ndarray) -> None:
+    """A clear error naming the first agent whose fitness is not a finite number ≥ 0."""
+    bad = ~(np.isfinite(fitness) & (fitness >= 0.0))
+    if bad.any():
+        slot = int(np.flatnonzero(bad)[0])
+        raise FitnessError(f"agent {slot}: fitness {fitness[slot]!r} is not a finite number ≥ 0")
