@@ -90,7 +90,7 @@ def compiled_xor3(steps: int) -> None:
 
     from rtneat.evolution import compiled as ec
     from rtneat.genome import row_kernels as rk
-    from rtneat.mutation.kernels import mutate_row, registry_to_typed
+    from rtneat.mutation.neat import mutate_row, registry_to_typed
     from rtneat.tasks import compiled as tc
 
     run = Run(load_experiment("xor3", ["run.stop_fitness=2"]), 1, None)

@@ -85,14 +85,7 @@ def kernel(
 
 
 # Modules that declare kernels: imported by the compile thread so every kernel gets compiled.
-KERNEL_MODULES = ("rtneat.genome.kernels", "rtneat.network.kernels", "rtneat.tasks.kernels")
-
-
-# Modules of loops compiled end to end (plain `njit` functions, typed on first call): after the
-# kernels, the compile thread imports each and calls its `warm()`, which runs the loop once on a
-# tiny input, so that it is compiled (or loaded from numba's cache) before any caller uses it.
-LOOP_MODULES = ("rtneat.tasks.compiled",)
-_LOOPS = threading.Event()
+KERNEL_MODULES = ("rtneat.network.kernels",)
 
 
 def _compile_all() -> None:
@@ -104,16 +97,8 @@ def _compile_all() -> None:
         for k in list(_KERNELS):
             if k.compiled is None:
                 k.compile()
-        for name in LOOP_MODULES:
-            importlib.import_module(name).warm()
-        _LOOPS.set()
     finally:
         _DONE.set()
-
-
-def loops_ready() -> bool:
-    """Whether the loops compiled end to end may be used (see LOOP_MODULES); never waits."""
-    return _LOOPS.is_set()
 
 
 def warm_up(*, wait: bool = False) -> bool:
@@ -190,9 +175,6 @@ def jit(fn: Callable[..., Any]) -> Any:
 
     _use_cache_dir()
     return numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=debug_checks())(fn)
-
-
-njit = jit  # the name the compiled modules used before the core was one
 
 
 def announce_compiling(work: Callable[[], None], say: Callable[[str], None]) -> None:

@@ -1,4 +1,4 @@
-"""The compiled NEAT mutator (`rtneat.mutation.kernels`) against `NEATMutator`, bit for bit."""
+"""The compiled NEAT mutator (`rtneat.mutation.neat`) against `NEATMutator`, bit for bit."""
 
 from __future__ import annotations
 

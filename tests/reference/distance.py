@@ -1,44 +1,8 @@
-"""Compatibility distance between two genomes."""
+"""The reference compatibility distance between two genomes (dict-based)."""
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
-import numpy as np
-from numpy.typing import NDArray
-
-from rtneat.genome.genes import ConnectionGene
 from rtneat.genome.genome import Genome
-
-
-class GeneArrays(NamedTuple):
-    """A genome's connection genes as arrays, for the compiled genome loop (genome/kernels.py).
-
-    `genes` is the tuple of gene objects they were built from: genes are immutable, so the arrays
-    are valid exactly while `tuple(genome.connections.values()) == genes`.
-    """
-
-    genes: tuple[ConnectionGene, ...]
-    sorted_innovations: NDArray[np.int64]
-    sorted_weights: NDArray[np.float64]
-    rank: NDArray[np.int64]  # rank[i]: where gene i (in gene order, eq. 9's sum order) sorts
-
-
-def gene_arrays(genome: Genome) -> GeneArrays:
-    """The genome's `GeneArrays`, cached on it and rebuilt whenever any gene changed."""
-    genes = tuple(genome.connections.values())
-    cached = genome.gene_arrays_cache
-    if isinstance(cached, GeneArrays) and cached.genes == genes:
-        return cached
-    count = len(genes)
-    innovations = np.fromiter(genome.connections, np.int64, count)
-    weights = np.fromiter([g.weight for g in genes], np.float64, count)  # a list: 2x faster
-    order = innovations.argsort(kind="stable")
-    rank = np.empty(count, dtype=np.int64)
-    rank[order] = np.arange(count)
-    arrays = GeneArrays(genes, innovations[order], weights[order], rank)
-    genome.gene_arrays_cache = arrays
-    return arrays
 
 
 def compatibility_distance(a: Genome, b: Genome, c1: float, c2: float, c3: float) -> float:

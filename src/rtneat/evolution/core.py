@@ -29,17 +29,12 @@ from rtneat.evolution.speciation import (
     remove,
     respeciate,
 )
-from rtneat.genome.row_kernels import copy_row, crossover_row, sort_row
-from rtneat.genome.store import GenomeStore
+from rtneat.genome.crossover import crossover_row
+from rtneat.genome.store import GenomeStore, copy_row, sort_row
 from rtneat.jit import generic, jit
-from rtneat.mutation.eda_kernels import EdaModel, eda_mutate_row, model_add, model_reset
-from rtneat.mutation.kernels import (
-    MAX_NEW_GENES,
-    MAX_NEW_NODES,
-    MutationParams,
-    Registry,
-    mutate_row,
-)
+from rtneat.mutation.eda import EdaModel, eda_mutate_row, model_add, model_reset
+from rtneat.genome.innovation import Registry
+from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, MutationParams, mutate_row
 
 SORT_BELOW = 64  # species smaller than this are sorted to find parents; larger ones partitioned
 

@@ -16,8 +16,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from rtneat.genome.row_kernels import clear_weights, copy_row, dense_distance, scatter_weights
-from rtneat.genome.store import GenomeStore
+from rtneat.genome.distance import clear_weights, dense_distance, scatter_weights
+from rtneat.genome.store import GenomeStore, copy_row
 from rtneat.jit import generic, jit
 
 

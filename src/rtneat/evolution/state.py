@@ -37,16 +37,9 @@ from rtneat.genome.store import (
     put_genome,
     reserve,
 )
-from rtneat.mutation.eda_kernels import grow_model, model_from_dict, model_to_dict, new_model
-from rtneat.mutation.kernels import (
-    MAX_NEW_GENES,
-    MAX_NEW_NODES,
-    MutationParams,
-    Registry,
-    mutation_params,
-    registry_from_dict,
-    registry_to_dict,
-)
+from rtneat.mutation.eda import grow_model, model_from_dict, model_to_dict, new_model
+from rtneat.genome.innovation import Registry, registry_from_dict, registry_to_dict
+from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, MutationParams, mutation_params
 
 
 def loop_params(config: Config, size: int, min_lifetime: float) -> LoopParams:

@@ -24,7 +24,7 @@ from rtneat.evolution.vector_agents import point_to_dict, put_point
 from rtneat.genome.genome import first_hidden_id, initial_genome
 from rtneat.genome.store import get_genome, put_genome
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
-from rtneat.mutation.kernels import new_registry
+from rtneat.genome.innovation import new_registry
 from rtneat.tasks.truth_table import Table, TruthTable
 from rtneat.tasks.vector_agents import Circle
 
@@ -64,7 +64,7 @@ class TruthTableProblem:
             initial_genome(
                 self.num_inputs,
                 self.num_outputs,
-                registry,  # type: ignore[arg-type]
+                registry,
                 init,
                 connected=c.population.initial_connections == "full",
                 weight_dev=c.population.initial_weight_dev,

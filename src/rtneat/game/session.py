@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from rtneat.config import GameConfig
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
-from rtneat.genome import InnovationRegistry, initial_genome
+from rtneat.genome import initial_genome, new_registry
 from rtneat.network import Network, compile_genome
 
 
@@ -105,7 +105,7 @@ def random_game_networks(
     Outputs use the identity activation: the world applies the tanh itself (thesis §2.1, §5.2),
     and a sigmoid output would only ever move agents up and to the right.
     """
-    registry = InnovationRegistry(next_node=OBSERVATION_SIZE + 1 + ACTION_SIZE)
+    registry = new_registry(OBSERVATION_SIZE + 1 + ACTION_SIZE)
     genomes = [
         initial_genome(
             OBSERVATION_SIZE,

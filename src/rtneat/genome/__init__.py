@@ -1,7 +1,6 @@
-"""Genes, the innovation registry, the feed-forward invariant, distance and crossover."""
+"""Genomes: the edge form (`Genome`, genes, the validator), the store of rows the core works
+on, the innovation registry, crossover and the compatibility distance."""
 
-from rtneat.genome.crossover import crossover
-from rtneat.genome.distance import compatibility_distance
 from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import (
     MODES,
@@ -11,19 +10,18 @@ from rtneat.genome.genome import (
     valid_new_pairs,
     validate_genome,
 )
-from rtneat.genome.innovation import InnovationRegistry
+from rtneat.genome.innovation import Registry, new_registry
 
 __all__ = [
     "ACTIVATIONS",
     "MODES",
     "ConnectionGene",
     "Genome",
-    "InnovationRegistry",
+    "Registry",
     "NodeGene",
     "NodeType",
-    "compatibility_distance",
-    "crossover",
     "initial_genome",
+    "new_registry",
     "topological_order",
     "valid_new_pairs",
     "validate_genome",

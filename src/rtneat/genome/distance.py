@@ -1,72 +1,87 @@
-"""Compatibility distance between two genomes."""
+"""The compatibility distance δ (thesis eq. 9; Stanley 2002 eq. 1), compiled.
+
+δ = (c1·E + c2·D)/N + c3·W̄ over the genes of two genomes: E excess genes (beyond the other's
+newest innovation), D disjoint, N the larger gene count, W̄ the mean |Δw| of matching genes. One
+genome's weights are scattered into a dense array indexed by innovation (`scatter_weights`), so
+matching takes no merge: |Δw| summed over the other's genes in its gene order.
+"""
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
-from numpy.typing import NDArray
 
-from rtneat.genome.genes import ConnectionGene
-from rtneat.genome.genome import Genome
-
-
-class GeneArrays(NamedTuple):
-    """A genome's connection genes as arrays, for the compiled genome loop (genome/kernels.py).
-
-    `genes` is the tuple of gene objects they were built from: genes are immutable, so the arrays
-    are valid exactly while `tuple(genome.connections.values()) == genes`.
-    """
-
-    genes: tuple[ConnectionGene, ...]
-    sorted_innovations: NDArray[np.int64]
-    sorted_weights: NDArray[np.float64]
-    rank: NDArray[np.int64]  # rank[i]: where gene i (in gene order, eq. 9's sum order) sorts
+from rtneat.genome.store import GenomeStore
+from rtneat.jit import jit
 
 
-def gene_arrays(genome: Genome) -> GeneArrays:
-    """The genome's `GeneArrays`, cached on it and rebuilt whenever any gene changed."""
-    genes = tuple(genome.connections.values())
-    cached = genome.gene_arrays_cache
-    if isinstance(cached, GeneArrays) and cached.genes == genes:
-        return cached
-    count = len(genes)
-    innovations = np.fromiter(genome.connections, np.int64, count)
-    weights = np.fromiter([g.weight for g in genes], np.float64, count)  # a list: 2x faster
-    order = innovations.argsort(kind="stable")
-    rank = np.empty(count, dtype=np.int64)
-    rank[order] = np.arange(count)
-    arrays = GeneArrays(genes, innovations[order], weights[order], rank)
-    genome.gene_arrays_cache = arrays
-    return arrays
+@jit
+def scatter_weights(store: GenomeStore, row: int, dense: np.ndarray) -> None:
+    """dense[innovation] = the row's weight of that gene (`dense` spans the run's innovations)."""
+    for g in range(store.conn_count[row]):
+        dense[store.inn[row, g]] = store.weight[row, g]
 
 
-def compatibility_distance(a: Genome, b: Genome, c1: float, c2: float, c3: float) -> float:
-    """Compatibility distance δ = c1·E/N + c2·D/N + c3·W̄ (thesis eq. 9; Stanley 2002 eq. 1).
+@jit
+def clear_weights(store: GenomeStore, row: int, dense: np.ndarray) -> None:
+    """Undo `scatter_weights`: the row's entries back to NaN."""
+    for g in range(store.conn_count[row]):
+        dense[store.inn[row, g]] = np.nan
 
-    E counts excess genes (innovations beyond the other genome's newest), D disjoint genes, W̄ is the
-    mean absolute weight difference of matching genes and N the gene count of the larger genome.
-    """
-    ca, cb = a.connections, b.connections
-    if not ca and not cb:
+
+@jit
+def dense_distance(a: GenomeStore, ra: int, b: GenomeStore, rb: int, dense: np.ndarray,
+                   c1: float, c2: float,
+                   c3: float) -> float:  # fmt: skip
+    """δ of eq. 9 between row `ra` of `a` and row `rb` of `b`, whose weights are scattered in
+    `dense` (NaN elsewhere). `compatibility_distance`'s operations in its order: |Δw| summed over
+    a's matching genes in a's gene order, excess genes counted beyond the older newest gene."""
+    return _distance(
+        a.inn[ra],
+        a.weight[ra],
+        a.sorted_inn[ra],
+        a.conn_count[ra],
+        b.sorted_inn[rb],
+        b.conn_count[rb],
+        dense,
+        c1,
+        c2,
+        c3,
+    )
+
+
+@jit
+def _distance(a_inn: np.ndarray, a_weight: np.ndarray, a_sorted: np.ndarray, na: int,
+              b_sorted: np.ndarray, nb: int,
+              dense: np.ndarray, c1: float, c2: float, c3: float) -> float:  # fmt: skip
+    if na == 0 and nb == 0:
         return 0.0
     weight_diff = 0.0
     matching = 0
-    for inn, gene in ca.items():
-        other = cb.get(inn)
-        if other is not None:
-            weight_diff += abs(gene.weight - other.weight)
+    for g in range(na):
+        w = dense[a_inn[g]]
+        if w == w:  # not NaN: b has this gene
+            weight_diff += abs(a_weight[g] - w)
             matching += 1
-    mismatched = len(ca) + len(cb) - 2 * matching
+    mismatched = na + nb - 2 * matching
     excess = 0
-    if mismatched and ca and cb:
-        newest_a, newest_b = max(ca), max(cb)
-        cutoff = min(newest_a, newest_b)
-        newer = ca if newest_a > newest_b else cb
-        excess = sum(1 for inn in newer if inn > cutoff)
+    if mismatched and na and nb:
+        newest_a, newest_b = a_sorted[na - 1], b_sorted[nb - 1]
+        if newest_a > newest_b:  # a's genes newer than b's newest
+            excess = _count_above(a_sorted, na, newest_b)
+        else:
+            excess = _count_above(b_sorted, nb, newest_a)
     elif mismatched:
-        excess = mismatched  # one genome is empty: every gene of the other is excess
+        excess = mismatched
     disjoint = mismatched - excess
-    n = max(len(ca), len(cb))
+    n = max(na, nb)
     mean_weight = weight_diff / matching if matching else 0.0
     return (c1 * excess + c2 * disjoint) / n + c3 * mean_weight
+
+
+@jit
+def _count_above(sorted_inn: np.ndarray, n: int, cutoff: int) -> int:
+    """How many of the first n (ascending) innovations exceed `cutoff`."""
+    k = n
+    while k > 0 and sorted_inn[k - 1] > cutoff:
+        k -= 1
+    return n - k

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import TYPE_CHECKING, Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
 from rtneat.errors import InvalidGenomeError
 from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
-from rtneat.genome.innovation import InnovationRegistry
 
-if TYPE_CHECKING:
-    from rtneat.genome.distance import GeneArrays
+
+class Marks(Protocol):
+    """What builds a genome's genes needs of the innovation registry (`genome.innovation`)."""
+
+    def connection(self, in_node: int, out_node: int) -> int: ...
 
 Mode = Literal["feedforward", "recurrent"]
 MODES = ("feedforward", "recurrent")
@@ -26,7 +28,7 @@ class Genome:
     each pair to exactly one innovation: a genome cannot hold two genes for the same pair.
     """
 
-    __slots__ = ("nodes", "connections", "mode", "fitness", "gene_arrays_cache")
+    __slots__ = ("nodes", "connections", "mode", "fitness")
 
     def __init__(
         self,
@@ -39,13 +41,10 @@ class Genome:
         self.connections = connections
         self.mode = mode
         self.fitness = fitness
-        # Packed gene arrays for compiled speciation (`distance.gene_arrays`), validated on use.
-        self.gene_arrays_cache: GeneArrays | None = None
 
     def copy(self) -> Genome:
         """A copy that shares the immutable genes; mutating the copy never touches the original."""
         copy = Genome(dict(self.nodes), dict(self.connections), self.mode, self.fitness)
-        copy.gene_arrays_cache = self.gene_arrays_cache  # validated against the genes on use
         return copy
 
     @property
@@ -83,7 +82,7 @@ class Genome:
 def initial_genome(
     num_inputs: int,
     num_outputs: int,
-    registry: InnovationRegistry,
+    registry: Marks,
     rng: np.random.Generator,
     *,
     connected: bool,

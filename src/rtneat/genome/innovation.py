@@ -1,64 +1,129 @@
-"""The run-wide innovation registry: historical marking (thesis §4.5.1, Stanley 2002 §3.2)."""
+"""The run-wide innovation registry: historical marking (thesis §4.5.1, Stanley 2002 §3.2).
+
+The same structure gets the same mark in every genome of the run: connecting `(a, b)` anywhere
+gives the same innovation, and splitting `(a, b)` gives the same node id (unless the genome
+already holds that id, see `split_node`). Two numba typed dicts keyed by `a * PAIR_BASE + b`
+(insertion order kept, so the JSON form lists pairs in first-seen order), and the two counters.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
+import numpy as np
+from numba import types
+from numba.typed import Dict
 
-@dataclass
-class InnovationRegistry:
-    """Maps a node pair to its innovation number and a split pair to its new node id.
+from rtneat.jit import jit
 
-    The same structure gets the same mark in every genome of the run: connecting `(a, b)` anywhere
-    gives the same innovation, and splitting `(a, b)` gives the same node id (unless the genome
-    already holds that id, see `split_node`).
-    """
+# A node pair (a, b) as one int64 key, a * 2**32 + b (node ids are below 2**31).
+PAIR_BASE = 2**32
 
-    next_node: int
-    next_innovation: int = 0
-    connections: dict[tuple[int, int], int] = field(default_factory=dict)
-    splits: dict[tuple[int, int], int] = field(default_factory=dict)
+class Registry(NamedTuple):
+    """The run-wide innovation registry (historical marking, thesis §4.5.1, Stanley 2002 §3.2):
+    the same node pair gets the same innovation and the same split the same node id in every
+    genome of the run. `next_node[0]`, `next_innovation[0]`: the next ids to hand out."""
+
+    connections: Any
+    splits: Any
+    next_node: np.ndarray
+    next_innovation: np.ndarray
 
     def connection(self, in_node: int, out_node: int) -> int:
-        """Innovation number of the pair `(in_node, out_node)`, assigned at its first appearance."""
-        key = (in_node, out_node)
-        innovation = self.connections.get(key)
-        if innovation is None:
-            innovation = self.next_innovation
-            self.connections[key] = innovation
-            self.next_innovation += 1
-        return innovation
+        """The pair's innovation (for `Genome` builders at the edge, as `initial_genome`)."""
+        return int(connection_innovation(self, in_node, out_node))
 
-    def split_node(self, in_node: int, out_node: int, taken: dict[int, Any] | set[int]) -> int:
-        """Node id for splitting `(in_node, out_node)`; a fresh id if the genome already uses it."""
-        key = (in_node, out_node)
-        node = self.splits.get(key)
-        if node is None:
-            node = self.fresh_node()
-            self.splits[key] = node
-        elif node in taken:
-            node = self.fresh_node()
+
+
+def new_registry(next_node: int) -> Registry:
+    """An empty registry whose first new node id is `next_node` (after the fixed nodes)."""
+    return registry_from_dict(
+        {"next_node": next_node, "next_innovation": 0, "connections": [], "splits": []}
+    )
+
+
+def registry_to_dict(registry: Registry) -> dict[str, Any]:
+    """The JSON form (pairs in first-seen order)."""
+    return {
+        "next_node": int(registry.next_node[0]),
+        "next_innovation": int(registry.next_innovation[0]),
+        "connections": _pairs(registry.connections),
+        "splits": _pairs(registry.splits),
+    }
+
+
+def registry_from_dict(data: dict[str, Any]) -> Registry:
+    return Registry(
+        _typed(data["connections"]),
+        _typed(data["splits"]),
+        np.array([int(data["next_node"])], dtype=np.int64),
+        np.array([int(data["next_innovation"])], dtype=np.int64),
+    )
+
+
+def _typed(triples: list[list[int]]) -> Any:
+    keys = np.array([int(a) * PAIR_BASE + int(b) for a, b, _ in triples], dtype=np.int64)
+    values = np.array([int(v) for _, _, v in triples], dtype=np.int64)
+    return _dict_from_arrays(keys, values)
+
+
+def _pairs(typed: Any) -> list[list[int]]:
+    keys, values = _dict_to_arrays(typed)
+    firsts, seconds = np.divmod(keys, PAIR_BASE)
+    return [list(t) for t in zip(firsts.tolist(), seconds.tolist(), values.tolist(), strict=True)]
+
+
+@jit
+def _dict_from_arrays(keys: np.ndarray, values: np.ndarray) -> Any:
+    typed = Dict.empty(key_type=types.int64, value_type=types.int64)
+    for k in range(keys.shape[0]):
+        typed[keys[k]] = values[k]
+    return typed
+
+
+@jit
+def _dict_to_arrays(typed: Any) -> tuple[np.ndarray, np.ndarray]:
+    keys = np.empty(len(typed), dtype=np.int64)
+    values = np.empty(len(typed), dtype=np.int64)
+    k = 0
+    for key, value in typed.items():
+        keys[k] = key
+        values[k] = value
+        k += 1
+    return keys, values
+
+
+@jit
+def connection_innovation(registry: Registry, a: int, b: int) -> int:
+    """The pair's innovation number, assigned at its first appearance in the run."""
+    key = a * PAIR_BASE + b
+    if key in registry.connections:
+        return registry.connections[key]
+    innovation = registry.next_innovation[0]
+    registry.connections[key] = innovation
+    registry.next_innovation[0] = innovation + 1
+    return innovation
+
+
+@jit
+def split_node(registry: Registry, a: int, b: int, taken: np.ndarray) -> int:
+    """The node id for splitting the pair; a fresh id (not recorded) if the genome already
+    holds the recorded one (`taken`: its node ids)."""
+    key = a * PAIR_BASE + b
+    if key not in registry.splits:
+        node = fresh_node(registry)
+        registry.splits[key] = node
         return node
+    node = registry.splits[key]
+    if np.any(taken == node):
+        return fresh_node(registry)
+    return node
 
-    def fresh_node(self) -> int:
-        node = self.next_node
-        self.next_node += 1
-        return node
 
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "next_node": self.next_node,
-            "next_innovation": self.next_innovation,
-            "connections": [[a, b, i] for (a, b), i in self.connections.items()],
-            "splits": [[a, b, n] for (a, b), n in self.splits.items()],
-        }
+@jit
+def fresh_node(registry: Registry) -> int:
+    node = registry.next_node[0]
+    registry.next_node[0] = node + 1
+    return node
 
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> InnovationRegistry:
-        return cls(
-            next_node=int(data["next_node"]),
-            next_innovation=int(data["next_innovation"]),
-            connections={(int(a), int(b)): int(i) for a, b, i in data["connections"]},
-            splits={(int(a), int(b)): int(n) for a, b, n in data["splits"]},
-        )
+

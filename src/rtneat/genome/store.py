@@ -18,6 +18,7 @@ import numpy as np
 
 from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome
+from rtneat.jit import jit
 
 NODE_CODES = {NodeType.INPUT: 0, NodeType.BIAS: 1, NodeType.OUTPUT: 2, NodeType.HIDDEN: 3}
 NODE_TYPES = {code: node_type for node_type, code in NODE_CODES.items()}
@@ -160,3 +161,55 @@ def store_of(genomes: list[Genome], spare: int = 0) -> GenomeStore:
     for row, genome in enumerate(genomes):
         store = put_genome(store, row, genome)
     return store
+
+
+# -- row operations, compiled ------------------------------------------------------------
+
+
+@jit
+def copy_row(source: GenomeStore, row: int, target: GenomeStore, to: int) -> None:
+    """Row `to` of store `target` becomes a copy of row `row` of `source` (fitness included)."""
+    n = source.conn_count[row]
+    target.conn_count[to] = n
+    target.inn[to, :n] = source.inn[row, :n]
+    target.src[to, :n] = source.src[row, :n]
+    target.dst[to, :n] = source.dst[row, :n]
+    target.weight[to, :n] = source.weight[row, :n]
+    target.enabled[to, :n] = source.enabled[row, :n]
+    target.sorted_inn[to, :n] = source.sorted_inn[row, :n]
+    target.sorted_weight[to, :n] = source.sorted_weight[row, :n]
+    target.rank[to, :n] = source.rank[row, :n]
+    copy_nodes(source, row, target, to)
+    target.fitness[to] = source.fitness[row]
+
+
+@jit
+def copy_nodes(source: GenomeStore, row: int, target: GenomeStore, to: int) -> None:
+    m = source.node_count[row]
+    target.node_count[to] = m
+    target.node_id[to, :m] = source.node_id[row, :m]
+    target.node_type[to, :m] = source.node_type[row, :m]
+    target.node_act[to, :m] = source.node_act[row, :m]
+    target.node_resp[to, :m] = source.node_resp[row, :m]
+
+
+@jit
+def sort_row(store: GenomeStore, row: int) -> None:
+    """Recompute the row's eq. 9 view (`sorted_inn`, `sorted_weight`, `rank`) after a change."""
+    n = store.conn_count[row]
+    inn = store.inn[row, :n]
+    order = np.argsort(inn)
+    for k in range(n):
+        g = order[k]
+        store.sorted_inn[row, k] = inn[g]
+        store.sorted_weight[row, k] = store.weight[row, g]
+        store.rank[row, g] = k
+
+
+@jit
+def find(values: np.ndarray, count: int, value: int) -> int:
+    """Position of `value` among the first `count` entries, or -1."""
+    for k in range(count):
+        if values[k] == value:
+            return k
+    return -1

@@ -1,5 +1,1 @@
-"""Mutators: genome in, genome changed in place (NEAT operators; the EDA mutator)."""
-
-from rtneat.mutation.neat import NEATMutator
-
-__all__ = ["NEATMutator"]
+"""Mutation of genomes in the store: the NEAT operators (thesis fig. 20) and the EDA mutator."""

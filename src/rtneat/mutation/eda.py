@@ -1,198 +1,213 @@
 """The EDA mutator: mutation toward a probability model of good genomes (thesis §2.11, §4.4).
 
-The model is a probability vector over connection genes (thesis fig. 14), one entry per node pair
-`(in, out)`: how often the pair exists among the model's genomes (p), and the mean μ and standard
-deviation σ of its weight there. Keying by node pair is keying by innovation number, because the
-run's registry maps each pair to exactly one innovation; the pair is what structural mutation
-needs (both ends must be nodes of the mutated genome), and the innovation is kept beside it.
+The model (`EdaModel`) is a probability vector over connection genes (thesis fig. 14), one entry
+per innovation (the run's registry gives each node pair one innovation): how many of the model's
+genomes hold it (`count`, so p = count / genomes), and Welford's running mean and M2 of its
+weight there; the pair `src`/`dst`, and `order`, the innovations in first-seen order. A gene
+exists whether enabled or disabled, and σ is the population deviation (ddof 0).
 
-A gene exists whether enabled or disabled (a disabled gene still blocks a cycle in feed-forward
-mode), and σ is the population deviation (ddof 0), so one genome gives σ = 0.
-
-Convention (as for `NEATMutator`): `mutate(genome, rng)` changes the genome in place, drawing
-every random choice from `rng`, and returns the names of what it changed.
+`eda_mutate_row` moves weights toward the model, w ← N(w + power·(μ − w), power·σ), and with
+`structure` lets the existence probabilities remove and add connections.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from rtneat.genome.genes import ConnectionGene
-from rtneat.genome.genome import Genome, valid_new_pairs
-
-Pair = tuple[int, int]
-
-
-@dataclass
-class GeneStats:
-    """Running statistics of one connection key: Welford's count, mean and M2 of its weight."""
-
-    innovation: int
-    count: int = 0
-    mean: float = 0.0
-    m2: float = 0.0
-
-    def add(self, weight: float) -> None:
-        self.count += 1
-        delta = weight - self.mean
-        self.mean += delta / self.count
-        self.m2 += delta * (weight - self.mean)
-
-    @property
-    def deviation(self) -> float:
-        """Population standard deviation σ of the weights seen (ddof 0)."""
-        return math.sqrt(max(self.m2, 0.0) / self.count) if self.count else 0.0
+from rtneat.genome.store import GenomeStore, find
+from rtneat.jit import jit
+from rtneat.mutation.neat import free_pairs, keep_genes
 
 
-@dataclass
-class EDAModel:
-    """The probability-vector model: genomes seen and per-pair statistics, in first-seen order."""
+class EdaModel(NamedTuple):
+    """Per innovation i: `count[i]`, `mean[i]`, `m2[i]`, the pair `src[i]` → `dst[i]`; the first
+    `seen[0]` entries of `order` are the innovations seen, first-seen first; `genomes[0]` the
+    genomes added."""
 
-    genomes: int = 0
-    genes: dict[Pair, GeneStats] = field(default_factory=dict)
-
-    def add(self, genome: Genome) -> None:
-        self.genomes += 1
-        for gene in sorted(genome.connections.values()):  # innovation order: reproducible sums
-            pair = (gene.in_node, gene.out_node)
-            stats = self.genes.get(pair)
-            if stats is None:
-                stats = self.genes[pair] = GeneStats(gene.innovation)
-            stats.add(gene.weight)
-
-    def existence(self, pair: Pair) -> float:
-        """Probability p that the model's genomes hold a gene for `pair` (0 when never seen)."""
-        stats = self.genes.get(pair)
-        return stats.count / self.genomes if stats is not None and self.genomes else 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form; floats round-trip exactly, so a resumed model continues bit for bit."""
-        return {
-            "genomes": self.genomes,
-            "genes": [
-                [a, b, s.innovation, s.count, s.mean, s.m2] for (a, b), s in self.genes.items()
-            ],
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> EDAModel:
-        genes = {
-            (int(a), int(b)): GeneStats(int(inn), int(n), float(mean), float(m2))
-            for a, b, inn, n, mean, m2 in data["genes"]
-        }
-        return cls(int(data["genomes"]), genes)
+    count: np.ndarray
+    mean: np.ndarray
+    m2: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
+    order: np.ndarray
+    genomes: np.ndarray
+    seen: np.ndarray
 
 
-@dataclass
-class EDAMutator:
-    """Mutates genomes toward the model; `power` ∈ [0, 1] sets how far (thesis fig. 19).
+def new_model(capacity: int) -> EdaModel:
+    """An empty model with room for `capacity` innovations."""
+    ints = [np.zeros(capacity, dtype=np.int64) for _ in range(3)]
+    return EdaModel(
+        ints[0], np.zeros(capacity), np.zeros(capacity), ints[1], ints[2],
+        np.zeros(capacity, dtype=np.int64), np.zeros(1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+    )  # fmt: skip
 
-    With `structure`, connections also follow the existence probabilities scaled by power: a gene
-    the genome holds is removed with probability (1 − p)·power (p = 0 for a pair the model never
-    saw), and a model pair the genome lacks is added with probability p·power when it is a valid
-    new pair for this genome (both ends are its nodes, and feed-forward stays acyclic: the same
-    `valid_new_pairs` rule as NEAT's add-connection), enabled, with its weight drawn from N(μ, σ).
-    """
 
-    power: float
-    structure: bool = True
-    model: EDAModel = field(default_factory=EDAModel)
+def model_to_dict(model: EdaModel) -> dict[str, Any]:
+    """JSON form, in first-seen order; floats round-trip exactly, so a resumed model continues
+    bit for bit."""
+    genes = []
+    for i in model.order[: model.seen[0]].tolist():
+        genes.append([int(model.src[i]), int(model.dst[i]), i, int(model.count[i]),
+                      float(model.mean[i]), float(model.m2[i])])  # fmt: skip
+    return {"genomes": int(model.genomes[0]), "genes": genes}
 
-    def __post_init__(self) -> None:
-        if not 0.0 <= self.power <= 1.0:
-            raise ValueError(f"power {self.power} is not in [0, 1]")
 
-    def build_model(self, genomes: Iterable[Genome], reset: bool = True) -> EDAModel:
-        """Estimate the model from `genomes` (thesis §4.4 BuildModel); `reset=False` adds to it.
+def model_from_dict(data: dict[str, Any], capacity: int) -> EdaModel:
+    genes = data["genes"]
+    capacity = max(capacity, 1 + max((int(g[2]) for g in genes), default=0))
+    model = new_model(capacity)
+    for k, (a, b, i, n, mean, m2) in enumerate(genes):
+        i = int(i)
+        model.count[i], model.mean[i], model.m2[i] = int(n), float(mean), float(m2)
+        model.src[i], model.dst[i], model.order[k] = int(a), int(b), i
+    model.genomes[0], model.seen[0] = int(data["genomes"]), len(genes)
+    return model
 
-        Building from A and then adding B equals building from A followed by B at once, bit for
-        bit: both run the same Welford updates in the same order.
-        """
-        if reset:
-            self.model = EDAModel()
-        for genome in genomes:
-            self.model.add(genome)
-        return self.model
 
-    def mutate(self, genome: Genome, rng: np.random.Generator) -> list[str]:
-        """Thesis §4.4 MutateGenome: weights, then removals, then additions (see the class)."""
-        if self.power == 0.0 or self.model.genomes == 0:
-            return []  # power 0 is no influence at all; an empty model knows nothing
-        applied = []
-        if self._mutate_weights(genome, rng):
-            applied.append("eda_weights")
-        if self.structure:
-            removed = self._remove_connections(genome, rng)
-            if removed:
-                applied.append("eda_remove_connection")
-            if self._add_connections(genome, rng, removed):
-                applied.append("eda_add_connection")
-        return applied
+def grow_model(model: EdaModel, capacity: int) -> EdaModel:
+    """The same model with room for `capacity` innovations."""
+    grown = {}
+    for name in ("count", "mean", "m2", "src", "dst", "order"):
+        old = getattr(model, name)
+        wide = np.zeros(capacity, dtype=old.dtype)
+        wide[: old.shape[0]] = old
+        grown[name] = wide
+    return model._replace(**grown)
 
-    def _mutate_weights(self, genome: Genome, rng: np.random.Generator) -> bool:
-        """w ← N(w + power·(μ − w), power·σ) for every gene whose pair is in the model (fig. 19)."""
-        genes = [
-            g for g in genome.connections.values() if (g.in_node, g.out_node) in self.model.genes
-        ]
-        if not genes:
-            return False
-        noise = rng.standard_normal(len(genes))
-        for gene, z in zip(genes, noise, strict=True):
-            stats = self.model.genes[(gene.in_node, gene.out_node)]
-            loc = gene.weight + self.power * (stats.mean - gene.weight)
-            weight = loc + self.power * stats.deviation * float(z)
-            genome.connections[gene.innovation] = gene._replace(weight=weight)
-        return True
 
-    def _remove_connections(self, genome: Genome, rng: np.random.Generator) -> set[Pair]:
-        """Remove each gene with probability (1 − p)·power, in innovation order."""
-        genes = sorted(genome.connections.values())
-        if not genes:
-            return set()
-        draws = rng.random(len(genes))
-        removed = set()
-        for gene, u in zip(genes, draws, strict=True):
-            pair = (gene.in_node, gene.out_node)
-            if u < (1.0 - self.model.existence(pair)) * self.power:
-                del genome.connections[gene.innovation]
-                removed.add(pair)
-        return removed
+@jit
+def model_reset(model: EdaModel) -> None:
+    """An empty model (`EDAMutator.build_model(reset=True)`)."""
+    count, order = model.count, model.order
+    for k in range(model.seen[0]):
+        count[order[k]] = 0
+    model.genomes[0] = 0
+    model.seen[0] = 0
 
-    def _add_connections(
-        self, genome: Genome, rng: np.random.Generator, removed: set[Pair]
-    ) -> bool:
-        """Add each valid model pair the genome lacks with probability p·power, in innovation order.
 
-        Validity is checked again after every addition, since a new edge can close a cycle for the
-        next one; pairs removed by this same call are not added back.
-        """
-        held = genome.pairs()
-        candidates = sorted(
-            (stats.innovation, pair)
-            for pair, stats in self.model.genes.items()
-            if pair not in removed
-            and pair not in held
-            and stats.innovation not in genome.connections
-        )
-        if not candidates:
-            return False
-        valid = set(valid_new_pairs(genome))
-        added = False
-        for innovation, pair in candidates:
-            if pair not in valid:
-                continue
-            if rng.random() >= self.model.existence(pair) * self.power:
-                continue
-            stats = self.model.genes[pair]
-            weight = stats.mean + stats.deviation * float(rng.standard_normal())
-            genome.connections[innovation] = ConnectionGene(
-                innovation, pair[0], pair[1], weight, True
-            )
-            valid = set(valid_new_pairs(genome))
-            added = True
-        return added
+@jit
+def model_add(pop: GenomeStore, row: int, model: EdaModel) -> None:
+    """`EDAModel.add` of the row's genome: Welford updates of its genes in innovation order."""
+    count, mean, m2, src, dst, order = (
+        model.count, model.mean, model.m2, model.src, model.dst, model.order
+    )
+    model.genomes[0] += 1
+    n = pop.conn_count[row]
+    inn, g_src, g_dst, weight = pop.inn[row], pop.src[row], pop.dst[row], pop.weight[row]
+    for g in np.argsort(inn[:n]):
+        i = inn[g]
+        if count[i] == 0:
+            order[model.seen[0]] = i
+            model.seen[0] += 1
+            mean[i], m2[i], src[i], dst[i] = 0.0, 0.0, g_src[g], g_dst[g]
+        w = weight[g]
+        count[i] += 1
+        delta = w - mean[i]
+        mean[i] += delta / count[i]
+        m2[i] += delta * (w - mean[i])
+
+
+@jit
+def _existence(model: EdaModel, i: int) -> float:
+    genomes = model.genomes[0]
+    return model.count[i] / genomes if genomes else 0.0
+
+
+@jit
+def _deviation(model: EdaModel, i: int) -> float:
+    n = model.count[i]
+    return math.sqrt(max(model.m2[i], 0.0) / n) if n else 0.0
+
+
+@jit
+def eda_mutate_row(pop: GenomeStore, row: int, model: EdaModel, power: float, structure: bool,
+                   recurrent: bool, rng: Any) -> bool:  # fmt: skip
+    """`EDAMutator.mutate` of the row's genome; whether it changed. The caller guarantees room
+    for every model gene the genome lacks."""
+    if power == 0.0 or model.genomes[0] == 0:
+        return False
+    changed = _mutate_weights(pop, row, model, power, rng)
+    if structure:
+        removed = _remove_connections(pop, row, model, power, rng)
+        changed = changed or removed.shape[0] > 0
+        changed = _add_connections(pop, row, model, power, rng, removed, recurrent) or changed
+    return changed
+
+
+@jit
+def _mutate_weights(pop: GenomeStore, row: int, model: EdaModel, power: float, rng: Any) -> bool:
+    """w ← N(w + power·(μ − w), power·σ) for each gene the model holds, in gene order."""
+    count, mean = model.count, model.mean
+    n = pop.conn_count[row]
+    inn, weight = pop.inn[row], pop.weight[row]
+    held = [g for g in range(n) if count[inn[g]] > 0]
+    if len(held) == 0:
+        return False
+    noise = rng.standard_normal(len(held))
+    for k, g in enumerate(held):
+        i = inn[g]
+        loc = weight[g] + power * (mean[i] - weight[g])
+        weight[g] = loc + power * _deviation(model, i) * noise[k]
+    return True
+
+
+@jit
+def _remove_connections(pop: GenomeStore, row: int, model: EdaModel, power: float, rng: Any) -> Any:
+    """Remove each gene with probability (1 − p)·power, in innovation order; the removed ones."""
+    n = pop.conn_count[row]
+    if n == 0:
+        return np.empty(0, dtype=np.int64)
+    inn = pop.inn[row]
+    draws = rng.random(n)
+    keep = np.ones(n, dtype=np.bool_)
+    removed = []
+    for k, g in enumerate(np.argsort(inn[:n])):
+        if draws[k] < (1.0 - _existence(model, inn[g])) * power:
+            keep[g] = False
+            removed.append(inn[g])
+    if len(removed):
+        keep_genes(pop, row, keep)
+    return np.array(removed, dtype=np.int64)
+
+
+@jit
+def _add_connections(pop: GenomeStore, row: int, model: EdaModel, power: float, rng: Any,
+                     removed: Any, recurrent: bool) -> bool:  # fmt: skip
+    """Add each valid model gene the genome lacks with probability p·power, in innovation
+    order, weight N(μ, σ); validity is taken again after each addition."""
+    count, mean, order = model.count, model.mean, model.order
+    src, dst = model.src, model.dst
+    n = pop.conn_count[row]
+    inn = pop.inn[row]
+    held = set()
+    for g in range(n):
+        held.add(inn[g])
+    for i in removed:
+        held.add(i)  # pairs removed by this same call are not added back
+    candidates = [i for i in order[: model.seen[0]] if i not in held and count[i] > 0]
+    if len(candidates) == 0:
+        return False
+    candidates.sort()
+    ids = pop.node_id[row]
+    free = free_pairs(pop, row, recurrent)
+    added = False
+    for i in candidates:
+        m = pop.node_count[row]
+        a, b = find(ids, m, src[i]), find(ids, m, dst[i])
+        if a < 0 or b < 0 or not free[a, b]:
+            continue
+        if rng.random() >= _existence(model, i) * power:
+            continue
+        weight = mean[i] + _deviation(model, i) * rng.standard_normal()
+        g = pop.conn_count[row]
+        pop.inn[row, g], pop.src[row, g], pop.dst[row, g] = i, src[i], dst[i]
+        pop.weight[row, g], pop.enabled[row, g] = weight, True
+        pop.conn_count[row] = g + 1
+        free = free_pairs(pop, row, recurrent)
+        added = True
+    return added

@@ -1,139 +1,351 @@
-"""The NEAT mutator with the thesis's operator variants (thesis §4.2, fig. 20, table 2).
+"""NEAT mutation (thesis fig. 20, table 2) on one row of a `GenomeStore`, compiled (numba).
 
-Convention (one for every mutator): `mutate(genome, rng)` changes the genome in place, drawing
-every random choice from `rng`, and returns the names of the operators that changed it.
+The six operators in the thesis's order, each drawing from the run's Generator, and the run's
+innovation registry. Dict semantics are kept, as a `Genome` would have them: a gene changed in
+place keeps its position, a new gene or node goes last, and a deletion compacts the row keeping
+the order of the rest.
+
+New genes and nodes get their marks from the run's registry (`genome.innovation`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from rtneat.config import MutationConfig
-from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
-from rtneat.genome.genome import Genome, valid_new_pairs
-from rtneat.genome.innovation import InnovationRegistry
+from rtneat.genome.innovation import Registry, connection_innovation, split_node
+from rtneat.genome.store import BIAS, HIDDEN, INPUT, OUTPUT, GenomeStore
+from rtneat.jit import jit
 
 
-@dataclass
-class NEATMutator:
-    """Each operator fires with its own probability, in the order of the thesis's fig. 20."""
+class MutationParams(NamedTuple):
+    """One mutator's probabilities and weight distributions (thesis table 2), as compiled code
+    reads them; `hidden_activation` is an `ACTIVATION_CODES` code."""
 
-    params: MutationConfig
-    registry: InnovationRegistry
-    hidden_activation: str = "sigmoid"
-    hidden_response: float = 1.0
-
-    def mutate(self, genome: Genome, rng: np.random.Generator) -> list[str]:
-        p = self.params
-        applied = []
-        draws = rng.random(6)
-        if draws[0] < p.add_connection_prob and add_connection(genome, self.registry, rng, p):
-            applied.append("add_connection")
-        if draws[1] < p.remove_connection_prob and remove_connection(genome, rng):
-            applied.append("remove_connection")
-        if draws[2] < p.add_node_prob and add_node(
-            genome, self.registry, rng, self.hidden_activation, self.hidden_response
-        ):
-            applied.append("add_node")
-        if draws[3] < p.remove_node_prob and remove_node(genome, rng, p.remove_node_threshold):
-            applied.append("remove_node")
-        if draws[4] < p.mutate_state_prob and mutate_state(genome, rng):
-            applied.append("mutate_state")
-        if draws[5] < p.mutate_weight_prob and mutate_weight(genome, rng, p):
-            applied.append("mutate_weight")
-        return applied
+    add_connection_prob: float
+    remove_connection_prob: float
+    add_node_prob: float
+    remove_node_prob: float
+    remove_node_threshold: float
+    mutate_state_prob: float
+    mutate_weight_prob: float
+    perturb_weight_prob: float
+    perturb_weight_dev: float
+    mutate_weight_mean: float
+    mutate_weight_dev: float
+    hidden_activation: int
+    hidden_response: float
+    recurrent: bool
 
 
-def add_connection(
-    genome: Genome, registry: InnovationRegistry, rng: np.random.Generator, p: MutationConfig
-) -> bool:
-    """Connect a pair drawn uniformly among all valid unconnected pairs (thesis §4.2, fig. 17).
+def mutation_params(
+    config: MutationConfig, hidden_activation_code: int, hidden_response: float, recurrent: bool
+) -> MutationParams:
+    """The `MutationParams` of a `[mutation]`-style config section (types fixed, so compiled
+    code is typed once)."""
+    return MutationParams(
+        float(config.add_connection_prob),
+        float(config.remove_connection_prob),
+        float(config.add_node_prob),
+        float(config.remove_node_prob),
+        float(config.remove_node_threshold),
+        float(config.mutate_state_prob),
+        float(config.mutate_weight_prob),
+        float(config.perturb_weight_prob),
+        float(config.perturb_weight_dev),
+        float(config.mutate_weight_mean),
+        float(config.mutate_weight_dev),
+        int(hidden_activation_code),
+        float(hidden_response),
+        bool(recurrent),
+    )
 
-    Fails only when no valid pair is left; never rejection-samples. The weight is drawn from
-    N(mutate_weight_mean, mutate_weight_dev).
+
+# Bit k of `mutate_row`'s result: the k-th operator (thesis fig. 20 order) changed the genome.
+OPERATORS = (
+    "add_connection",
+    "remove_connection",
+    "add_node",
+    "remove_node",
+    "mutate_state",
+    "mutate_weight",
+)
+
+# The growth bound of one `mutate_row` call: add_connection's gene plus add_node's two genes
+# and its node. Every capacity check of the core uses these.
+MAX_NEW_GENES = 3
+MAX_NEW_NODES = 1
+
+
+def operator_names(applied: int) -> list[str]:
+    """The names in a `mutate_row` bitmask, in order."""
+    return [name for k, name in enumerate(OPERATORS) if applied >> k & 1]
+
+
+@jit
+def mutate_row(
+    store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
+) -> int:
+    """The NEAT mutator (thesis fig. 20) on the genome in `row`: each of the six operators is
+    tried with its probability, in order, from six uniforms drawn first. The bitmask of the
+    operators that changed it (`OPERATORS`).
+
+    The caller guarantees room for `MAX_NEW_GENES` genes and `MAX_NEW_NODES` nodes after the
+    row's counts (the core's capacity checks); nothing is checked here.
     """
-    pairs = valid_new_pairs(genome)
-    if not pairs:
-        return False
-    a, b = pairs[int(rng.integers(len(pairs)))]
-    inn = registry.connection(a, b)
-    weight = float(rng.normal(p.mutate_weight_mean, p.mutate_weight_dev))
-    genome.connections[inn] = ConnectionGene(inn, a, b, weight, True)
-    return True
+    draws = rng.random(6)
+    applied = 0
+    if draws[0] < params.add_connection_prob and add_connection(store, row, registry, rng, params):
+        applied |= 1
+    if draws[1] < params.remove_connection_prob and remove_connection(store, row, rng):
+        applied |= 2
+    if draws[2] < params.add_node_prob and add_node(store, row, registry, rng, params):
+        applied |= 4
+    if draws[3] < params.remove_node_prob and remove_node(
+        store, row, rng, params.remove_node_threshold
+    ):
+        applied |= 8
+    if draws[4] < params.mutate_state_prob and mutate_state(store, row, rng):
+        applied |= 16
+    if draws[5] < params.mutate_weight_prob and mutate_weight(store, row, rng, params):
+        applied |= 32
+    return applied
 
 
-def remove_connection(genome: Genome, rng: np.random.Generator) -> bool:
-    """Physically remove a random connection, so the opposite direction becomes possible."""
-    if not genome.connections:
-        return False
-    keys = list(genome.connections)
-    del genome.connections[keys[int(rng.integers(len(keys)))]]
-    return True
-
-
-def add_node(
-    genome: Genome,
-    registry: InnovationRegistry,
-    rng: np.random.Generator,
-    activation: str = "sigmoid",
-    response: float = 1.0,
+@jit
+def add_connection(
+    store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
 ) -> bool:
-    """Split an enabled connection a→b: disable it, add a→h with weight 1 and h→b with its weight."""
-    enabled = [c for c in genome.connections.values() if c.enabled]
-    if not enabled:
+    """Connect a pair drawn uniformly from all valid unconnected pairs (thesis §4.2, fig. 17:
+    it fails only when none is left), weight from N(mutate_weight_mean, mutate_weight_dev)."""
+    free = free_pairs(store, row, params.recurrent)
+    total = np.count_nonzero(free)
+    if total == 0:
         return False
-    old = enabled[int(rng.integers(len(enabled)))]
-    node = registry.split_node(old.in_node, old.out_node, genome.nodes)
-    genome.nodes[node] = NodeGene(node, NodeType.HIDDEN, activation, response)
-    genome.connections[old.innovation] = old._replace(enabled=False)
-    first = registry.connection(old.in_node, node)
-    second = registry.connection(node, old.out_node)
-    genome.connections[first] = ConnectionGene(first, old.in_node, node, 1.0, True)
-    genome.connections[second] = ConnectionGene(second, node, old.out_node, old.weight, True)
+    k, b = divmod(nth_true(free.ravel(), int(rng.integers(0, total))), free.shape[1])
+    a_id, b_id = store.node_id[row, k], store.node_id[row, b]
+    innovation = connection_innovation(registry, a_id, b_id)
+    w = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
+    append_gene(store, row, innovation, a_id, b_id, w)
     return True
 
 
-def remove_node(genome: Genome, rng: np.random.Generator, threshold: int) -> bool:
-    """Remove a random hidden node with at most `threshold` in+out connections, and those connections."""
-    degree = dict.fromkeys(genome.hidden_ids, 0)
-    for c in genome.connections.values():
-        if c.in_node in degree:
-            degree[c.in_node] += 1
-        if c.out_node in degree:
-            degree[c.out_node] += 1
-    candidates = [n for n, d in degree.items() if d <= threshold]
-    if not candidates:
+@jit
+def remove_connection(store: GenomeStore, row: int, rng: Any) -> bool:
+    """Delete a random gene physically, keeping the order of the rest."""
+    n = store.conn_count[row]
+    if n == 0:
         return False
-    node = candidates[int(rng.integers(len(candidates)))]
-    del genome.nodes[node]
-    for inn in [i for i, c in genome.connections.items() if node in (c.in_node, c.out_node)]:
-        del genome.connections[inn]
+    keep = np.ones(n, dtype=np.bool_)
+    keep[rng.integers(0, n)] = False
+    keep_genes(store, row, keep)
     return True
 
 
-def mutate_state(genome: Genome, rng: np.random.Generator) -> bool:
-    """Toggle a random connection's enabled flag."""
-    if not genome.connections:
+@jit
+def add_node(
+    store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
+) -> bool:
+    """Split a random enabled gene a→b: disable it in place; append h, a→h (1.0), h→b (w)."""
+    n, m = store.conn_count[row], store.node_count[row]
+    on = store.enabled[row, :n]
+    total = np.count_nonzero(on)
+    if total == 0:
         return False
-    keys = list(genome.connections)
-    inn = keys[int(rng.integers(len(keys)))]
-    gene = genome.connections[inn]
-    genome.connections[inn] = gene._replace(enabled=not gene.enabled)
+    old = nth_true(on, int(rng.integers(0, total)))
+    a, b, w = store.src[row, old], store.dst[row, old], store.weight[row, old]
+    node = split_node(registry, a, b, store.node_id[row, :m])
+    store.node_id[row, m] = node
+    store.node_type[row, m] = HIDDEN
+    store.node_act[row, m] = params.hidden_activation
+    store.node_resp[row, m] = params.hidden_response
+    store.node_count[row] = m + 1
+    store.enabled[row, old] = False
+    first = connection_innovation(registry, a, node)
+    second = connection_innovation(registry, node, b)
+    append_gene(store, row, first, a, node, 1.0)
+    append_gene(store, row, second, node, b, w)
     return True
 
 
-def mutate_weight(genome: Genome, rng: np.random.Generator, p: MutationConfig) -> bool:
+@jit
+def remove_node(store: GenomeStore, row: int, rng: Any, threshold: float) -> bool:
+    """Delete a random hidden node with at most `threshold` in+out genes, and those genes."""
+    n, m = store.conn_count[row], store.node_count[row]
+    ids = store.node_id[row, :m]
+    degree = np.zeros(m, dtype=np.int64)
+    for p in positions(ids, store.src[row, :n]):
+        degree[p] += 1
+    for p in positions(ids, store.dst[row, :n]):
+        degree[p] += 1
+    candidates = (store.node_type[row, :m] == HIDDEN) & (degree <= threshold)
+    total = np.count_nonzero(candidates)
+    if total == 0:
+        return False
+    k = nth_true(candidates, int(rng.integers(0, total)))
+    node = ids[k]
+    for j in range(k, m - 1):
+        store.node_id[row, j] = store.node_id[row, j + 1]
+        store.node_type[row, j] = store.node_type[row, j + 1]
+        store.node_act[row, j] = store.node_act[row, j + 1]
+        store.node_resp[row, j] = store.node_resp[row, j + 1]
+    store.node_count[row] = m - 1
+    keep = (store.src[row, :n] != node) & (store.dst[row, :n] != node)
+    keep_genes(store, row, keep)
+    return True
+
+
+@jit
+def mutate_state(store: GenomeStore, row: int, rng: Any) -> bool:
+    """Toggle a random gene's enabled flag."""
+    n = store.conn_count[row]
+    if n == 0:
+        return False
+    e = rng.integers(0, n)
+    store.enabled[row, e] = not store.enabled[row, e]
+    return True
+
+
+@jit
+def mutate_weight(store: GenomeStore, row: int, rng: Any, params: MutationParams) -> bool:
     """Perturb one random weight by N(0, perturb_weight_dev), or replace it by N(mean, dev)."""
-    if not genome.connections:
+    n = store.conn_count[row]
+    if n == 0:
         return False
-    keys = list(genome.connections)
-    inn = keys[int(rng.integers(len(keys)))]
-    gene = genome.connections[inn]
-    if rng.random() < p.perturb_weight_prob:
-        weight = gene.weight + float(rng.normal(0.0, p.perturb_weight_dev))
+    e = rng.integers(0, n)
+    if rng.random() < params.perturb_weight_prob:
+        store.weight[row, e] = store.weight[row, e] + rng.normal(0.0, params.perturb_weight_dev)
     else:
-        weight = float(rng.normal(p.mutate_weight_mean, p.mutate_weight_dev))
-    genome.connections[inn] = gene._replace(weight=weight)
+        store.weight[row, e] = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
     return True
+
+
+@jit
+def free_pairs(store: GenomeStore, row: int, recurrent: bool) -> np.ndarray:
+    """`free[k, b]`: node positions k → b may be joined by a new gene (`valid_new_pairs`).
+
+    Feed-forward: the target is hidden or output, the source not an output, and the new edge
+    closes no cycle over all genes. Recurrent: any target but an input or the bias (self-loops
+    too). Either way the pair has no gene yet, enabled or not. Row-major order over `free` is
+    `valid_new_pairs`'s order: sources in node order, each source's targets in node order.
+    """
+    n, m = store.conn_count[row], store.node_count[row]
+    ids, kinds = store.node_id[row, :m], store.node_type[row, :m]
+    sp, dp = positions(ids, store.src[row, :n]), positions(ids, store.dst[row, :n])
+    if recurrent:
+        blocked = np.zeros((m, m), dtype=np.bool_)
+    else:
+        blocked = ancestors(sp, dp, m)  # a→b closes a cycle iff b is an ancestor of a
+    for e in range(sp.shape[0]):
+        blocked[sp[e], dp[e]] = True  # already connected, enabled or not
+    free = np.zeros((m, m), dtype=np.bool_)
+    for k in range(m):
+        if kinds[k] == OUTPUT and not recurrent:
+            continue
+        for b in range(m):
+            if recurrent:
+                target = kinds[b] != INPUT and kinds[b] != BIAS
+                free[k, b] = target and not blocked[k, b]
+            else:
+                target = kinds[b] == OUTPUT or kinds[b] == HIDDEN
+                free[k, b] = target and b != k and not blocked[k, b]
+    return free
+
+
+@jit
+def ancestors(sp: np.ndarray, dp: np.ndarray, m: int) -> np.ndarray:
+    """`ancestors[k, b]`: a path leads from node position b to k over the edges `sp[e] → dp[e]`.
+
+    Kahn's order, so a node's ancestors are complete when it is taken. The graph is acyclic
+    (feed-forward); a node on a cycle would keep too few ancestors.
+    """
+    starts, following = adjacency(sp, dp, m)
+    indegree = np.zeros(m, dtype=np.int64)
+    for b in dp:
+        indegree[b] += 1
+    ancestors = np.zeros((m, m), dtype=np.bool_)
+    stack = np.empty(m, dtype=np.int64)
+    top = 0
+    for k in range(m):
+        if indegree[k] == 0:
+            stack[top] = k
+            top += 1
+    while top > 0:
+        top -= 1
+        k = stack[top]
+        for j in range(starts[k], starts[k + 1]):
+            b = following[j]
+            ancestors[b] |= ancestors[k]
+            ancestors[b, k] = True
+            indegree[b] -= 1
+            if indegree[b] == 0:
+                stack[top] = b
+                top += 1
+    return ancestors
+
+
+@jit
+def adjacency(sp: np.ndarray, dp: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Adjacency lists: node k's successors are `following[starts[k]:starts[k + 1]]`."""
+    starts = np.zeros(m + 1, dtype=np.int64)
+    for a in sp:
+        starts[a + 1] += 1
+    starts = np.cumsum(starts)
+    fill = starts[:-1].copy()
+    following = np.empty(sp.shape[0], dtype=np.int64)
+    for e in range(sp.shape[0]):
+        following[fill[sp[e]]] = dp[e]
+        fill[sp[e]] += 1
+    return starts, following
+
+
+@jit
+def positions(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """The position in `ids` (distinct node ids) of each of `values` (all present)."""
+    order = np.argsort(ids)
+    return order[np.searchsorted(ids[order], values)]
+
+
+@jit
+def nth_true(mask: np.ndarray, index: int) -> int:
+    """The position of the `index`-th True of the 1-D `mask` (counting from 0; there is one)."""
+    seen = 0
+    for j in range(mask.shape[0]):
+        if mask[j]:
+            if seen == index:
+                return j
+            seen += 1
+    return -1
+
+
+@jit
+def append_gene(store: GenomeStore, row: int, innovation: int, a: int, b: int, w: float) -> None:
+    """Append an enabled gene; its innovation is a new key of the genome, as a dict appends it.
+
+    New, because the registry gives each pair one innovation, and a new gene's pair is either
+    unconnected in the genome or touches a node new to it.
+    """
+    n = store.conn_count[row]
+    store.inn[row, n] = innovation
+    store.src[row, n] = a
+    store.dst[row, n] = b
+    store.weight[row, n] = w
+    store.enabled[row, n] = True
+    store.conn_count[row] = n + 1
+
+
+@jit
+def keep_genes(store: GenomeStore, row: int, keep: np.ndarray) -> None:
+    """Delete the genes not in `keep` (one flag per gene), compacting the rest in order."""
+    n = 0
+    for e in range(keep.shape[0]):
+        if keep[e]:
+            store.inn[row, n] = store.inn[row, e]
+            store.src[row, n] = store.src[row, e]
+            store.dst[row, n] = store.dst[row, e]
+            store.weight[row, n] = store.weight[row, e]
+            store.enabled[row, n] = store.enabled[row, e]
+            n += 1
+    store.conn_count[row] = n

@@ -24,7 +24,7 @@ from numpy.typing import DTypeLike, NDArray
 
 from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import MODES, Genome, Mode
-from rtneat.genome.rows import ACTIVATION_CODES
+from rtneat.genome.store import ACTIVATION_CODES
 from rtneat.jit import warm_up
 from rtneat.network.activations import ACTIVATION_FUNCTIONS
 from rtneat.network.kernels import (

@@ -49,7 +49,7 @@ from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.store import get_genome
 from rtneat.io.jsonio import write_json
 from rtneat.jit import warm_up
-from rtneat.mutation.kernels import Registry, new_registry
+from rtneat.genome.innovation import Registry, new_registry
 from rtneat.network.population import PopulationNetwork
 
 METRICS_FIELDS = (
@@ -105,7 +105,7 @@ def initial_genomes(config: Config, size: int, registry: Registry,
         initial_genome(
             OBSERVATION_SIZE,
             ACTION_SIZE,
-            registry,  # type: ignore[arg-type]
+            registry,
             rng,
             connected=pop.initial_connections == "full",
             weight_dev=pop.initial_weight_dev,
