@@ -43,6 +43,15 @@ def note(message: str) -> None:
     console.print(escape(message), highlight=False, soft_wrap=True)
 
 
+def prepare(config: Config) -> None:
+    """Compile the core for this kind of run, or load it from the cache; on a first run on this
+    machine (minutes on two cores) one line says so, and another how long it took."""
+    from rtneat.experiments.runner import warm_up_core
+    from rtneat.jit import announce_compiling
+
+    announce_compiling(lambda: warm_up_core(config), note)
+
+
 def fail(message: str, code: int = 2) -> None:
     console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
@@ -147,6 +156,7 @@ def run(
             f"continue it with `rtneat resume {target}`, or pass --overwrite or another --out"
         )
     created = not target.exists()
+    prepare(config)
     try:
         result = run_experiment(
             config, seed, target, ProgressReporter(f"{config.experiment.name} seed {seed}", quiet)
@@ -177,9 +187,10 @@ def resume(
         run_ = Run.from_checkpoint(run_dir / "checkpoint.json")
     except RtneatError as exc:
         fail(str(exc))
+    prepare(run_.config)
     budget = run_.config.run.reproductions if reproductions is None else reproductions
-    if budget < run_.loop.reproductions:
-        fail(f"--reproductions: {budget} is below the {run_.loop.reproductions} already done")
+    if budget < run_.reproductions:
+        fail(f"--reproductions: {budget} is below the {run_.reproductions} already done")
     label = f"{run_.config.experiment.name} seed {run_.seed}"
     try:
         run_.advance(budget, ProgressReporter(label, quiet), on_checkpoint=run_.write_checkpoint)

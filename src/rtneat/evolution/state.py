@@ -346,3 +346,27 @@ def build_vector_core(
     )
     speciate_all(core)
     return core
+
+
+def check_core(core: Any, check_row: Callable[[Any, int], None]) -> None:
+    """Debug mode (`RTNEAT_DEBUG=1`): every row valid (`check_row(store, row)` raises if not:
+    `validate_genome` for networks) and the species consistent: each slot in exactly one
+    living species, positions and ids agreeing, representatives valid. Raises AssertionError
+    (or the row check's error) naming what broke."""
+    size = core.agents.fitness.shape[0]
+    for slot in range(size):
+        check_row(core.pop, slot)
+    species = core.species
+    count = int(species.count[0])
+    ids = species.ids[:count]
+    assert len(set(ids.tolist())) == count, f"species ids repeat: {ids.tolist()}"
+    for k, sid in enumerate(ids.tolist()):
+        assert species.pos[sid] == k, f"species {sid} is at {k}, pos says {species.pos[sid]}"
+        check_row(species.reps, k)
+    living = set(ids.tolist())
+    for slot, sid in enumerate(species.of.tolist()):
+        assert sid in living, f"slot {slot} is in species {sid}, which is not alive"
+    assert int(species.next_id[0]) > max(ids.tolist(), default=-1), "next species id reused"
+    assert np.all(core.agents.age >= 0), "a negative age"
+    fitness = core.agents.fitness
+    assert np.all(np.isfinite(fitness) & (fitness >= 0)), "a fitness not finite or negative"

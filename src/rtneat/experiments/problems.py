@@ -21,7 +21,7 @@ from rtneat.evolution.state import (
     with_registry,
 )
 from rtneat.evolution.vector_agents import point_to_dict, put_point
-from rtneat.genome.genome import first_hidden_id, initial_genome
+from rtneat.genome.genome import first_hidden_id, initial_genome, validate_genome
 from rtneat.genome.store import get_genome, put_genome
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
 from rtneat.genome.innovation import new_registry
@@ -40,6 +40,8 @@ class Problem(Protocol):
     def encode(self, store: Any, row: int) -> dict[str, Any]: ...
 
     def put(self, store: Any, row: int, data: dict[str, Any]) -> Any: ...
+
+    def check_row(self, store: Any, row: int) -> None: ...
 
     def state(self, core: Any) -> dict[str, Any]: ...
 
@@ -87,6 +89,9 @@ class TruthTableProblem:
     def put(self, store: Any, row: int, data: dict[str, Any]) -> Any:
         return put_genome(store, row, genome_from_dict(data))
 
+    def check_row(self, store: Any, row: int) -> None:
+        validate_genome(get_genome(store, row, self.mode))
+
     def state(self, core: Any) -> dict[str, Any]:
         return {"registry": registry_state(core)}
 
@@ -122,6 +127,9 @@ class VectorAgentProblem:
 
     def put(self, store: Any, row: int, data: dict[str, Any]) -> Any:
         return put_point(store, row, data)
+
+    def check_row(self, store: Any, row: int) -> None:
+        assert np.all(np.isfinite(store.position[row])), f"row {row}: a point not finite"
 
     def state(self, core: Any) -> dict[str, Any]:
         return {}

@@ -8,6 +8,7 @@ the same config and seed give byte-identical files; a resumed run continues bit 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 import signal
@@ -24,9 +25,18 @@ import numpy as np
 from rtneat import __version__
 from rtneat.config import Config, config_from_dict
 from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
-from rtneat.evolution.state import core_to_dict, load_core, model_state, pass_count, put_best, with_model
+from rtneat.evolution.state import (
+    check_core,
+    core_to_dict,
+    load_core,
+    model_state,
+    pass_count,
+    put_best,
+    with_model,
+)
 from rtneat.experiments.problems import Problem, make_problem
 from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
+from rtneat.jit import debug_checks
 from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
@@ -210,6 +220,17 @@ class Run:
             self._record()
 
     def _evolve(self, until: int) -> None:
+        if debug_checks():  # one replacement at a time, every row and species checked after it
+            while self.reproductions < until and not self.solved:
+                before = self.reproductions
+                self._evolve_compiled(self.reproductions + 1)
+                check_core(self.core, self.problem.check_row)
+                if self.reproductions == before:
+                    break
+            return
+        self._evolve_compiled(until)
+
+    def _evolve_compiled(self, until: int) -> None:
         run = self.config.run
         log = new_metrics_log(max(0, until - self.reproductions) // run.metrics_every + 1)
         passes = pass_count(self.core)
@@ -325,6 +346,16 @@ class Run:
 
 def _next_multiple(value: int, every: int) -> int:
     return (value // every + 1) * every
+
+
+def warm_up_core(config: Config) -> None:
+    """Compile (or load from numba's cache) everything a run of `config` calls, on a run of four
+    agents: the same types, so the real run then starts at full speed."""
+    small = config.replace(
+        population=dataclasses.replace(config.population, size=4, target_species=1),
+        run=dataclasses.replace(config.run, checkpoint_every=0),
+    )
+    Run(small, 0, None).advance(3)
 
 
 def run_experiment(
