@@ -166,15 +166,28 @@ def _use_cache_dir() -> None:
     numba.config.CACHE_DIR = str(folder)
 
 
-def jit(fn: Callable[..., Any]) -> Any:
+def jit(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
     """The one decorator of the core: `numba.njit`, compiled on first use and cached on disk
-    (`cache_dir`, so a machine compiles once), or `fn` itself when `RTNEAT_NO_JIT=1`."""
+    (`cache_dir`, so a machine compiles once), or `fn` itself when `RTNEAT_NO_JIT=1`.
+
+    `inline=True` inlines a small function into its callers at numba's level: a call that
+    passes NamedTuples of arrays costs a few hundred ns (every array is a dozen arguments), so
+    per-gene and per-slot helpers are inlined.
+    """
+    if fn is None:
+        return functools.partial(jit, inline=inline)
     if not jit_enabled():
         return fn
     import numba
 
     _use_cache_dir()
-    return numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=debug_checks())(fn)
+    return numba.njit(
+        cache=True,
+        nogil=True,
+        error_model="numpy",
+        boundscheck=debug_checks(),
+        inline="always" if inline else "never",
+    )(fn)
 
 
 def announce_compiling(work: Callable[[], None], say: Callable[[str], None]) -> None:
@@ -241,7 +254,7 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
                 return adapters[cls]
 
             typing.__signature__ = plain  # type: ignore[attr-defined]
-            overload(stub)(typing)
+            overload(stub, inline="always")(typing)
         stub.register = register  # type: ignore[attr-defined]
         return stub
 

@@ -143,17 +143,19 @@ def speciate_all(core: Any) -> None:
 def worst_eligible(agents: Agents, species: SpeciesState, params: LoopParams) -> int:
     """Step 2: the first slot of the lowest adjusted fitness f' = f / |species| (eq. 10) among
     the agents alive at least m ticks; -1 if none is."""
-    size = agents.fitness.shape[0]
+    fitness, age, of, pos = agents.fitness, agents.age, species.of, species.pos
+    m = params.min_lifetime
+    size = fitness.shape[0]
     count = species.count[0]
     sizes = np.zeros(count + 1, dtype=np.int64)  # the last counts unassigned slots
     where = np.empty(size, dtype=np.int64)
     for i in range(size):
-        where[i] = count if species.of[i] < 0 else species.pos[species.of[i]]
+        where[i] = count if of[i] < 0 else pos[of[i]]
         sizes[where[i]] += 1
     best, slot = np.inf, -1
     for i in range(size):
-        if agents.age[i] >= params.min_lifetime:
-            adjusted = agents.fitness[i] / sizes[where[i]]
+        if age[i] >= m:
+            adjusted = fitness[i] / sizes[where[i]]
             if adjusted < best or slot < 0:
                 best, slot = adjusted, i
     return slot
@@ -164,11 +166,12 @@ def parent_species(species: SpeciesState, fitness: Any, rng: Any) -> int:
     """Roulette over species by mean raw fitness, Pr(S_k) = F̄_k / ΣF̄ (thesis eq. 12); each
     species' fitness summed in slot order, over its size; uniform when every mean is 0."""
     count = species.count[0]
+    of, pos = species.of, species.pos
     sums = np.zeros(count)
     sizes = np.zeros(count, dtype=np.int64)
-    for slot in range(species.of.shape[0]):
-        if species.of[slot] >= 0:
-            k = species.pos[species.of[slot]]
+    for slot in range(of.shape[0]):
+        if of[slot] >= 0:
+            k = pos[of[slot]]
             sums[k] += fitness[slot]
             sizes[k] += 1
     means = sums / sizes
@@ -255,7 +258,7 @@ def _breed_neat(core: Core, parents: Any, slot: int) -> None:
 
 
 @has_room.register(Core)
-@jit
+@jit(inline=True)
 def _neat_room(core: Core, passes: int) -> bool:
     """A child of any two slots (crossover's bound: the two parents' genes and nodes
     together), mutated once and by every schedule pass (at most `MAX_NEW_GENES` genes and
@@ -275,7 +278,7 @@ def _neat_room(core: Core, passes: int) -> bool:
 
 
 @genome_size.register(GenomeStore)
-@jit
+@jit(inline=True)
 def _neat_size(pop: GenomeStore, row: int) -> Any:
     return pop.node_count[row], np.count_nonzero(pop.enabled[row, : pop.conn_count[row]])
 
@@ -283,12 +286,14 @@ def _neat_size(pop: GenomeStore, row: int) -> Any:
 # -- the loop ---------------------------------------------------------------------------------
 
 
-@jit
+@jit(inline=True)
 def tick_ages(core: Any) -> None:
     """A tick passes: every agent is one tick older."""
-    core.agents.ticks[0] += 1
-    for i in range(core.agents.age.shape[0]):
-        core.agents.age[i] += 1
+    agents = core.agents
+    agents.ticks[0] += 1
+    age = agents.age
+    for i in range(age.shape[0]):
+        age[i] += 1
 
 
 @jit
@@ -330,14 +335,14 @@ def reproduce(core: Any) -> int:
 @jit
 def rank_by_adjusted_fitness(core: Core) -> Any:
     """Slots from the best to the worst f' (eq. 10), ties to the lower slot."""
-    species, fitness = core.species, core.agents.fitness
+    of, pos, fitness = core.species.of, core.species.pos, core.agents.fitness
     size = fitness.shape[0]
-    sizes = np.zeros(species.pos.shape[0], dtype=np.int64)
+    sizes = np.zeros(pos.shape[0], dtype=np.int64)
     for i in range(size):
-        sizes[species.pos[species.of[i]]] += 1
+        sizes[pos[of[i]]] += 1
     adjusted = np.empty(size)
     for i in range(size):
-        adjusted[i] = fitness[i] / sizes[species.pos[species.of[i]]]
+        adjusted[i] = fitness[i] / sizes[pos[of[i]]]
     return np.argsort(-adjusted, kind="mergesort")
 
 
@@ -348,26 +353,29 @@ def schedule(core: Core) -> Any:
     once, build the EDA model from the top when a pass is EDA, then each pass mutates the
     slots at its rank positions in rank order, skipping agents younger than m when
     `protect_young`. The slots changed, in order (a slot twice if two passes changed it)."""
-    passes, pop, rng = core.passes, core.pop, core.schedule_rng
+    passes, pop, rng, model, registry = (
+        core.passes, core.pop, core.schedule_rng, core.model, core.registry
+    )
+    age, m, recurrent = core.agents.age, core.params.min_lifetime, core.params.recurrent
     order = rank_by_adjusted_fitness(core)
     if np.any(passes.kind == EDA_PASS):
         if passes.model_reset:
-            model_reset(core.model)
+            model_reset(model)
         for slot in order[: passes.model_size]:
-            model_add(pop, slot, core.model)
+            model_add(pop, slot, model)
     changed = []
     for p in range(MAX_PASSES):
         if passes.kind[p] == NO_PASS:
             continue
         for position in range(passes.start[p], passes.stop[p]):
             slot = order[position]
-            if passes.protect_young and core.agents.age[slot] < core.params.min_lifetime:
+            if passes.protect_young and age[slot] < m:
                 continue
             if passes.kind[p] == EDA_PASS:
-                done = eda_mutate_row(pop, slot, core.model, passes.eda_power[p],
-                                      passes.eda_structure[p], core.params.recurrent, rng)  # fmt: skip
+                done = eda_mutate_row(pop, slot, model, passes.eda_power[p],
+                                      passes.eda_structure[p], recurrent, rng)  # fmt: skip
             else:
-                done = mutate_row(pop, slot, core.registry, rng, passes.mutation[p]) != 0
+                done = mutate_row(pop, slot, registry, rng, passes.mutation[p]) != 0
             if done:
                 sort_row(pop, slot)
                 changed.append(slot)

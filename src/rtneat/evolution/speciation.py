@@ -58,19 +58,19 @@ copy_genome.register(GenomeStore)(copy_row)
 
 
 @prepare_rep.register(GenomeStore)
-@jit
+@jit(inline=True)
 def _scatter(reps: GenomeStore, k: int, dense: Any) -> None:
     scatter_weights(reps, k, dense)
 
 
 @release_rep.register(GenomeStore)
-@jit
+@jit(inline=True)
 def _clear(reps: GenomeStore, k: int, dense: Any) -> None:
     clear_weights(reps, k, dense)
 
 
 @rep_distance.register(GenomeStore)
-@jit
+@jit(inline=True)
 def _eq9(pop: GenomeStore, slot: int, reps: GenomeStore, k: int, dense: Any, params: Any) -> float:
     """δ of eq. 9, the representative's weights scattered in `dense`."""
     return dense_distance(pop, slot, reps, k, dense, params.c1, params.c2, params.c3)
@@ -102,23 +102,17 @@ def _found(pop: Any, slot: int, species: SpeciesState) -> int:
 
 
 @jit
-def distance_to(pop: Any, slot: int, species: SpeciesState, k: int, params: Any,
-                dense: Any) -> float:  # fmt: skip
-    """The distance between the slot's genome and species k's representative."""
-    prepare_rep(species.reps, k, dense)
-    d = rep_distance(pop, slot, species.reps, k, dense, params)
-    release_rep(species.reps, k, dense)
-    return d
-
-
-@jit
 def assign(pop: Any, slot: int, species: SpeciesState, params: Any, dense: Any,
            start: int) -> int:  # fmt: skip
     """The genome loop for one genome: the first species (from position `start`) whose
     representative lies within δt, else a new species; its id."""
     label = -1
+    reps, threshold = species.reps, species.threshold[0]
     for k in range(start, species.count[0]):
-        if distance_to(pop, slot, species, k, params, dense) < species.threshold[0]:
+        prepare_rep(reps, k, dense)
+        d = rep_distance(pop, slot, reps, k, dense, params)
+        release_rep(reps, k, dense)
+        if d < threshold:
             label = k
             break
     if label < 0:
@@ -159,17 +153,17 @@ def respeciate(pop: Any, species: SpeciesState, params: Any, dense: Any,
     The genome loop runs representative by representative (each scattered once): a genome
     takes the first species within δt either way, and founders come after every old species.
     """
-    of = species.of
+    of, reps, ids = species.of, species.reps, species.ids
     size = of.shape[0]
     of[:] = -1
     existing = species.count[0]
     threshold = species.threshold[0]
     for k in range(existing):
-        prepare_rep(species.reps, k, dense)
+        prepare_rep(reps, k, dense)
         for slot in range(size):
-            if of[slot] < 0 and rep_distance(pop, slot, species.reps, k, dense, params) < threshold:
-                of[slot] = species.ids[k]
-        release_rep(species.reps, k, dense)
+            if of[slot] < 0 and rep_distance(pop, slot, reps, k, dense, params) < threshold:
+                of[slot] = ids[k]
+        release_rep(reps, k, dense)
     for slot in range(size):
         if of[slot] < 0:
             assign(pop, slot, species, params, dense, existing)

@@ -59,7 +59,7 @@ class VectorCore(NamedTuple):
 
 
 @copy_genome.register(VectorStore)
-@jit
+@jit(inline=True)
 def copy_point(source: VectorStore, row: int, target: VectorStore, to: int) -> None:
     target.position[to, 0] = source.position[row, 0]
     target.position[to, 1] = source.position[row, 1]
@@ -67,7 +67,7 @@ def copy_point(source: VectorStore, row: int, target: VectorStore, to: int) -> N
 
 
 @prepare_rep.register(VectorStore)
-@jit
+@jit(inline=True)
 def _no_preparation(reps: VectorStore, k: int, dense: Any) -> None:
     return None
 
@@ -76,7 +76,7 @@ release_rep.register(VectorStore)(_no_preparation)
 
 
 @rep_distance.register(VectorStore)
-@jit
+@jit(inline=True)
 def euclidean(pop: VectorStore, slot: int, reps: VectorStore, k: int, dense: Any,
               params: Any) -> float:  # fmt: skip
     """‖a − b‖, as sqrt(dx² + dy²)."""
@@ -85,7 +85,7 @@ def euclidean(pop: VectorStore, slot: int, reps: VectorStore, k: int, dense: Any
     return math.sqrt(dx * dx + dy * dy)
 
 
-@jit
+@jit(inline=True)
 def _known(fitness: float) -> float:
     return 0.0 if np.isnan(fitness) else fitness
 
@@ -116,20 +116,20 @@ def _breed_point(core: VectorCore, parents: Any, slot: int) -> None:
 
 
 @has_room.register(VectorCore)
-@jit
+@jit(inline=True)
 def _fixed_size(core: VectorCore, passes: int) -> bool:
     """Points never grow; only species ids need room."""
     return core.species.next_id[0] + core.agents.fitness.shape[0] < core.species.pos.shape[0]
 
 
 @run_schedule.register(VectorCore)
-@jit
+@jit(inline=True)
 def _no_schedule(core: VectorCore) -> Any:
     return np.empty(0, dtype=np.int64)
 
 
 @genome_size.register(VectorStore)
-@jit
+@jit(inline=True)
 def _no_size(pop: VectorStore, row: int) -> Any:
     return -1, -1
 

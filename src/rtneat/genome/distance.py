@@ -14,21 +14,21 @@ from rtneat.genome.store import GenomeStore
 from rtneat.jit import jit
 
 
-@jit
+@jit(inline=True)
 def scatter_weights(store: GenomeStore, row: int, dense: np.ndarray) -> None:
     """dense[innovation] = the row's weight of that gene (`dense` spans the run's innovations)."""
     for g in range(store.conn_count[row]):
         dense[store.inn[row, g]] = store.weight[row, g]
 
 
-@jit
+@jit(inline=True)
 def clear_weights(store: GenomeStore, row: int, dense: np.ndarray) -> None:
     """Undo `scatter_weights`: the row's entries back to NaN."""
     for g in range(store.conn_count[row]):
         dense[store.inn[row, g]] = np.nan
 
 
-@jit
+@jit(inline=True)
 def dense_distance(a: GenomeStore, ra: int, b: GenomeStore, rb: int, dense: np.ndarray,
                    c1: float, c2: float,
                    c3: float) -> float:  # fmt: skip

@@ -206,7 +206,7 @@ def sort_row(store: GenomeStore, row: int) -> None:
         store.rank[row, g] = k
 
 
-@jit
+@jit(inline=True)
 def find(values: np.ndarray, count: int, value: int) -> int:
     """Position of `value` among the first `count` entries, or -1."""
     for k in range(count):

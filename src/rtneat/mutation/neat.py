@@ -186,11 +186,11 @@ def remove_node(store: GenomeStore, row: int, rng: Any, threshold: float) -> boo
         return False
     k = nth_true(candidates, int(rng.integers(0, total)))
     node = ids[k]
+    node_id, node_type = store.node_id[row], store.node_type[row]
+    node_act, node_resp = store.node_act[row], store.node_resp[row]
     for j in range(k, m - 1):
-        store.node_id[row, j] = store.node_id[row, j + 1]
-        store.node_type[row, j] = store.node_type[row, j + 1]
-        store.node_act[row, j] = store.node_act[row, j + 1]
-        store.node_resp[row, j] = store.node_resp[row, j + 1]
+        node_id[j], node_type[j] = node_id[j + 1], node_type[j + 1]
+        node_act[j], node_resp[j] = node_act[j + 1], node_resp[j + 1]
     store.node_count[row] = m - 1
     keep = (store.src[row, :n] != node) & (store.dst[row, :n] != node)
     keep_genes(store, row, keep)
@@ -339,13 +339,11 @@ def append_gene(store: GenomeStore, row: int, innovation: int, a: int, b: int, w
 @jit
 def keep_genes(store: GenomeStore, row: int, keep: np.ndarray) -> None:
     """Delete the genes not in `keep` (one flag per gene), compacting the rest in order."""
+    inn, src, dst = store.inn[row], store.src[row], store.dst[row]
+    weight, enabled = store.weight[row], store.enabled[row]
     n = 0
     for e in range(keep.shape[0]):
         if keep[e]:
-            store.inn[row, n] = store.inn[row, e]
-            store.src[row, n] = store.src[row, e]
-            store.dst[row, n] = store.dst[row, e]
-            store.weight[row, n] = store.weight[row, e]
-            store.enabled[row, n] = store.enabled[row, e]
+            inn[n], src[n], dst[n], weight[n], enabled[n] = inn[e], src[e], dst[e], weight[e], enabled[e]
             n += 1
     store.conn_count[row] = n

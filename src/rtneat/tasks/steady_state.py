@@ -68,7 +68,7 @@ def metrics_rows(log: MetricsLog) -> list[dict[str, Any]]:
     return [dict(zip(columns, row, strict=True)) for row in zip(*columns.values(), strict=True)]
 
 
-@jit
+@jit(inline=True)
 def track_best(core: Any, slot: int, best: np.ndarray) -> None:
     """A copy of the slot's genome in row |P| when it beats the best so far (`best[0]`)."""
     fitness = core.agents.fitness

@@ -241,7 +241,7 @@ class Table(NamedTuple):
 
 
 @score.register(Table)
-@jit
+@jit(inline=True)
 def _score_table(core: Core, slot: int, table: Table) -> bool:
     """Eq. 13 of the slot's genome into the agent's fitness; False if it cannot be scored."""
     value = row_fitness(core.pop, slot, table.inputs, table.expected, core.params.recurrent)

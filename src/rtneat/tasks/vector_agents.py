@@ -23,7 +23,7 @@ def circle_edge_fitness(x: float, y: float, radius: float) -> float:
 
 
 @score.register(Circle)
-@jit
+@jit(inline=True)
 def _score_circle(core: VectorCore, slot: int, circle: Circle) -> bool:
     value = circle_edge_fitness(core.pop.position[slot, 0], core.pop.position[slot, 1],
                                 circle.radius)  # fmt: skip
