@@ -1,31 +1,47 @@
-"""Property tests: genome invariants hold after any sequence of mutations and crossovers."""
+"""Property tests: genome invariants hold after any sequence of the shipped mutations and
+crossovers on rows of a genome store (feed-forward stays acyclic, nothing enters an input or
+the bias, no gene leaves a feed-forward output, every mark is the registry's)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from helpers import (
+    MODES,
+    assert_invariants,
+    assert_row_invariants,
+    make_room,
+    store_holding,
+    two_hidden_nodes,
+)
 from rtneat.config import MutationConfig
 from rtneat.genome import (
+    ConnectionGene,
     Genome,
-    InnovationRegistry,
     NodeType,
-    crossover,
+    Registry,
     initial_genome,
+    new_registry,
     topological_order,
     valid_new_pairs,
-    validate_genome,
 )
-from rtneat.genome.genome import first_hidden_id
+from rtneat.genome.crossover import crossover_row
+from rtneat.genome.genome import Mode, first_hidden_id
+from rtneat.genome.store import GenomeStore, copy_row, get_genome, sort_row
 from rtneat.mutation.neat import (
-    NEATMutator,
+    MutationParams,
     add_connection,
     add_node,
+    free_pairs,
+    mutate_row,
     mutate_state,
     mutate_weight,
+    mutation_params,
     remove_connection,
     remove_node,
 )
@@ -43,38 +59,37 @@ BUSY = MutationConfig(
 OPERATIONS = ("add_connection", "remove_connection", "add_node", "remove_node", "state", "weight")
 
 
-def assert_invariants(genome: Genome) -> None:
-    validate_genome(genome)  # the same check file loading uses
-    pairs = [(c.in_node, c.out_node) for c in genome.connections.values()]
-    assert len(pairs) == len(set(pairs)), "duplicate node pair"
-    for a, b in pairs:
-        assert a in genome.nodes and b in genome.nodes, "gene refers to a missing node"
-        assert genome.nodes[b].type not in (NodeType.INPUT, NodeType.BIAS), "gene into a source"
-        if genome.mode == "feedforward":
-            assert genome.nodes[a].type != NodeType.OUTPUT, "gene out of an output"
-    if genome.mode == "feedforward":
-        assert topological_order(genome.nodes, pairs) is not None, "cycle over all genes"
+def busy(mode: Mode) -> MutationParams:
+    return mutation_params(BUSY, 0, 1.0, mode == "recurrent")
 
 
-def apply(op: str, genome: Genome, registry: InnovationRegistry, rng: np.random.Generator) -> None:
+def apply(
+    op: str,
+    store: GenomeStore,
+    row: int,
+    registry: Registry,
+    rng: np.random.Generator,
+    params: MutationParams,
+) -> None:
     if op == "add_connection":
-        add_connection(genome, registry, rng, BUSY)
+        add_connection(store, row, registry, rng, params)
     elif op == "remove_connection":
-        remove_connection(genome, rng)
+        remove_connection(store, row, rng)
     elif op == "add_node":
-        add_node(genome, registry, rng)
+        add_node(store, row, registry, rng, params)
     elif op == "remove_node":
-        remove_node(genome, rng, threshold=2)
+        remove_node(store, row, rng, 2.0)
     elif op == "state":
-        mutate_state(genome, rng)
+        mutate_state(store, row, rng)
     else:
-        mutate_weight(genome, rng, BUSY)
+        mutate_weight(store, row, rng, params)
+    sort_row(store, row)
 
 
 @settings(max_examples=60, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
-    mode=st.sampled_from(["feedforward", "recurrent"]),
+    mode=st.sampled_from(MODES),
     inputs=st.integers(1, 4),
     outputs=st.integers(1, 3),
     script=st.lists(
@@ -85,79 +100,102 @@ def test_any_sequence_of_mutations_and_crossovers_keeps_every_invariant(
     seed, mode, inputs, outputs, script
 ):
     rng = np.random.default_rng(seed)
-    registry = InnovationRegistry(next_node=first_hidden_id(inputs, outputs))
+    registry = new_registry(first_hidden_id(inputs, outputs))
     pool = [
         initial_genome(inputs, outputs, registry, rng, connected=bool(i % 2), mode=mode)
         for i in range(6)
     ]
-    for op, index in script:
-        genome = pool[index]
+    store = store_holding(pool, spare=1)  # row 6: where crossover children are made
+    fixed, params = first_hidden_id(inputs, outputs), busy(mode)
+    for op, row in script:
+        store = make_room(store)
         if op == "crossover":
-            other = pool[(index + 1) % len(pool)]
-            genome.fitness, other.fitness = float(rng.random()), float(rng.choice([0.5, 1.0]))
-            pool[index] = crossover(genome, other, 0.7)
+            other = (row + 1) % len(pool)
+            store.fitness[row], store.fitness[other] = rng.random(), rng.choice([0.5, 1.0])
+            crossover_row(store, row, other, 6, 0.7, mode == "recurrent")
+            copy_row(store, 6, store, row)
+            sort_row(store, row)
         else:
-            apply(op, genome, registry, rng)
-        assert_invariants(pool[index])
-    for genome in pool:
-        assert_invariants(genome)
+            apply(op, store, row, registry, rng, params)
+        assert_row_invariants(store, row, registry, mode, fixed)
+    for row in range(len(pool)):
+        assert_row_invariants(store, row, registry, mode, fixed)
 
 
-def lineage(seed: int, steps: int, outputs: int = 1, connected: bool = True) -> Iterator[Genome]:
-    """One genome mutated `steps` times by the busy mutator, yielded after each mutation."""
+def lineage(
+    seed: int, steps: int, mode: Mode = "feedforward", outputs: int = 1, connected: bool = True
+) -> Iterator[tuple[GenomeStore, Registry]]:
+    """One genome mutated `steps` times by `mutate_row` with the busy parameters (row 0 of a
+    store), yielded with the registry before the first mutation and after each."""
     rng = np.random.default_rng(seed)
-    registry = InnovationRegistry(next_node=first_hidden_id(3, outputs))
-    mutator = NEATMutator(BUSY, registry)
-    genome = initial_genome(3, outputs, registry, rng, connected=connected)
-    yield genome
+    registry = new_registry(first_hidden_id(3, outputs))
+    genome = initial_genome(3, outputs, registry, rng, connected=connected, mode=mode)
+    store, params = store_holding([genome], mutations=steps), busy(mode)
+    yield store, registry
     for _ in range(steps):
-        mutator.mutate(genome, rng)
-        yield genome
+        mutate_row(store, 0, registry, rng, params)
+        sort_row(store, 0)
+        yield store, registry
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), steps=st.integers(1, 80))
-def test_the_mutator_keeps_invariants_over_long_lineages(seed, steps):
-    for genome in lineage(seed, steps):
-        assert_invariants(genome)
+@given(seed=st.integers(0, 2**32 - 1), steps=st.integers(1, 80), mode=st.sampled_from(MODES))
+def test_the_mutator_keeps_invariants_over_long_lineages(seed, steps, mode):
+    for store, registry in lineage(seed, steps, mode):
+        assert_row_invariants(store, 0, registry, mode, first_hidden_id(3, 1))
+
+
+def free_list(store: GenomeStore, row: int, recurrent: bool) -> list[tuple[int, int]]:
+    ids = store.node_id[row, : store.node_count[row]].tolist()
+    sources, targets = np.nonzero(free_pairs(store, row, recurrent))
+    return [(ids[k], ids[b]) for k, b in zip(sources.tolist(), targets.tolist(), strict=True)]
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), steps=st.integers(0, 60))
-def test_valid_new_pairs_is_every_pair_that_keeps_the_genome_valid(seed, steps):
-    """The definition, pair by pair, in its documented order: sources in node order, then targets."""
-    *_, genome = lineage(seed, steps, outputs=2, connected=bool(seed % 2))
+@given(seed=st.integers(0, 2**32 - 1), steps=st.integers(0, 60), mode=st.sampled_from(MODES))
+def test_valid_new_pairs_is_every_pair_that_keeps_the_genome_valid(seed, steps, mode):
+    """The definition, pair by pair, in its documented order: sources in node order, then
+    targets; `free_pairs` (what add-connection draws from) in row-major order, the same list."""
+    *_, (store, _) = lineage(seed, steps, mode, outputs=2, connected=bool(seed % 2))
+    genome = get_genome(store, 0, mode)
     nodes = list(genome.nodes.values())
     existing = genome.pairs()
-    want = [
-        (a.id, b.id)
-        for a in nodes
-        for b in nodes
-        if a.type != NodeType.OUTPUT
-        and b.type in (NodeType.HIDDEN, NodeType.OUTPUT)
-        and a.id != b.id
-        and (a.id, b.id) not in existing
-        and topological_order(genome.nodes, [*existing, (a.id, b.id)]) is not None
-    ]
+    sources = (NodeType.INPUT, NodeType.BIAS)
+    if mode == "recurrent":
+        want = [(a.id, b.id) for a in nodes for b in nodes if b.type not in sources]
+    else:
+        want = [
+            (a.id, b.id)
+            for a in nodes
+            for b in nodes
+            if a.type != NodeType.OUTPUT
+            and b.type not in sources
+            and a.id != b.id
+            and topological_order(genome.nodes, [*existing, (a.id, b.id)]) is not None
+        ]
+    want = [pair for pair in want if pair not in existing]
     assert valid_new_pairs(genome) == want
+    assert free_list(store, 0, mode == "recurrent") == want
 
 
-def test_crossover_of_equal_parents_drops_genes_that_would_close_a_cycle(rng):
-    registry = InnovationRegistry(next_node=first_hidden_id(1, 1))
-    base = initial_genome(1, 1, registry, rng, connected=True)  # 0->2, 1->2
-    add_node(base, registry, rng)  # splits one of them: h = 3
-    a, b = base.copy(), base.copy()
-    add_node(a, registry, rng)
-    add_node(b, registry, rng)
-    hidden = sorted(set(a.hidden_ids) | set(b.hidden_ids))
-    # Wire hidden nodes in opposite directions in the two parents.
-    x, y = hidden[0], hidden[-1]
-    for genome, (src, dst) in ((a, (x, y)), (b, (y, x))):
-        if src in genome.nodes and dst in genome.nodes:
-            inn = registry.connection(src, dst)
-            genome.connections[inn] = genome.connections.get(inn) or type(
-                next(iter(genome.connections.values()))
-            )(inn, src, dst, 0.5, True)
-    a.fitness = b.fitness = 1.0
-    child = crossover(a, b, 0.7)
+def wired(registry: Registry, mode: Mode, extra: tuple[int, int]) -> Genome:
+    """Input 0, bias 1, output 2, hidden 3 and 4: 0→3→2, 0→4→2 and `extra`; fitness 1."""
+    genes = {}
+    for a, b in [(0, 3), (3, 2), (0, 4), (4, 2), extra]:
+        inn = registry.connection(a, b)
+        genes[inn] = ConnectionGene(inn, a, b, 0.5)
+    return Genome(two_hidden_nodes(), genes, mode, 1.0)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_crossover_of_equal_parents_drops_genes_that_would_close_a_cycle(mode):
+    """Parents wiring hidden nodes 3 and 4 in opposite directions: feed-forward, the child
+    keeps the first parent's 3→4 and drops the other's 4→3; recurrent, it keeps both."""
+    registry = new_registry(5)  # hidden nodes 3 and 4 handed out before
+    store = store_holding([wired(registry, mode, (3, 4)), wired(registry, mode, (4, 3))], spare=1)
+    crossover_row(store, 0, 1, 2, 0.7, mode == "recurrent")
+    sort_row(store, 2)
+    child = assert_row_invariants(store, 2, registry, mode, 3)
+    assert (3, 4) in child.pairs()
+    assert ((4, 3) in child.pairs()) == (mode == "recurrent")
     assert_invariants(child)
