@@ -6,20 +6,24 @@ import json
 
 import pytest
 
+from helpers import store_holding
+from rtneat.config import MutationConfig
 from rtneat.errors import CheckpointError
-from rtneat.genome import InnovationRegistry, initial_genome
+from rtneat.genome import initial_genome, new_registry
 from rtneat.genome.genome import first_hidden_id
+from rtneat.genome.store import get_genome
 from rtneat.io.jsonio import genome_to_dict, load_checkpoint, load_genome, save_genome
-from rtneat.mutation.neat import add_node
+from rtneat.mutation.neat import add_node, mutation_params
 
 
 @pytest.fixture
 def genome(rng):
-    registry = InnovationRegistry(next_node=first_hidden_id(3, 1))
-    g = initial_genome(3, 1, registry, rng, connected=True)
-    add_node(g, registry, rng)
-    g.fitness = 0.75
-    return g
+    """A fully connected 3-input genome with one split gene (a hidden node), fitness 0.75."""
+    registry = new_registry(first_hidden_id(3, 1))
+    store = store_holding([initial_genome(3, 1, registry, rng, connected=True)])
+    assert add_node(store, 0, registry, rng, mutation_params(MutationConfig(), 0, 1.0, False))
+    store.fitness[0] = 0.75
+    return get_genome(store, 0)
 
 
 def test_a_genome_file_round_trips_exactly(tmp_path, genome):
@@ -29,7 +33,10 @@ def test_a_genome_file_round_trips_exactly(tmp_path, genome):
     assert data["format"] == "rtneat.genome" and data["version"] == 1
     assert set(data["connections"][0]) == {"innovation", "in", "out", "weight", "enabled"}
     assert set(data["nodes"][0]) == {"id", "type", "activation", "response"}
-    assert load_genome(path) == genome
+    loaded = load_genome(path)
+    assert loaded == genome
+    assert list(loaded.connections.items()) == list(genome.connections.items())  # in order
+    assert loaded.hidden_ids == genome.hidden_ids == [5]
 
 
 def _write(tmp_path, data):
