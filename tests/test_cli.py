@@ -35,8 +35,8 @@ def test_run_writes_its_files_and_prints_one_summary_line(tmp_path):
     out = tmp_path / "run"
     result = invoke("run", "xor2-connected", "--seed", "2", "--out", str(out), *SMALL)
     assert result.exit_code == 0, result.output
-    assert len(result.output.strip().splitlines()) == 1
-    assert "xor2-connected seed 2" in result.output and "fitness.png" in result.output
+    assert len(result.stdout.strip().splitlines()) == 1  # stderr may say it compiled the core
+    assert "xor2-connected seed 2" in result.stdout and "fitness.png" in result.stdout
     assert json.loads((out / "summary.json").read_text())["seed"] == 2
 
 
