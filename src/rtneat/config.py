@@ -11,6 +11,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import tomllib
 import types
 import typing
@@ -26,32 +27,56 @@ from rtneat.errors import ConfigError
 
 Check = Callable[[Any], str | None]  # returns what is allowed when the value is not
 
+# Caps that keep every value inside what the run can compute, store and draw (documented in
+# docs/limits.md): budgets and counters fit a signed 64-bit integer (SQLite INTEGER) with room to
+# add; a standard deviation or step beyond MAX_DEV overflows float64 sums of squares in eq. 9;
+# worlds beyond MAX_WORLD pixels are frames the renderer cannot allocate.
+MAX_COUNT = 2**62
+MAX_DEV = 1e6
+MAX_WORLD = 10_000.0
+MAX_TICK_RATE = 10_000
+MAX_NAME = 100
+_DEV_WHY = " (a larger σ or step overflows float64 in distances and sums)"
+_WORLD_WHY = " pixels (a larger frame is more than the renderer can allocate)"
+
 
 def _probability(value: Any) -> str | None:
     return None if 0.0 <= value <= 1.0 else "is not a probability in [0, 1]"
 
 
-def _at_least(bound: float) -> Check:
+def _between(low: float, high: float, *, open_low: bool = False, why: str = "") -> Check:
+    """A value in [low, high] (or (low, high]): finite caps so nothing overflows downstream."""
+
     def check(value: Any) -> str | None:
-        return None if value >= bound else f"must be at least {bound}"
+        if open_low and not value > low:
+            return f"must be greater than {low}"
+        if not value >= low:
+            return f"must be at least {low}"
+        if value > high:
+            return f"must be at most {high:g}{why}"
+        return None
 
     return check
 
 
-def _above(bound: float) -> Check:
-    def check(value: Any) -> str | None:
-        return None if value > bound else f"must be greater than {bound}"
-
-    return check
+def _count(minimum: int) -> Check:
+    """A budget or counter: at least `minimum`, at most what 64-bit counters and SQLite store."""
+    return _between(minimum, MAX_COUNT, why=" (2**62: counters and results.sqlite hold 64 bits)")
 
 
 def _every(minimum: int) -> Check:
     def check(value: Any) -> str | None:
         return (
-            None if value == "auto" or value >= minimum else f'must be at least {minimum} or "auto"'
+            None
+            if value == "auto" or minimum <= value <= MAX_COUNT
+            else f'must be "auto" or an integer in [{minimum}, 2**62]'
         )
 
     return check
+
+
+def _positive_fraction(value: Any) -> str | None:
+    return None if 0.0 < value <= 1.0 else "must be in (0, 1]"
 
 
 def _setting(default: Any, check: Check | None = None, doc: str = "") -> Any:
@@ -73,36 +98,46 @@ class ExperimentConfig:
 
 @dataclass(frozen=True)
 class RunConfig:
-    reproductions: int = _setting(8000, _at_least(0), "replacement budget")
+    reproductions: int = _setting(8000, _count(0), "replacement budget")
     stop_fitness: float = _setting(0.98, None, "stop once the best raw fitness reaches this")
-    checkpoint_every: int = _setting(1000, _at_least(0), "reproductions between checkpoints")
-    metrics_every: int = _setting(10, _at_least(1), "reproductions between metrics rows")
+    checkpoint_every: int = _setting(1000, _count(0), "reproductions between checkpoints")
+    metrics_every: int = _setting(10, _count(1), "reproductions between metrics rows")
 
 
 @dataclass(frozen=True)
 class PopulationConfig:
-    size: int = _setting(50, _at_least(2), "|P|, the number of agents")
-    target_species: int = _setting(5, _at_least(1), "species count the dynamic threshold aims at")
+    size: int = _setting(50, _count(2), "|P|, the number of agents")
+    target_species: int = _setting(5, _count(1), "species count the dynamic threshold aims at")
     min_lifetime: float = _setting(
-        12.0, _at_least(0), "m: reproductions (truth tables, vectors) or simulated seconds (game)"
+        12.0,
+        _between(0, MAX_COUNT),
+        "m: reproductions (truth tables, vectors) or simulated seconds (game)",
     )
-    ineligible_fraction: float = _setting(0.25, _above(0), "I of eq. 11")
+    ineligible_fraction: float = _setting(0.25, _positive_fraction, "I of eq. 11")
     initial_connections: Literal["none", "full"] = _setting("full")
-    initial_weight_dev: float = _setting(1.0, _at_least(0), "σ of the initial weights N(0, σ)")
+    initial_weight_dev: float = _setting(
+        1.0, _between(0, MAX_DEV, why=_DEV_WHY), "σ of the initial weights N(0, σ)"
+    )
     crossover_prob: float = _probability_setting(0.75, "else the child clones one parent")
     survival_threshold: float = _setting(
-        0.4, _above(0), "parents come from this top fraction of their species"
+        0.4, _positive_fraction, "parents come from this top fraction of their species"
     )
 
 
 @dataclass(frozen=True)
 class SpeciationConfig:
-    c1: float = _setting(1.0, _at_least(0), "excess coefficient of eq. 9")
-    c2: float = _setting(1.0, _at_least(0), "disjoint coefficient of eq. 9")
-    c3: float = _setting(0.1, _at_least(0), "weight coefficient of eq. 9")
-    threshold: float = _setting(1.0, _above(0), "initial compatibility threshold δt")
-    threshold_step: float = _setting(0.05, _at_least(0), "nudge of δt toward the target")
-    threshold_floor: float = _setting(0.05, _above(0), "δt never goes below this")
+    c1: float = _setting(1.0, _between(0, MAX_DEV, why=_DEV_WHY), "excess coefficient of eq. 9")
+    c2: float = _setting(1.0, _between(0, MAX_DEV, why=_DEV_WHY), "disjoint coefficient of eq. 9")
+    c3: float = _setting(0.1, _between(0, MAX_DEV, why=_DEV_WHY), "weight coefficient of eq. 9")
+    threshold: float = _setting(
+        1.0, _between(0, MAX_DEV, open_low=True, why=_DEV_WHY), "initial compatibility threshold δt"
+    )
+    threshold_step: float = _setting(
+        0.05, _between(0, MAX_DEV, why=_DEV_WHY), "nudge of δt toward the target"
+    )
+    threshold_floor: float = _setting(
+        0.05, _between(0, MAX_DEV, open_low=True, why=_DEV_WHY), "δt never goes below this"
+    )
     threshold_every: int | Literal["auto"] = _setting(
         "auto", _every(1), "reproductions between threshold nudges; auto: |P|/10"
     )
@@ -127,13 +162,13 @@ class MutationConfig:
     remove_connection_prob: float = _probability_setting(0.1)
     add_node_prob: float = _probability_setting(0.05)
     remove_node_prob: float = _probability_setting(0.0)
-    remove_node_threshold: int = _setting(0, _at_least(0))
+    remove_node_threshold: int = _setting(0, _count(0))
     mutate_state_prob: float = _probability_setting(0.0)
     mutate_weight_prob: float = _probability_setting(0.6)
     perturb_weight_prob: float = _probability_setting(0.9)
-    perturb_weight_dev: float = _setting(0.1, _at_least(0))
-    mutate_weight_mean: float = _setting(0.0)
-    mutate_weight_dev: float = _setting(5.0, _at_least(0))
+    perturb_weight_dev: float = _setting(0.1, _between(0, MAX_DEV, why=_DEV_WHY))
+    mutate_weight_mean: float = _setting(0.0, _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY))
+    mutate_weight_dev: float = _setting(5.0, _between(0, MAX_DEV, why=_DEV_WHY))
     weight_blend_factor: float = _probability_setting(0.7)
 
 
@@ -146,11 +181,7 @@ class ExploitMutationConfig(MutationConfig):
     add_node_prob: float = _probability_setting(0.0)
     mutate_weight_prob: float = _probability_setting(0.05)
     perturb_weight_prob: float = _probability_setting(0.9)
-    perturb_weight_dev: float = _setting(0.1, _at_least(0))
-
-
-def _positive_fraction(value: Any) -> str | None:
-    return None if 0.0 < value <= 1.0 else "must be in (0, 1]"
+    perturb_weight_dev: float = _setting(0.1, _between(0, MAX_DEV, why=_DEV_WHY))
 
 
 def _rank_range(value: Any) -> str | None:
@@ -206,7 +237,9 @@ class EdaConfig:
 class NetworkConfig:
     mode: Literal["feedforward", "recurrent"] = _setting("feedforward")
     activation: Literal["sigmoid", "tanh", "identity", "relu", "gauss"] = _setting("sigmoid")
-    response: float = _setting(1.0, None, "slope β: sigmoid(x) = 1/(1+exp(-β·x))")
+    response: float = _setting(
+        1.0, _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY), "slope β: sigmoid(x) = 1/(1+exp(-β·x))"
+    )
 
 
 @dataclass(frozen=True)
@@ -216,30 +249,60 @@ class TaskConfig:
     )
     inputs: list[list[float]] = _setting([], None, "truth table: input rows")
     outputs: list[list[float]] = _setting([], None, "truth table: expected output rows")
-    radius: float = _setting(10.0, _above(0), "vector agents: radius of the target circle")
-    spawn_range: float = _setting(50.0, _above(0), "vector agents: initial coordinates in ±range")
-    jump_max: float = _setting(5.0, _above(0), "vector agents: mutation step σ at fitness 0")
-    jump_min: float = _setting(0.05, _above(0), "vector agents: mutation step σ at fitness 1")
+    radius: float = _setting(
+        10.0,
+        _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
+        "vector agents: radius of the target circle",
+    )
+    spawn_range: float = _setting(
+        50.0,
+        _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
+        "vector agents: initial coordinates in ±range",
+    )
+    jump_max: float = _setting(
+        5.0,
+        _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
+        "vector agents: mutation step σ at fitness 0",
+    )
+    jump_min: float = _setting(
+        0.05,
+        _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
+        "vector agents: mutation step σ at fitness 1",
+    )
+
+
+_length = _between(
+    0, MAX_WORLD, open_low=True, why=_WORLD_WHY
+)  # pixels: a frame the renderer can draw
+_position = _between(0, MAX_WORLD, why=_WORLD_WHY)
 
 
 @dataclass(frozen=True)
 class GameConfig:
     """The 2D real-time game world (thesis §4.3, §5.2); lengths in pixels, y pointing up."""
 
-    width: float = _setting(800.0, _above(0), "world width")
-    height: float = _setting(600.0, _above(0), "world height")
-    tick_rate: int = _setting(60, _at_least(1), "simulation ticks per simulated second")
-    max_speed: float = _setting(150.0, _above(0), "speed at |tanh(output)| = 1, pixels per second")
+    width: float = _setting(800.0, _length, "world width")
+    height: float = _setting(600.0, _length, "world height")
+    tick_rate: int = _setting(
+        60, _between(1, MAX_TICK_RATE), "simulation ticks per simulated second"
+    )
+    max_speed: float = _setting(
+        150.0,
+        _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
+        "speed at |tanh(output)| = 1, pixels per second",
+    )
     objective: Literal["circle", "frame"] = _setting("circle", None, "circle (eq. 14) or fig. 18")
-    radius: float = _setting(100.0, _above(0), "circle radius R of eq. 14 (100, 60, 20)")
-    centre_x: float = _setting(460.0, None, "objective centre, a little right of the middle")
-    centre_y: float = _setting(360.0, None, "objective centre, a little above the middle")
-    frame_half_width: float = _setting(200.0, _above(0), "frame: half width of its centre line")
-    frame_half_height: float = _setting(130.0, _above(0), "frame: half height of its centre line")
-    frame_half_thickness: float = _setting(20.0, _above(0), "frame: half the band's thickness")
-    spawn_x: float = _setting(50.0, None, "centre of the spawn cluster (bottom-left)")
-    spawn_y: float = _setting(50.0, None, "centre of the spawn cluster (bottom-left)")
-    spawn_radius: float = _setting(40.0, _at_least(0), "agents spawn uniformly in this disc")
+    radius: float = _setting(100.0, _length, "circle radius R of eq. 14 (100, 60, 20)")
+    centre_x: float = _setting(460.0, _position, "objective centre, a little right of the middle")
+    centre_y: float = _setting(360.0, _position, "objective centre, a little above the middle")
+    frame_half_width: float = _setting(200.0, _length, "frame: half width of its centre line")
+    frame_half_height: float = _setting(130.0, _length, "frame: half height of its centre line")
+    frame_half_thickness: float = _setting(20.0, _length, "frame: half the band's thickness")
+    spawn_x: float = _setting(50.0, _position, "centre of the spawn cluster (bottom-left)")
+    spawn_y: float = _setting(50.0, _position, "centre of the spawn cluster (bottom-left)")
+    spawn_radius: float = _setting(
+        40.0, _between(0, MAX_WORLD, why=_WORLD_WHY), "agents spawn uniformly in this disc"
+    )
 
 
 @dataclass(frozen=True)
@@ -399,6 +462,131 @@ def validate(config: Config) -> None:
             f"speciation.threshold: {config.speciation.threshold} is below "
             f"speciation.threshold_floor ({config.speciation.threshold_floor})"
         )
+    check_name(config.experiment.name)
+    check_min_lifetime(config, config.run.reproductions)
+    if task.type == "game":
+        validate_world(config.game)
+    check_memory(config, config.population.size)
+
+
+def check_name(name: str) -> None:
+    """`experiment.name` names the default run directory, so it must be a name, never a path."""
+    bad = (
+        not name
+        or len(name) > MAX_NAME
+        or name.startswith(".")
+        or any(c in name for c in "/\\:")
+        or any(ord(c) < 32 for c in name)
+    )
+    if bad:
+        raise ConfigError(
+            f"experiment.name: {name!r} is not a plain name (allowed: 1 to {MAX_NAME} "
+            "characters, no '/', '\\', ':' or control characters, not starting with '.')"
+        )
+
+
+def check_min_lifetime(config: Config, budget: int) -> None:
+    """Refuse a minimum lifetime m no agent could reach before the run would idle.
+
+    Truth tables and vector agents do one replacement a tick. The initial agents start at age
+    ceil(m) (eligible at once), a child at 0, and no schedule resets an age there, so at most
+    ceil(m) - 1 agents are younger than m at a tick: someone is always eligible iff m <= |P|.
+    Above it, after |P| births every agent is too young and the run idles; a budget of at most
+    |P| never needs a child to age. The game counts m in seconds (m·tick_rate ticks), starts
+    every age at 0 and its schedules reset ages, but it runs a fixed number of ticks, so it
+    never idles: there m only has to fit the 64-bit age counters.
+    """
+    pop = config.population
+    m = pop.min_lifetime
+    if config.task.type == "game":
+        rate = config.game.tick_rate
+        if m * rate > MAX_COUNT:
+            raise ConfigError(
+                f"population.min_lifetime: {m} s is {m * rate:g} ticks at game.tick_rate {rate}; "
+                f"must be at most {MAX_COUNT / rate:g} s (2**62 ticks)"
+            )
+        return
+    if m > pop.size and budget > pop.size:
+        raise ConfigError(
+            f"population.min_lifetime: {m} is more than population.size ({pop.size}): one tick is "
+            f"one replacement here, so after {pop.size} births every agent would be younger than "
+            f"m and the run would idle; allowed: 0 <= min_lifetime <= {pop.size} (or a budget "
+            f"of at most {pop.size} reproductions)"
+        )
+
+
+def validate_world(game: GameConfig) -> None:
+    """Positions inside the `width × height` world (the renderer draws nothing outside it)."""
+    for key, value, limit in (
+        ("centre_x", game.centre_x, game.width),
+        ("centre_y", game.centre_y, game.height),
+        ("spawn_x", game.spawn_x, game.width),
+        ("spawn_y", game.spawn_y, game.height),
+    ):
+        if not 0.0 <= value <= limit:
+            raise ConfigError(f"game.{key}: {value} is outside the world [0, {limit}]")
+
+
+def estimated_bytes(config: Config, agents: int) -> int:
+    """A generous estimate of the memory `agents` agents take (genomes as Python objects,
+    species representatives, the packed arrays, and for the game the world and the brains)."""
+    task = config.task
+    if task.type == "vector_agents":
+        return agents * BYTES_PER_VECTOR_AGENT
+    if task.type == "game":
+        inputs, outputs = 2, 2
+    else:
+        inputs = len(task.inputs[0]) if task.inputs else 1
+        outputs = len(task.outputs[0]) if task.outputs else 1
+    genes = inputs + 1 + outputs + (inputs + 1) * outputs
+    per_agent = BYTES_PER_AGENT + genes * BYTES_PER_GENE
+    if task.type == "game":
+        per_agent += BYTES_PER_GAME_AGENT
+    return agents * per_agent
+
+
+# About twice what tracemalloc measures at a run's start (xor3 1.5 kB, vector agents 0.3 kB and
+# the game 3.6 kB an agent), leaving room for genomes to grow.
+BYTES_PER_VECTOR_AGENT = 1_000
+BYTES_PER_AGENT = 1_000
+BYTES_PER_GENE = 200
+BYTES_PER_GAME_AGENT = 2_000
+
+
+def available_memory() -> int | None:
+    """Bytes this process may still allocate: MemAvailable, capped by a cgroup limit."""
+    found: list[int] = []
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                found.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        used = Path("/sys/fs/cgroup/memory.current").read_text().strip()
+        if limit != "max":
+            found.append(int(limit) - int(used))
+    except (OSError, ValueError):
+        pass
+    if not found:
+        try:
+            found.append(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (ValueError, OSError, AttributeError):
+            return None
+    return max(0, min(found))
+
+
+def check_memory(config: Config, agents: int, key: str = "population.size") -> None:
+    """Refuse a population whose estimated memory is more than this machine has available."""
+    need = estimated_bytes(config, agents)
+    have = available_memory()
+    if have is not None and need > have:
+        raise ConfigError(
+            f"{key}: {agents} agents need about {need / 2**30:.1f} GiB, more than the "
+            f"{have / 2**30:.1f} GiB available on this machine (allowed here: at most "
+            f"{max(2, agents * have // max(need, 1))} agents)"
+        )
 
 
 def _validate_schedule(config: Config) -> None:
@@ -430,6 +618,8 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
+    except RecursionError:
+        raise ConfigError(f"--set {path.strip()}: the value is nested too deeply") from None
     return section, key, value
 
 
@@ -446,9 +636,13 @@ def merge_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
 
 def read_toml(path: Path) -> dict[str, Any]:
     try:
-        return tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}); TOML is UTF-8") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML (nested too deeply)") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
 

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from rtneat.config import GameConfig
+from rtneat.config import GameConfig, validate_world
 from rtneat.errors import ConfigError
 from rtneat.game.objectives import Circle, Objective, RectangleFrame, fraction_inside
 
@@ -100,14 +100,7 @@ class World:
     @classmethod
     def from_config(cls, game: GameConfig, num_agents: int, **kwargs: Any) -> World:
         """A world for a `[game]` config section; positions outside the world name their key."""
-        for key, value, limit in (
-            ("centre_x", game.centre_x, game.width),
-            ("centre_y", game.centre_y, game.height),
-            ("spawn_x", game.spawn_x, game.width),
-            ("spawn_y", game.spawn_y, game.height),
-        ):
-            if not 0.0 <= value <= limit:
-                raise ConfigError(f"game.{key}: {value} is outside the world [0, {limit}]")
+        validate_world(game)
         return cls(
             num_agents,
             objective_from_config(game),
