@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import shutil
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Optional
+from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional, ParamSpec
 
 import typer
 from rich.console import Console
@@ -21,6 +23,8 @@ from rich.progress import (
 
 from rtneat.errors import RtneatError
 
+P = ParamSpec("P")
+
 if TYPE_CHECKING:
     from rtneat.config import Config
     from rtneat.experiments.game import EvolvingGame, GameSummary
@@ -31,6 +35,8 @@ app = typer.Typer(
     help="Real-time NEAT (rtNEAT) neuroevolution: run, resume, inspect and compare experiments.",
 )
 console = Console(stderr=True)
+
+MAX_DRAWN_GENES = 2_000  # a drawing takes seconds up to here; beyond, no one can read it anyway
 
 SetOption = Annotated[
     Optional[list[str]],  # noqa: UP045 - typer needs Optional here
@@ -43,9 +49,37 @@ def note(message: str) -> None:
     console.print(escape(message), highlight=False, soft_wrap=True)
 
 
-def fail(message: str, code: int = 2) -> None:
+def fail(message: str, code: int = 2) -> NoReturn:
     console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
+
+
+def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
+    """What the machine, not the input, makes fail is one line and exit 2: a full disk, a
+    read-only or vanished directory, an over-long name, no memory, input nested too deep."""
+
+    @functools.wraps(command)
+    def guarded(*args: P.args, **kwargs: P.kwargs) -> None:
+        try:
+            command(*args, **kwargs)
+        except RtneatError as exc:
+            fail(str(exc))
+        except OSError as exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            fail(f"{where}{exc.strerror or exc}")
+        except MemoryError:
+            fail("out of memory (use a smaller population.size or --agents)")
+        except RecursionError:
+            fail("input nested too deeply to read")
+
+    return guarded
+
+
+def check_seed(seed: int, option: str = "--seed") -> None:
+    from rtneat.config import MAX_COUNT
+
+    if not 0 <= seed <= MAX_COUNT:
+        fail(f"{option}: {seed} must be an integer in [0, 2**62]")
 
 
 class _Bar:
@@ -105,6 +139,7 @@ def _summary_line(summary, out_dir: Path) -> str:
 
 
 @app.command("list")
+@environment_errors
 def list_experiments() -> None:
     """List the shipped experiments, one line each."""
     from rtneat.experiments.registry import descriptions
@@ -116,6 +151,7 @@ def list_experiments() -> None:
 
 
 @app.command()
+@environment_errors
 def run(
     experiment: Annotated[str, typer.Argument(help="A shipped experiment name or a TOML file.")],
     seed: Annotated[int, typer.Option(help="Seed of every random choice in the run.")] = 1,
@@ -131,15 +167,15 @@ def run(
 ) -> None:
     """Run an experiment to its budget or stop fitness and write its results."""
     from rtneat.experiments.registry import load_experiment
-    from rtneat.experiments.runner import RUN_FILES, run_experiment
+    from rtneat.experiments.runner import RUN_FILES, EarlierRunKept, run_experiment
+    from rtneat.io.rundir import check_output_dir
 
-    try:
-        config = load_experiment(experiment, set_ or [])
-    except RtneatError as exc:
-        fail(str(exc))
+    check_seed(seed)
+    config = load_experiment(experiment, set_ or [])
     if config.task.type == "game":
         fail(f"{experiment} is a real-time game experiment; run it with `rtneat game {experiment}`")
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
+    check_output_dir(target, "--out")
     existing = [f for f in RUN_FILES if (target / f).exists()]
     if existing and not overwrite:
         fail(
@@ -149,19 +185,27 @@ def run(
     created = not target.exists()
     try:
         result = run_experiment(
-            config, seed, target, ProgressReporter(f"{config.experiment.name} seed {seed}", quiet)
+            config,
+            seed,
+            target,
+            ProgressReporter(f"{config.experiment.name} seed {seed}", quiet),
+            overwrite=overwrite,
         )
+    except EarlierRunKept:
+        note(f"interrupted before the new run's first checkpoint: {target} keeps the earlier run")
+        raise typer.Exit(130) from None
     except KeyboardInterrupt:
         note(f"interrupted: what was done is saved in {target}; continue: rtneat resume {target}")
         raise typer.Exit(130) from None
-    except RtneatError as exc:
+    except (RtneatError, OSError):
         if created:
             shutil.rmtree(target, ignore_errors=True)
-        fail(str(exc))
+        raise
     typer.echo(_summary_line(result.summary(), target))
 
 
 @app.command()
+@environment_errors
 def resume(
     run_dir: Annotated[Path, typer.Argument(help="A run directory holding checkpoint.json.")],
     reproductions: Annotated[
@@ -171,29 +215,35 @@ def resume(
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
 ) -> None:
     """Continue a run from its checkpoint, exactly as if it had never stopped."""
+    from rtneat.config import MAX_COUNT, check_min_lifetime
     from rtneat.experiments.runner import Run
+    from rtneat.io.rundir import locked
 
-    try:
+    if reproductions is not None and not 0 <= reproductions <= MAX_COUNT:
+        fail(f"--reproductions: {reproductions} must be an integer in [0, 2**62]")
+    if not (run_dir / "checkpoint.json").is_file():
+        fail(f"{run_dir / 'checkpoint.json'}: no checkpoint to resume (is {run_dir} a run?)")
+    with locked(run_dir):
         run_ = Run.from_checkpoint(run_dir / "checkpoint.json")
-    except RtneatError as exc:
-        fail(str(exc))
-    budget = run_.config.run.reproductions if reproductions is None else reproductions
-    if budget < run_.loop.reproductions:
-        fail(f"--reproductions: {budget} is below the {run_.loop.reproductions} already done")
-    label = f"{run_.config.experiment.name} seed {run_.seed}"
-    try:
-        run_.advance(budget, ProgressReporter(label, quiet), on_checkpoint=run_.write_checkpoint)
-    except KeyboardInterrupt:
-        run_.write_outputs()
-        note(f"interrupted: saved in {run_dir}; continue: rtneat resume {run_dir}")
-        raise typer.Exit(130) from None
-    except RtneatError as exc:
-        fail(str(exc))
-    summary = run_.write_outputs()
+        budget = run_.config.run.reproductions if reproductions is None else reproductions
+        if budget < run_.loop.reproductions:
+            fail(f"--reproductions: {budget} is below the {run_.loop.reproductions} already done")
+        check_min_lifetime(run_.config, budget)
+        label = f"{run_.config.experiment.name} seed {run_.seed}"
+        try:
+            run_.advance(
+                budget, ProgressReporter(label, quiet), on_checkpoint=run_.write_checkpoint
+            )
+        except KeyboardInterrupt:
+            run_.write_outputs()
+            note(f"interrupted: saved in {run_dir}; continue: rtneat resume {run_dir}")
+            raise typer.Exit(130) from None
+        summary = run_.write_outputs()
     typer.echo(_summary_line(summary, run_dir))
 
 
 @app.command("eval")
+@environment_errors
 def eval_genome(
     genome_file: Annotated[Path, typer.Argument(help="A genome JSON file (best.json).")],
     inputs: Annotated[list[float], typer.Argument(help="One value per input node.")],
@@ -216,6 +266,7 @@ def eval_genome(
 
 
 @app.command()
+@environment_errors
 def show(
     genome_file: Annotated[Path, typer.Argument(help="A genome JSON file (best.json).")],
     out_file: Annotated[
@@ -225,14 +276,20 @@ def show(
 ) -> None:
     """Draw a genome's network to a PNG."""
     from rtneat.experiments.plots import draw_network
-    from rtneat.io.jsonio import load_genome
+    from rtneat.io.jsonio import atomic_path, load_genome
+    from rtneat.io.rundir import check_output_file
 
-    try:
-        genome = load_genome(genome_file)
-    except RtneatError as exc:
-        fail(str(exc))
     target = out_file or genome_file.with_suffix(".png")
-    draw_network(genome, target, title=genome_file.name)
+    check_output_file(target, "--out", ".png")
+    genome = load_genome(genome_file)
+    genes = len(genome.nodes) + len(genome.connections)
+    if genes > MAX_DRAWN_GENES:
+        fail(
+            f"{genome_file}: {len(genome.nodes)} nodes and {len(genome.connections)} connections; "
+            f"show draws genomes of at most {MAX_DRAWN_GENES} nodes and connections together"
+        )
+    with atomic_path(target) as png:
+        draw_network(genome, png, title=genome_file.name)
     typer.echo(str(target))
 
 
@@ -256,6 +313,7 @@ class SweepProgressBar(_Bar):
 
 
 @app.command()
+@environment_errors
 def sweep(
     experiments: Annotated[
         list[str], typer.Argument(help="Shipped experiment names or TOML files.")
@@ -276,9 +334,11 @@ def sweep(
 ) -> None:
     """Run every experiment over many seeds in parallel; rerun the same command to continue."""
     from rtneat.experiments.sweep import Backend, LocalPool, plan_sweep, run_sweep
+    from rtneat.io.rundir import check_output_dir
 
     try:
         tasks = plan_sweep(experiments, seeds, first_seed, set_ or [])
+        check_output_dir(out_dir, "--out")
         if scheduler is not None and workers is not None:
             fail("--workers sets the local pool; a Dask cluster has the workers started on it")
         backend: Backend
@@ -301,6 +361,7 @@ def sweep(
 
 
 @app.command()
+@environment_errors
 def report(
     results_dir: Annotated[Path, typer.Argument(help="A sweep's --out directory.")],
     baseline: Annotated[
@@ -363,6 +424,7 @@ def _check_game_options(
 
 
 @app.command()
+@environment_errors
 def game(
     experiment: Annotated[
         str, typer.Argument(help="A shipped game experiment name or a TOML file.")
@@ -393,19 +455,29 @@ def game(
     ] = None,
 ) -> None:
     """Evolve agents in the real-time game: in a window, or headless with metrics and a frame."""
+    from rtneat.config import MAX_COUNT, check_memory
     from rtneat.experiments.game import EvolvingGame, require_game
     from rtneat.experiments.registry import load_experiment
+    from rtneat.io.rundir import check_output_dir, check_output_file
 
     _check_game_options(headless, ticks, screenshot, gif, gif_every)
-    if agents is not None and agents < 2:
+    check_seed(seed)
+    if agents is not None and not 2 <= agents <= MAX_COUNT:
         fail(f"--agents: {agents}; rtNEAT needs at least 2 agents")
-    try:
-        config = load_experiment(experiment, set_ or [])
-        require_game(config)
-        if not headless:
-            session = EvolvingGame(config, seed=seed, num_agents=agents)
-    except RtneatError as exc:
-        fail(str(exc))
+    if ticks is not None and ticks > MAX_COUNT:
+        fail(f"--ticks: {ticks} must be at most 2**62")
+    if gif is not None:
+        check_output_file(gif, "--gif", ".gif")
+    if screenshot is not None:
+        check_output_file(screenshot, "--screenshot", ".png")
+    config = load_experiment(experiment, set_ or [])
+    require_game(config)
+    if agents is not None:
+        check_memory(config, agents, "--agents")
+    if headless:
+        check_output_dir(out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}", "--out")
+    else:
+        session = EvolvingGame(config, seed=seed, num_agents=agents)
     if headless:
         _run_game_headless(config, seed, agents, ticks or 0, out_dir, gif, gif_every)
     else:
@@ -421,10 +493,16 @@ def _run_game_headless(
     gif: Path | None,
     gif_every: int,
 ) -> None:
-    from rtneat.experiments.game import run_headless
+    from rtneat.experiments.game import min_lifetime_ticks, run_headless
     from rtneat.game.render import GifRecorder
 
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
+    if min_lifetime_ticks(config) > ticks:
+        note(
+            f"note: population.min_lifetime {config.population.min_lifetime} s is "
+            f"{min_lifetime_ticks(config)} ticks, more than --ticks {ticks}: no agent will be "
+            "replaced in this run"
+        )
     recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
     try:
         run_ = run_headless(
@@ -436,8 +514,10 @@ def _run_game_headless(
             reporter=GameProgress(f"{config.experiment.name} seed {seed}"),
             gif=recorder,
         )
-    except RtneatError as exc:
-        fail(str(exc))
+    except KeyboardInterrupt:
+        saved = f" and {gif}" if recorder is not None and recorder.frames else ""
+        note(f"interrupted: metrics, summary and the final frame are written to {target}{saved}")
+        raise typer.Exit(130) from None
     typer.echo(_game_summary_line(run_.summary(), target))
 
 

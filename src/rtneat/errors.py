@@ -19,3 +19,7 @@ class CheckpointError(RtneatError):
 
 class FitnessError(RtneatError):
     """A task returned a fitness that proportional selection cannot use (negative or non-finite)."""
+
+
+class OutputError(RtneatError):
+    """An output path cannot be written: taken by another run, locked, or not a usable path."""

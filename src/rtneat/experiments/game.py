@@ -41,12 +41,13 @@ from rtneat.errors import ConfigError
 from rtneat.evolution.protocol import NeatOps
 from rtneat.evolution.rtneat import Replacement, ReplacementHook, RtNeat
 from rtneat.evolution.schedules import make_schedule
+from rtneat.experiments.runner import interrupt_between_steps
 from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.innovation import InnovationRegistry
-from rtneat.io.jsonio import write_json
+from rtneat.io.jsonio import atomic_path, write_json, write_text
 from rtneat.jit import warm_up
 from rtneat.mutation.neat import NEATMutator
 from rtneat.network.population import PopulationNetwork
@@ -313,8 +314,14 @@ class HeadlessRun:
         self.first_tick_90: int | None = None
         self.wall_s = 0.0
 
-    def advance(self, ticks: int, reporter: TickReporter | None = None) -> None:
-        """Run `ticks` ticks (fewer with `stop_at_90`, once ≥ 90 % of agents are inside)."""
+    def advance(
+        self,
+        ticks: int,
+        reporter: TickReporter | None = None,
+        interrupted: Callable[[], bool] = lambda: False,
+    ) -> None:
+        """Run `ticks` ticks (fewer with `stop_at_90`, once ≥ 90 % of agents are inside);
+        `interrupted` is polled between ticks and stops the run with KeyboardInterrupt."""
         reporter = reporter or SilentTickReporter()
         game, world = self.game, self.game.world
         every = world.tick_rate
@@ -322,6 +329,8 @@ class HeadlessRun:
         started = time.perf_counter()
         try:
             for _ in range(ticks):
+                if interrupted():  # Ctrl-C lands between ticks, never inside one
+                    raise KeyboardInterrupt
                 game.step()
                 if self.first_tick_90 is None and world.fraction_inside() >= CONVERGED_FRACTION:
                     self.first_tick_90 = world.tick
@@ -365,9 +374,10 @@ class HeadlessRun:
             config = config.replace(
                 population=dataclasses.replace(config.population, size=self.game.num_agents)
             )
-        (out_dir / "config.toml").write_text(config.to_toml())
-        (out_dir / "metrics.csv").write_text(metrics_csv(self.rows))
-        render_frame(self.game.world, hud=self.hud()).save(out_dir / "final.png")
+        write_text(out_dir / "config.toml", config.to_toml())
+        write_text(out_dir / "metrics.csv", metrics_csv(self.rows))
+        with atomic_path(out_dir / "final.png") as png:
+            render_frame(self.game.world, hud=self.hud()).save(png)
         summary = self.summary()
         write_json(out_dir / "summary.json", asdict(summary))
         return summary
@@ -388,9 +398,18 @@ def run_headless(
     if ticks < 0:
         raise ConfigError(f"--ticks: {ticks} must be ≥ 0")
     run = HeadlessRun(EvolvingGame(config, seed=seed, num_agents=num_agents), stop_at_90, gif)
-    run.advance(ticks, reporter)
-    if gif is not None:
+    try:
+        with interrupt_between_steps() as interrupted:
+            run.advance(ticks, reporter, interrupted)
+    except KeyboardInterrupt:  # what was simulated is kept, as `rtneat run` keeps its work
+        _write(run, out_dir, gif)
+        raise
+    _write(run, out_dir, gif)
+    return run
+
+
+def _write(run: HeadlessRun, out_dir: Path | None, gif: GifRecorder | None) -> None:
+    if gif is not None and gif.frames:
         gif.save()
     if out_dir is not None:
         run.write_outputs(out_dir)
-    return run

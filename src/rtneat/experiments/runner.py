@@ -27,7 +27,8 @@ from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
 from rtneat.evolution.rtneat import ReplacementHook, RtNeat
 from rtneat.evolution.schedules import Schedule, make_schedule
 from rtneat.experiments.problems import Problem, TruthTableProblem, make_problem
-from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
+from rtneat.io.jsonio import atomic_path, load_checkpoint, save_checkpoint, write_json, write_text
+from rtneat.io.rundir import RunDirectory
 from rtneat.jit import loops_ready
 from rtneat.mutation.neat import NEATMutator
 
@@ -355,8 +356,7 @@ class Run:
 
     def write_config(self) -> None:
         assert self.out_dir is not None
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        (self.out_dir / "config.toml").write_text(self.config.to_toml())
+        write_text(self.out_dir / "config.toml", self.config.to_toml())
 
     def write_checkpoint(self) -> None:
         assert self.out_dir is not None
@@ -370,9 +370,7 @@ class Run:
         writer.writerow(METRICS_FIELDS)
         for row in self.metrics:
             writer.writerow([format_value(row[f]) for f in METRICS_FIELDS])
-        tmp = self.out_dir / ".metrics.csv.tmp"
-        tmp.write_text(buffer.getvalue())
-        tmp.replace(self.out_dir / "metrics.csv")
+        write_text(self.out_dir / "metrics.csv", buffer.getvalue())
 
     def write_outputs(self) -> Summary:
         """Checkpoint, metrics, best genome, plot and summary: everything a finished run leaves."""
@@ -381,7 +379,8 @@ class Run:
         assert self.out_dir is not None
         self.write_checkpoint()
         write_json(self.out_dir / "best.json", self.problem.encode(self.best_genome))
-        plot_fitness(self.metrics, self.out_dir / "fitness.png", self.config.experiment.name)
+        with atomic_path(self.out_dir / "fitness.png") as png:
+            plot_fitness(self.metrics, png, self.config.experiment.name)
         summary = self.summary()
         write_json(self.out_dir / "summary.json", asdict(summary))
         return summary
@@ -397,26 +396,52 @@ def _next_multiple(value: int, every: int) -> int:
     return (value // every + 1) * every
 
 
+class EarlierRunKept(KeyboardInterrupt):
+    """Interrupted before the new run's first checkpoint: the run it was to replace is kept."""
+
+
 def run_experiment(
     config: Config,
     seed: int,
     out_dir: Path | None = None,
     reporter: Reporter | None = None,
     hooks: list[ReplacementHook] | None = None,
+    *,
+    overwrite: bool = False,
 ) -> Run:
-    """Run one experiment to its budget or stop fitness; writes files when `out_dir` is given."""
+    """Run one experiment to its budget or stop fitness; writes files when `out_dir` is given.
+
+    The directory is locked while the run writes it. Replacing an earlier run (`overwrite`),
+    the new one writes into a staging sibling swapped in at its first checkpoint (or its end),
+    so a run that fails or is interrupted before then leaves the earlier one as it was. A run
+    that fails never writes the summary: no failed directory looks like a finished run.
+    """
     run = Run(config, seed, out_dir)
     run.hooks.extend(hooks or [])
-    if out_dir is not None:
-        run.write_config()
-        run.write_checkpoint()
-    try:
-        run.advance(
-            config.run.reproductions,
-            reporter,
-            on_checkpoint=run.write_checkpoint if out_dir is not None else None,
-        )
-    finally:
-        if out_dir is not None:
-            run.write_outputs()
+    if out_dir is None:
+        run.advance(config.run.reproductions, reporter)
+        return run
+    hint = f"continue it with `rtneat resume {out_dir}`, or pass --overwrite or another --out"
+    with RunDirectory(out_dir, RUN_FILES, overwrite, hint) as directory:
+        run.out_dir = directory.working
+
+        def checkpoint() -> None:
+            run.write_checkpoint()
+            run.out_dir = directory.commit()
+
+        try:
+            run.write_config()
+            run.write_checkpoint()
+            run.advance(config.run.reproductions, reporter, on_checkpoint=checkpoint)
+        except KeyboardInterrupt:
+            if directory.staging is not None:
+                raise EarlierRunKept from None
+            run.write_outputs()  # what was done is saved and resumable
+            raise
+        except BaseException:
+            if directory.staging is None and directory.created:
+                directory.discard()
+            raise
+        run.write_outputs()
+        run.out_dir = directory.commit()
     return run

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
 from rtneat.game.world import World
+from rtneat.io.jsonio import atomic_path
 
 BACKGROUND, OUTSIDE, INSIDE, OUTLINE, TEXT = range(5)
 PALETTE_RGB: tuple[tuple[int, int, int], ...] = (
@@ -155,12 +156,14 @@ class GifRecorder:
             raise ValueError("no frames captured; call capture(world) each tick first")
         duration_ms = max(20, round(1000 * self.every / self._tick_rate))
         first, *rest = self.frames
-        first.save(
-            self.path,
-            save_all=True,
-            append_images=rest,
-            duration=duration_ms,
-            loop=0,
-            optimize=False,
-        )
+        with atomic_path(self.path) as tmp:
+            first.save(
+                tmp,
+                format="GIF",
+                save_all=True,
+                append_images=rest,
+                duration=duration_ms,
+                loop=0,
+                optimize=False,
+            )
         return len(self.frames)

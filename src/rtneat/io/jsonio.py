@@ -11,6 +11,8 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +23,7 @@ from rtneat.genome.genome import Genome, validate_genome
 GENOME_FORMAT = "rtneat.genome"
 CHECKPOINT_FORMAT = "rtneat.checkpoint"
 VERSION = 1
+TMP = ".tmp"
 
 
 def genome_to_dict(genome: Genome) -> dict[str, Any]:
@@ -106,14 +109,35 @@ def genome_from_dict(data: Any) -> Genome:
     return genome
 
 
-def write_json(path: Path, data: Any) -> None:
-    """Write JSON atomically: readers see the old file or the new one, never half of one."""
+@contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A fresh temp path beside `path` (same extension, unique name) that becomes `path` once
+    the block ends without error: readers see the old file or the new one, never half of one.
+
+    For writers that take a file name (matplotlib, Pillow); the name ends `.tmp.<ext>` so they
+    still see the format, and a leftover from a kill is found by `is_temp_name`.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP + path.suffix)
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(data, handle, indent=1, allow_nan=False)
-            handle.write("\n")
+        yield tmp
+        with open(tmp, "rb") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write text atomically through a uniquely named temp file in the same directory."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
@@ -122,9 +146,23 @@ def write_json(path: Path, data: Any) -> None:
         raise
 
 
+def is_temp_name(name: str) -> bool:
+    """A temp file name of `write_text` or `atomic_path` (`.NAME.XXXX.tmp[.ext]`)."""
+    return name.startswith(".") and (name.endswith(TMP) or f"{TMP}." in name)
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write JSON atomically: readers see the old file or the new one, never half of one."""
+    write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+
+
 def read_json(path: Path, kind: str) -> Any:
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise CheckpointError(
+            f"{path}: not a valid {kind} file (not UTF-8, byte {exc.start})"
+        ) from None
     except OSError as exc:
         raise CheckpointError(f"{path}: cannot read {kind} ({exc.strerror})") from None
     try:
@@ -133,6 +171,8 @@ def read_json(path: Path, kind: str) -> Any:
         raise CheckpointError(
             f"{path}: not a valid {kind} file (corrupt or truncated JSON: {exc})"
         ) from None
+    except RecursionError:
+        raise CheckpointError(f"{path}: not a valid {kind} file (nested too deeply)") from None
 
 
 def save_genome(path: Path, genome: Genome) -> None:

@@ -1,0 +1,155 @@
+"""Nothing good is destroyed: overwrite swaps in a new run only at its first checkpoint, one
+writer at a time, unique temp names, leftovers removed (issue 12, "What must hold" 3)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import rtneat
+from rtneat.errors import OutputError
+from rtneat.experiments.runner import EarlierRunKept, run_experiment
+from rtneat.io.jsonio import atomic_path, is_temp_name, write_text
+from rtneat.io.rundir import RunDirectory, exchange, locked
+
+ENV = {**os.environ, "PYTHONPATH": str(Path(rtneat.__file__).parents[1]), "RTNEAT_NO_NUMBA": "1"}
+
+
+def _snapshot(directory: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in directory.iterdir() if p.is_file()}
+
+
+class Boom(RuntimeError):
+    pass
+
+
+def failing_at(reproduction: int):
+    def hook(loop, rng):
+        if loop.reproductions >= reproduction:
+            raise Boom(f"failed at {loop.reproductions}")
+        return []
+
+    return hook
+
+
+def test_an_overwrite_that_fails_before_its_first_checkpoint_keeps_the_earlier_run(
+    tmp_path, tiny_config
+):
+    out = tmp_path / "run"
+    run_experiment(tiny_config, 1, out)
+    before = _snapshot(out)
+    with pytest.raises(Boom):
+        run_experiment(tiny_config, 2, out, hooks=[failing_at(10)], overwrite=True)
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no staging left
+
+
+def test_an_overwrite_replaces_the_earlier_run_once_it_checkpoints(tmp_path, tiny_config):
+    out = tmp_path / "run"
+    run_experiment(tiny_config, 1, out)
+    with pytest.raises(Boom):  # checkpoint_every is 50: swapped in at 50, fails at 60
+        run_experiment(tiny_config, 2, out, hooks=[failing_at(60)], overwrite=True)
+    assert json.loads((out / "checkpoint.json").read_text())["seed"] == 2
+    assert not (out / "summary.json").exists()  # a failed run never looks finished
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_an_overwrite_interrupted_before_its_first_checkpoint_keeps_the_earlier_run(
+    tmp_path, tiny_config
+):
+    out = tmp_path / "run"
+    run_experiment(tiny_config, 1, out)
+    before = _snapshot(out)
+
+    def interrupt(loop, rng):
+        raise KeyboardInterrupt
+
+    with pytest.raises(EarlierRunKept):
+        run_experiment(tiny_config, 2, out, hooks=[interrupt], overwrite=True)
+    assert _snapshot(out) == before
+
+
+def test_a_fresh_run_that_fails_leaves_no_directory(tmp_path, tiny_config):
+    out = tmp_path / "fresh"
+    with pytest.raises(Boom):
+        run_experiment(tiny_config, 1, out, hooks=[failing_at(5)])
+    assert not out.exists()
+
+
+def test_a_second_writer_of_the_same_directory_is_refused(tmp_path):
+    with locked(tmp_path / "run"):
+        with pytest.raises(OutputError, match="another rtneat process is writing"):
+            with locked(tmp_path / "run"):
+                pass
+        with pytest.raises(OutputError, match="another rtneat process is writing"):
+            with RunDirectory(tmp_path / "run", ["config.toml"], False, ""):
+                pass
+    with locked(tmp_path / "run"):  # released with the block
+        pass
+
+
+def test_two_cli_runs_into_one_directory_never_both_write_it(tmp_path):
+    out = tmp_path / "run"
+    args = ["--set", "run.reproductions=100000", "--set", "run.stop_fitness=2", "--quiet"]
+    first = subprocess.Popen(
+        [sys.executable, "-m", "rtneat", "run", "xor2-connected", "--out", str(out), *args],
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / "config.toml").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        second = subprocess.run(
+            [sys.executable, "-m", "rtneat", "run", "xor2-connected", "--out", str(out), *args],
+            env=ENV,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert second.returncode == 2
+        assert len(second.stderr.strip().splitlines()) == 1
+        assert "already holds a run" in second.stderr or "another rtneat process" in second.stderr
+        forced = subprocess.run(
+            [sys.executable, "-m", "rtneat", "run", "xor2-connected", "--out", str(out), *args,
+             "--overwrite"],
+            env=ENV,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )  # fmt: skip
+        assert forced.returncode == 2 and "another rtneat process" in forced.stderr
+    finally:
+        first.kill()
+        first.wait(timeout=30)
+
+
+def test_temp_names_are_unique_and_leftovers_are_removed_by_the_next_writer(tmp_path):
+    with atomic_path(tmp_path / "a.png") as one, atomic_path(tmp_path / "a.png") as two:
+        assert one != two and is_temp_name(one.name) and one.name.endswith(".png")
+        one.write_bytes(b"1")
+        two.write_bytes(b"2")
+    assert (tmp_path / "a.png").read_bytes() in (b"1", b"2")
+    (tmp_path / ".checkpoint.json.abc123.tmp").write_text("{")
+    (tmp_path / ".metrics.csv.tmp").write_text("")
+    write_text(tmp_path / "keep.txt", "kept")
+    with locked(tmp_path):
+        pass
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", "a.png", "keep.txt"]
+
+
+def test_exchange_swaps_two_directories(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "a" / "x").write_text("a")
+    (tmp_path / "b" / "x").write_text("b")
+    exchange(tmp_path / "a", tmp_path / "b")
+    assert (tmp_path / "a" / "x").read_text() == "b" and (tmp_path / "b" / "x").read_text() == "a"
