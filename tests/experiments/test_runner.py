@@ -9,6 +9,7 @@ import pytest
 from rtneat.errors import CheckpointError
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import Run, run_experiment
+from rtneat.io.checkpoint import seal
 
 
 def test_the_same_seed_gives_byte_identical_metrics_and_best(tmp_path, tiny_config):
@@ -18,7 +19,8 @@ def test_the_same_seed_gives_byte_identical_metrics_and_best(tmp_path, tiny_conf
         a, b = (tmp_path / d / name for d in ("a", "b"))
         if name == "checkpoint.json":  # holds the wall time; everything else must match
             da, db = json.loads(a.read_text()), json.loads(b.read_text())
-            da.pop("wall_s"), db.pop("wall_s")
+            for key in ("wall_s", "digest"):  # the digest covers the wall time
+                da.pop(key), db.pop(key)
             assert da == db
         else:
             assert a.read_bytes() == b.read_bytes()
@@ -107,7 +109,10 @@ def test_a_corrupt_checkpoint_is_refused(tmp_path, tiny_config):
     data = json.loads(path.read_text())
     del data["population"]["fitness"]
     path.write_text(json.dumps(data))
-    with pytest.raises(CheckpointError, match="incomplete or corrupt"):
+    with pytest.raises(CheckpointError, match="does not match its digest"):
+        Run.from_checkpoint(path)
+    path.write_text(json.dumps(seal(data)))  # digest renewed: the state check names the field
+    with pytest.raises(CheckpointError, match="population: missing field 'fitness'"):
         Run.from_checkpoint(path)
     path.write_text(path.read_text()[:100])
     with pytest.raises(CheckpointError, match="truncated"):

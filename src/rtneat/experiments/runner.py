@@ -27,6 +27,7 @@ from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
 from rtneat.evolution.rtneat import ReplacementHook, RtNeat
 from rtneat.evolution.schedules import Schedule, make_schedule
 from rtneat.experiments.problems import Problem, TruthTableProblem, make_problem
+from rtneat.io.checkpoint import check_checkpoint
 from rtneat.io.jsonio import atomic_path, load_checkpoint, save_checkpoint, write_json, write_text
 from rtneat.io.rundir import RunDirectory
 from rtneat.jit import loops_ready
@@ -324,6 +325,7 @@ class Run:
     @classmethod
     def from_checkpoint(cls, path: Path) -> Run:
         data = load_checkpoint(path)
+        check_checkpoint(path, data, METRICS_FIELDS)
         try:
             config = config_from_dict(data["config"])
             run = cls(config, int(data["seed"]), path.parent)

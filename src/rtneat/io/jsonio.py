@@ -19,6 +19,7 @@ from typing import Any
 from rtneat.errors import CheckpointError, InvalidGenomeError
 from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome, validate_genome
+from rtneat.io.checkpoint import seal, verify_digest
 
 GENOME_FORMAT = "rtneat.genome"
 CHECKPOINT_FORMAT = "rtneat.checkpoint"
@@ -188,10 +189,12 @@ def load_genome(path: Path) -> Genome:
 
 
 def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
-    write_json(path, {"format": CHECKPOINT_FORMAT, "version": VERSION, **state})
+    """The state with its format tag, experiment name and content digest (`io.checkpoint`)."""
+    write_json(path, seal({"format": CHECKPOINT_FORMAT, "version": VERSION, **state}))
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:
+    """A checkpoint's data once its format, version and digest check out (not yet its state)."""
     data = read_json(path, "checkpoint")
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path}: not an rtneat checkpoint (format tag missing or wrong)")
@@ -199,4 +202,8 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
         raise CheckpointError(
             f"{path}: checkpoint version {data.get('version')!r} is not supported"
         )
+    try:
+        verify_digest(data)
+    except CheckpointError as exc:
+        raise CheckpointError(f"{path}: {exc}") from None
     return data

@@ -1,0 +1,210 @@
+"""A checkpoint checked as a whole before anything resumes from it; its content digest.
+
+`seal` adds the experiment's name and a digest (sha256 of the canonical JSON of everything but
+the digest) to a checkpoint; `verify_digest` refuses one whose content no longer matches it, and
+one written by an older rtneat without a digest (decision: such a run is rerun, not trusted).
+`validate_checkpoint` checks the state the runner's `Run.checkpoint_state` writes: list lengths
+against the population size, every slot in exactly one species, finite non-negative fitness,
+counters as non-negative integers in range, a finite positive threshold, registry ids above the
+genome's fixed nodes and metrics rows with every field. Each problem is one line naming the field.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rtneat.config import MAX_COUNT, config_from_dict, load_config
+from rtneat.errors import CheckpointError, ConfigError
+from rtneat.genome.genome import first_hidden_id
+
+DIGEST = "digest"
+OLDER = "written by an older rtneat (it has no content digest); rerun the experiment"
+
+
+def content_digest(data: dict[str, Any]) -> str:
+    """sha256 of the canonical JSON (sorted keys, no spaces) of `data` without its digest."""
+    content = {k: v for k, v in data.items() if k != DIGEST}
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def seal(data: dict[str, Any]) -> dict[str, Any]:
+    """The checkpoint with its experiment's name and content digest added."""
+    config = data.get("config")
+    name = config.get("experiment", {}).get("name") if isinstance(config, dict) else None
+    sealed = {**data, "experiment": name}
+    sealed.pop(DIGEST, None)
+    return {**sealed, DIGEST: content_digest(sealed)}
+
+
+def verify_digest(data: dict[str, Any]) -> None:
+    if DIGEST not in data:
+        raise CheckpointError(OLDER)
+    try:
+        expected = content_digest(data)
+    except (TypeError, ValueError, RecursionError):
+        raise CheckpointError("holds a value JSON does not allow (NaN or infinity)") from None
+    if data[DIGEST] != expected:
+        raise CheckpointError(
+            "content does not match its digest (edited or damaged); it cannot be resumed"
+        )
+
+
+def _fail(where: str, value: Any, allowed: str) -> CheckpointError:
+    text = repr(value)
+    return CheckpointError(f"{where}: {text[:60]}{'...' if len(text) > 60 else ''} {allowed}")
+
+
+def _field(data: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
+    if not isinstance(data, dict) or key not in data:
+        raise CheckpointError(f"{where}: missing field {key!r}")
+    value = data[key]
+    if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+        raise _fail(f"{where}.{key}" if where else key, value, "has the wrong type")
+    return value
+
+
+def _count(value: Any, where: str, low: int = 0, high: int = MAX_COUNT) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise _fail(where, value, f"is not an integer in [{low}, {high}]")
+    return value
+
+
+def _fitness(value: Any, where: str) -> float:
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not ok or not math.isfinite(value) or value < 0:
+        raise _fail(where, value, "is not a finite number ≥ 0")
+    return float(value)
+
+
+def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
+    """Refuse an inconsistent checkpoint with one line naming the field (CheckpointError)."""
+    if not isinstance(data, dict):
+        raise CheckpointError("a checkpoint must be a JSON object")
+    raw_config = _field(data, "config", dict, "")
+    try:
+        config = config_from_dict(raw_config)
+    except ConfigError as exc:
+        raise CheckpointError(f"the config inside is not valid ({exc})") from None
+    if data.get("experiment") != config.experiment.name:
+        raise _fail("experiment", data.get("experiment"), "is not the config's experiment.name")
+    size = config.population.size
+    _count(_field(data, "seed", int, ""), "seed")
+    _fitness(_field(data, "best_fitness", (int, float), ""), "best_fitness")
+    _fitness(_field(data, "wall_s", (int, float), ""), "wall_s")
+    _field(data, "best_genome", dict, "")
+    _field(data, "schedule_rng", dict, "")
+    _field(data, "schedule", dict, "")
+    population = _field(data, "population", dict, "")
+    _field(population, "rng", dict, "population")
+    for key in ("genomes", "fitness", "age"):
+        items = _field(population, key, list, "population")
+        if len(items) != size:
+            raise CheckpointError(
+                f"population.{key}: {len(items)} entries, but population.size is {size}"
+            )
+    for slot, value in enumerate(population["fitness"]):
+        _fitness(value, f"population.fitness[{slot}]")
+    for slot, value in enumerate(population["age"]):
+        _count(value, f"population.age[{slot}]")
+    ticks = _count(_field(population, "ticks", int, "population"), "population.ticks")
+    reproductions = _count(
+        _field(population, "reproductions", int, "population"), "population.reproductions"
+    )
+    if reproductions > ticks:
+        raise _fail("population.reproductions", reproductions, f"is more than the {ticks} ticks")
+    _validate_species(_field(population, "speciation", dict, "population"), size)
+    _validate_problem(_field(data, "problem", dict, ""), config.task, population["genomes"])
+    _validate_metrics(_field(data, "metrics", list, ""), metrics_fields, reproductions)
+
+
+def _validate_species(speciation: dict[str, Any], size: int) -> None:
+    where = "population.speciation"
+    threshold = _field(speciation, "threshold", (int, float), where)
+    if not (math.isfinite(threshold) and threshold > 0):
+        raise _fail(f"{where}.threshold", threshold, "is not a finite number > 0")
+    next_id = _count(_field(speciation, "next_id", int, where), f"{where}.next_id")
+    owner: dict[int, int] = {}
+    for i, species in enumerate(_field(speciation, "species", list, where)):
+        at = f"{where}.species[{i}]"
+        sid = _count(_field(species, "id", int, at), f"{at}.id", 0, max(next_id - 1, 0))
+        _field(species, "representative", dict, at)
+        members = _field(species, "members", list, at)
+        if not members:
+            raise CheckpointError(f"{at}: species {sid} has no members")
+        for slot in members:
+            _count(slot, f"{at}.members", 0, size - 1)
+            if slot in owner:
+                raise CheckpointError(
+                    f"{at}.members: slot {slot} is in species {owner[slot]} and {sid}"
+                )
+            owner[slot] = sid
+    missing = sorted(set(range(size)) - set(owner))
+    if missing:
+        raise CheckpointError(f"{where}.species: slot {missing[0]} is in no species")
+
+
+def _validate_problem(problem: dict[str, Any], task: Any, genomes: list[Any]) -> None:
+    if task.type != "truth_table":
+        return
+    fixed = first_hidden_id(len(task.inputs[0]), len(task.outputs[0]))
+    registry = _field(problem, "registry", dict, "problem")
+    where = "problem.registry"
+    next_node = _count(_field(registry, "next_node", int, where), f"{where}.next_node", fixed)
+    next_innovation = _count(
+        _field(registry, "next_innovation", int, where), f"{where}.next_innovation"
+    )
+    for key, top in (("connections", next_innovation), ("splits", next_node)):
+        for i, entry in enumerate(_field(registry, key, list, where)):
+            at = f"{where}.{key}[{i}]"
+            if not isinstance(entry, list) or len(entry) != 3:
+                raise _fail(at, entry, "is not [in, out, id]")
+            for value in entry[:2]:
+                _count(value, at, 0, next_node - 1)
+            _count(entry[2], at, fixed if key == "splits" else 0, top - 1)
+    for slot, genome in enumerate(genomes):
+        for node in genome.get("nodes", []) if isinstance(genome, dict) else []:
+            node_id = node.get("id") if isinstance(node, dict) else None
+            if isinstance(node_id, int) and node_id >= next_node:
+                raise _fail(
+                    f"population.genomes[{slot}] node", node_id, f"is not below {where}.next_node"
+                )
+
+
+def _validate_metrics(rows: list[Any], fields: Sequence[str], reproductions: int) -> None:
+    if not rows:
+        raise CheckpointError("metrics: no rows (a run records one at its start)")
+    for i, row in enumerate(rows):
+        if not isinstance(row, dict):
+            raise _fail(f"metrics[{i}]", row, "is not a row of named values")
+        missing = [f for f in fields if f not in row]
+        if missing:
+            raise CheckpointError(f"metrics[{i}]: missing field {missing[0]!r}")
+        if "reproduction" in row:
+            _count(row["reproduction"], f"metrics[{i}].reproduction", 0, reproductions)
+
+
+def check_checkpoint(path: Path, data: dict[str, Any], metrics_fields: Sequence[str]) -> None:
+    """The whole checkpoint is consistent, and it belongs to its directory's `config.toml`
+    (the resolved configs compared), before anything is built from it."""
+    try:
+        validate_checkpoint(data, metrics_fields)
+    except CheckpointError as exc:
+        raise CheckpointError(f"{path}: {exc}") from None
+    beside = path.parent / "config.toml"
+    if not beside.is_file():
+        raise CheckpointError(f"{path}: no config.toml beside it to check it against")
+    try:
+        expected = load_config(beside)
+    except ConfigError as exc:
+        raise CheckpointError(f"{beside}: not a valid config ({exc})") from None
+    if config_from_dict(data["config"]).to_dict() != expected.to_dict():
+        raise CheckpointError(
+            f"{path}: its config does not match {beside} (another experiment's checkpoint, or "
+            "an edited config); resume refuses to mix them"
+        )
