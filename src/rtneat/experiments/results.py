@@ -22,6 +22,7 @@ from rtneat.errors import CheckpointError
 from rtneat.experiments.runner import METRICS_FIELDS
 
 RESULTS_FILE = "results.sqlite"
+LOCK_TIMEOUT_S = 30.0
 SCHEMA_VERSION = 1
 RunKey = tuple[str, int, str]  # (experiment, seed, config_hash)
 
@@ -117,14 +118,37 @@ class ResultsDB:
         self.path = path
         try:
             # Autocommit mode: every transaction below is an explicit BEGIN ... COMMIT.
-            self.conn = sqlite3.connect(path, isolation_level=None, timeout=30.0)
+            self.conn = sqlite3.connect(path, isolation_level=None, timeout=LOCK_TIMEOUT_S)
+            self._refuse_foreign()
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=FULL")
             self.conn.execute("PRAGMA foreign_keys=ON")
             self.conn.executescript(SCHEMA)
             self._check_schema_version()
+        except sqlite3.OperationalError as exc:
+            raise self._error(exc) from None
         except sqlite3.DatabaseError as exc:
             raise CheckpointError(f"{path}: not a readable rtneat results file ({exc})") from None
+
+    def _error(self, exc: sqlite3.Error) -> CheckpointError:
+        if "locked" in str(exc) or "busy" in str(exc):
+            return CheckpointError(
+                f"{self.path}: locked by another process for more than {LOCK_TIMEOUT_S:.0f} s "
+                "(another sweep or a program reading it); try again once it is done"
+            )
+        return CheckpointError(f"{self.path}: cannot use the results file ({exc})")
+
+    def _refuse_foreign(self) -> None:
+        """Another program's SQLite file is refused before anything is written into it."""
+        tables = {
+            name
+            for (name,) in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")
+        }
+        if tables and not {"meta", "runs", "metrics"} <= tables:
+            raise CheckpointError(
+                f"{self.path}: an SQLite file of another program (tables: "
+                f"{', '.join(sorted(tables))}), not rtneat results; choose another --out"
+            )
 
     def _check_schema_version(self) -> None:
         self.conn.execute(
@@ -172,7 +196,10 @@ class ResultsDB:
             rtneat_version,
             datetime.now(UTC).isoformat(timespec="seconds"),
         )
-        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            self.conn.execute("BEGIN IMMEDIATE")
+        except sqlite3.OperationalError as exc:
+            raise self._error(exc) from None
         try:
             cursor = self.conn.execute(
                 "INSERT OR IGNORE INTO runs (experiment, seed, config_hash, solved, reproductions,"
@@ -192,6 +219,9 @@ class ResultsDB:
                 [_metric_row(run_id, i, row) for i, row in enumerate(metrics)],
             )
             self.conn.execute("COMMIT")
+        except sqlite3.OperationalError as exc:
+            self.conn.execute("ROLLBACK")
+            raise self._error(exc) from None
         except BaseException:
             self.conn.execute("ROLLBACK")
             raise

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
@@ -20,7 +21,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from rtneat import __version__
-from rtneat.config import config_from_dict
+from rtneat.config import MAX_COUNT, config_from_dict
 from rtneat.errors import ConfigError, RtneatError
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.results import RESULTS_FILE, ResultsDB, RunKey
@@ -62,9 +63,16 @@ def plan_sweep(
         raise ConfigError(f"--first-seed: {first_seed} must be 0 or more")
     if not experiments:
         raise ConfigError("no experiment given (see `rtneat list`)")
+    if first_seed + seeds - 1 > MAX_COUNT:
+        raise ConfigError(f"--first-seed: seeds up to {first_seed + seeds - 1} pass 2**62")
     tasks: dict[RunKey, SweepTask] = {}
     for name in experiments:
         config = load_experiment(name, list(overrides))
+        if config.task.type == "game":
+            raise ConfigError(
+                f"{name}: task.type 'game' runs in real time with `rtneat game`; a sweep runs "
+                "truth tables and vector agents"
+            )
         as_dict, digest = config.to_dict(), config.digest()
         for seed in range(first_seed, first_seed + seeds):
             task = SweepTask(config.experiment.name, seed, digest, as_dict)
@@ -124,6 +132,37 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def parent_alive(pid: int) -> bool:
+    """Whether process `pid` still runs (a zombie, killed but not yet reaped, does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state not in ("Z", "X")
+
+
+def exit_with_parent(parent: int, every_s: float = 0.5) -> None:
+    """Pool initializer: the worker ends itself once the sweep's process is gone.
+
+    A SIGKILL or SIGTERM of the sweep runs no cleanup, and a forkserver worker's parent is the
+    forkserver, not the sweep; so a daemon thread polls the sweep's pid. With the workers gone,
+    the forkserver and the resource tracker see their pipes close and exit too.
+    """
+
+    def watch() -> None:
+        while parent_alive(parent):
+            time.sleep(every_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="rtneat-parent-watch", daemon=True).start()
+
+
 class LocalPool:
     """A process pool on this machine (forkserver where available, else spawn)."""
 
@@ -146,7 +185,12 @@ class LocalPool:
             return
         methods = multiprocessing.get_all_start_methods()
         context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        self.pool = ProcessPoolExecutor(min(self.workers, len(tasks)), mp_context=context)
+        self.pool = ProcessPoolExecutor(
+            min(self.workers, len(tasks)),
+            mp_context=context,
+            initializer=exit_with_parent,
+            initargs=(os.getpid(),),
+        )
         futures: dict[Future[RunOutcome], SweepTask] = {
             self.pool.submit(execute_run, task.config, task.seed): task for task in tasks
         }
