@@ -71,6 +71,9 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
             fail("out of memory (use a smaller population.size or --agents)")
         except RecursionError:
             fail("input nested too deeply to read")
+        except KeyboardInterrupt:  # before a command's own handler is in place (start-up)
+            note("interrupted")
+            raise typer.Exit(130) from None
 
     return guarded
 

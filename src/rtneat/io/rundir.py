@@ -185,15 +185,15 @@ def _existing_ancestor(path: Path) -> Path:
 
 def check_output_dir(path: Path, option: str) -> None:
     """Refuse, before any work, an output directory that cannot be created or written."""
+    limit = _name_max(_existing_ancestor(path.parent))
+    for part in path.parts:
+        if len(os.fsencode(part)) > limit:
+            raise OutputError(f"{option} {path}: a name is longer than {limit} bytes")
     if path.exists() and not path.is_dir():
         raise OutputError(f"{option} {path}: exists and is not a directory")
     base = _existing_ancestor(path)
     if not base.is_dir():
         raise OutputError(f"{option} {path}: {base} is not a directory")
-    limit = _name_max(base)
-    for part in path.parts:
-        if len(os.fsencode(part)) > limit:
-            raise OutputError(f"{option} {path}: a name is longer than {limit} bytes")
     if not os.access(base, os.W_OK | os.X_OK):
         raise OutputError(f"{option} {path}: {base} is not writable")
 
