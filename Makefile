@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SEED ?= 1
 
-.PHONY: demo test bench lint clean results
+.PHONY: demo test fuzz bench lint clean results
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,12 @@ demo: $(VENV)/.installed
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest
+
+# The fuzz suite with many more cases, plus its slow ones: signals at start-up, a full tmpfs, a
+# read-only mount and concurrent writers (the mounts need root; without it they skip, saying so).
+FUZZ_EXAMPLES ?= 200
+fuzz: $(VENV)/.installed-test
+	RTNEAT_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest tests/test_fuzz_cli.py -m "slow or not slow"
 
 bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/run.py $(ARGS)

@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import signal
+import sys
+
+# Ctrl-C while the imports below load (a second or so) exits 130 quietly, not with a traceback;
+# the default handler is back at the end of this module, before any command runs.
+signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
+
 import functools
 import shutil
 from collections.abc import Callable
@@ -541,6 +548,9 @@ def _run_game_window(session: EvolvingGame, ticks: int | None, screenshot: Path 
         f"{session.config.experiment.name} seed {session.seed}: {stats.tick} ticks, "
         f"{stats.reproductions} reproductions, {stats.fraction_inside:.0%} inside{shot}"
     )
+
+
+signal.signal(signal.SIGINT, signal.default_int_handler)  # start-up is over (see the top)
 
 
 def main() -> None:  # pragma: no cover - console script entry for `python -m rtneat`
