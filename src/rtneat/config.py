@@ -27,8 +27,8 @@ from rtneat.errors import ConfigError
 
 Check = Callable[[Any], str | None]  # returns what is allowed when the value is not
 
-# Caps that keep every value inside what the run can compute, store and draw (documented in
-# docs/limits.md): budgets and counters fit a signed 64-bit integer (SQLite INTEGER) with room to
+# Caps that keep every value inside what the run can compute, store and draw (listed in the
+# README): budgets and counters fit a signed 64-bit integer (SQLite INTEGER) with room to
 # add; a standard deviation or step beyond MAX_DEV overflows float64 sums of squares in eq. 9;
 # worlds beyond MAX_WORLD pixels are frames the renderer cannot allocate.
 MAX_COUNT = 2**62
