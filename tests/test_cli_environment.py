@@ -135,3 +135,13 @@ def test_the_default_output_directory_never_escapes_runs(tmp_path):
 @pytest.mark.parametrize("value", ["-1", "9223372036854775808"])
 def test_resume_budget_out_of_range_is_refused(tmp_path, value):
     assert "--reproductions" in refused("resume", str(tmp_path), "--reproductions", value)
+
+
+def test_a_gif_whose_frames_exceed_the_memory_is_refused_before_the_game_runs(tmp_path):
+    line = refused(
+        "game", "--headless", "--ticks", "100000", "--gif", str(tmp_path / "a.gif"),
+        "--gif-every", "1", "--set", "game.width=10000", "--set", "game.height=10000",
+        "--out", str(tmp_path / "g"),
+    )  # fmt: skip
+    assert line.startswith("error: --gif: 2000 frames of 10000×10000 px need about")
+    assert not (tmp_path / "g").exists()

@@ -484,6 +484,8 @@ def game(
     require_game(config)
     if agents is not None:
         check_memory(config, agents, "--agents")
+    if gif is not None:
+        _check_gif_memory(config, ticks or 0, gif_every)
     if headless:
         check_output_dir(out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}", "--out")
     else:
@@ -492,6 +494,22 @@ def game(
         _run_game_headless(config, seed, agents, ticks or 0, out_dir, gif, gif_every)
     else:
         _run_game_window(session, ticks, screenshot)
+
+
+def _check_gif_memory(config: Config, ticks: int, every: int) -> None:
+    """The GIF's frames are held in memory until the end (one byte a pixel): refuse too many."""
+    from rtneat.config import available_memory
+    from rtneat.game.render import MAX_GIF_FRAMES
+
+    frames = min(MAX_GIF_FRAMES, -(-ticks // every))
+    need = frames * round(config.game.width) * round(config.game.height)
+    have = available_memory()
+    if have is not None and need > have:
+        fail(
+            f"--gif: {frames} frames of {config.game.width:g}×{config.game.height:g} px need "
+            f"about {need / 2**30:.1f} GiB, more than the {have / 2**30:.1f} GiB available "
+            "(raise --gif-every or lower --ticks)"
+        )
 
 
 def _run_game_headless(

@@ -27,6 +27,7 @@ PALETTE_RGB: tuple[tuple[int, int, int], ...] = (
     (20, 20, 20),  # HUD text
 )
 AGENT_RADIUS = 4
+MAX_GIF_FRAMES = 2000  # a GIF keeps at most this many frames (memory: one byte a pixel each)
 
 
 @cache
@@ -129,7 +130,12 @@ class GifRecorder:
     """
 
     def __init__(
-        self, path: str | Path, *, every: int = 6, scale: float = 1.0, max_frames: int = 2000
+        self,
+        path: str | Path,
+        *,
+        every: int = 6,
+        scale: float = 1.0,
+        max_frames: int = MAX_GIF_FRAMES,
     ) -> None:
         if every < 1:
             raise ValueError(f"every must be ≥ 1, got {every}")
