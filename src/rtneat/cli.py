@@ -523,6 +523,7 @@ def _run_game_headless(
 ) -> None:
     from rtneat.experiments.game import min_lifetime_ticks, run_headless
     from rtneat.game.render import GifRecorder
+    from rtneat.io.rundir import locked
 
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
     if min_lifetime_ticks(config) > ticks:
@@ -532,20 +533,26 @@ def _run_game_headless(
             "replaced in this run"
         )
     recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
+    created = not target.exists()
     try:
-        run_ = run_headless(
-            config,
-            seed=seed,
-            ticks=ticks,
-            out_dir=target,
-            num_agents=agents,
-            reporter=GameProgress(f"{config.experiment.name} seed {seed}"),
-            gif=recorder,
-        )
+        with locked(target):  # one writer; temp files a killed game left are removed
+            run_ = run_headless(
+                config,
+                seed=seed,
+                ticks=ticks,
+                out_dir=target,
+                num_agents=agents,
+                reporter=GameProgress(f"{config.experiment.name} seed {seed}"),
+                gif=recorder,
+            )
     except KeyboardInterrupt:
         saved = f" and {gif}" if recorder is not None and recorder.frames else ""
         note(f"interrupted: metrics, summary and the final frame are written to {target}{saved}")
         raise typer.Exit(130) from None
+    except BaseException:
+        if created:  # a game that failed leaves no directory
+            shutil.rmtree(target, ignore_errors=True)
+        raise
     typer.echo(_game_summary_line(run_.summary(), target))
 
 
