@@ -41,7 +41,6 @@ from rtneat.errors import ConfigError
 from rtneat.evolution.protocol import NeatOps
 from rtneat.evolution.rtneat import Replacement, ReplacementHook, RtNeat
 from rtneat.evolution.schedules import make_schedule
-from rtneat.experiments.runner import interrupt_between_steps
 from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
@@ -314,14 +313,8 @@ class HeadlessRun:
         self.first_tick_90: int | None = None
         self.wall_s = 0.0
 
-    def advance(
-        self,
-        ticks: int,
-        reporter: TickReporter | None = None,
-        interrupted: Callable[[], bool] = lambda: False,
-    ) -> None:
-        """Run `ticks` ticks (fewer with `stop_at_90`, once ≥ 90 % of agents are inside);
-        `interrupted` is polled between ticks and stops the run with KeyboardInterrupt."""
+    def advance(self, ticks: int, reporter: TickReporter | None = None) -> None:
+        """Run `ticks` ticks (fewer with `stop_at_90`, once ≥ 90 % of agents are inside)."""
         reporter = reporter or SilentTickReporter()
         game, world = self.game, self.game.world
         every = world.tick_rate
@@ -329,8 +322,6 @@ class HeadlessRun:
         started = time.perf_counter()
         try:
             for _ in range(ticks):
-                if interrupted():  # Ctrl-C lands between ticks, never inside one
-                    raise KeyboardInterrupt
                 game.step()
                 if self.first_tick_90 is None and world.fraction_inside() >= CONVERGED_FRACTION:
                     self.first_tick_90 = world.tick
@@ -399,9 +390,9 @@ def run_headless(
         raise ConfigError(f"--ticks: {ticks} must be ≥ 0")
     run = HeadlessRun(EvolvingGame(config, seed=seed, num_agents=num_agents), stop_at_90, gif)
     try:
-        with interrupt_between_steps() as interrupted:
-            run.advance(ticks, reporter, interrupted)
+        run.advance(ticks, reporter)
     except KeyboardInterrupt:  # what was simulated is kept, as `rtneat run` keeps its work
+        # (the metrics rows are whole; the summary and frame show the world as it stopped)
         _write(run, out_dir, gif)
         raise
     _write(run, out_dir, gif)
