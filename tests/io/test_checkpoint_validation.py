@@ -123,9 +123,8 @@ def test_a_checkpoint_of_another_config_than_its_directory_is_refused(checkpoint
     toml.write_text(toml.read_text().replace("reproductions = 120", "reproductions = 130"))
     with pytest.raises(CheckpointError, match="does not match .*config.toml"):
         Run.from_checkpoint(checkpoint)
-    toml.unlink()
-    with pytest.raises(CheckpointError, match="no config.toml beside it"):
-        Run.from_checkpoint(checkpoint)
+    toml.unlink()  # a checkpoint saved on its own (the API) has nothing to be compared with
+    assert Run.from_checkpoint(checkpoint).loop.reproductions == 120
 
 
 def test_a_sound_checkpoint_passes_and_its_digest_is_of_its_content(checkpoint):

@@ -191,14 +191,14 @@ def _validate_metrics(rows: list[Any], fields: Sequence[str], reproductions: int
 
 def check_checkpoint(path: Path, data: dict[str, Any], metrics_fields: Sequence[str]) -> None:
     """The whole checkpoint is consistent, and it belongs to its directory's `config.toml`
-    (the resolved configs compared), before anything is built from it."""
+    when there is one (the resolved configs compared), before anything is built from it."""
     try:
         validate_checkpoint(data, metrics_fields)
     except CheckpointError as exc:
         raise CheckpointError(f"{path}: {exc}") from None
     beside = path.parent / "config.toml"
-    if not beside.is_file():
-        raise CheckpointError(f"{path}: no config.toml beside it to check it against")
+    if not beside.is_file():  # a checkpoint saved on its own (the API); every run dir has one
+        return
     try:
         expected = load_config(beside)
     except ConfigError as exc:
