@@ -346,7 +346,7 @@ def test_an_interrupted_run_resumes_equal_to_a_straight_one_or_is_refused(signum
 
 @slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-@pytest.mark.parametrize("delay", [0.3, 0.6, 1.0])  # after the interpreter's own start
+@pytest.mark.parametrize("delay", [0.3, 0.5, 0.7, 0.9, 1.2])  # after the interpreter's own start
 def test_a_signal_at_start_up_never_prints_a_traceback(tmp_path, signum, delay):
     result = interrupt(
         ["run", "xor2-connected", "--out", str(tmp_path / "r"), *LONG], signum, delay

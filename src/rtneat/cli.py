@@ -4,15 +4,19 @@ from __future__ import annotations
 
 import signal
 import sys
+from pathlib import Path
 
-# Ctrl-C while the imports below load (a second or so) exits 130 quietly, not with a traceback;
-# the default handler is back at the end of this module, before any command runs.
-signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
+# Ctrl-C while the program starts (these imports, typer building the commands: a second or so)
+# exits 130 quietly, not with a traceback; each command puts the default handler back first.
+# Only as the `rtneat` program: a process that merely imports this module keeps its handler.
+_program = Path(sys.argv[0]) if sys.argv and sys.argv[0] else Path()
+if "rtneat" in (_program.name, _program.parent.name):
+    signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
 
 import functools
 import shutil
+import threading
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional, ParamSpec
 
 import typer
@@ -67,6 +71,8 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
 
     @functools.wraps(command)
     def guarded(*args: P.args, **kwargs: P.kwargs) -> None:
+        if threading.current_thread() is threading.main_thread():  # start-up is over (the top)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
         try:
             command(*args, **kwargs)
         except RtneatError as exc:
@@ -573,9 +579,6 @@ def _run_game_window(session: EvolvingGame, ticks: int | None, screenshot: Path 
         f"{session.config.experiment.name} seed {session.seed}: {stats.tick} ticks, "
         f"{stats.reproductions} reproductions, {stats.fraction_inside:.0%} inside{shot}"
     )
-
-
-signal.signal(signal.SIGINT, signal.default_int_handler)  # start-up is over (see the top)
 
 
 def main() -> None:  # pragma: no cover - console script entry for `python -m rtneat`
