@@ -66,8 +66,9 @@ def fail(message: str, code: int = 2) -> NoReturn:
 
 
 def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
-    """What the machine, not the input, makes fail is one line and exit 2: a full disk, a
-    read-only or vanished directory, an over-long name, no memory, input nested too deep."""
+    """Every failure is one line and exit 2: the input's (RtneatError) and the machine's (a
+    full disk, a read-only or vanished directory, an over-long name, no memory, input nested
+    too deep); a Ctrl-C no handler below caught is one line and exit 130."""
 
     @functools.wraps(command)
     def guarded(*args: P.args, **kwargs: P.kwargs) -> None:
