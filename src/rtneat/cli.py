@@ -10,10 +10,12 @@ from pathlib import Path
 # exits 130 quietly, not with a traceback; each command puts the default handler back first.
 # Only as the `rtneat` program: a process that merely imports this module keeps its handler.
 _program = Path(sys.argv[0]) if sys.argv and sys.argv[0] else Path()
-if "rtneat" in (_program.name, _program.parent.name):
+PROGRAM = "rtneat" in (_program.name, _program.parent.name)
+if PROGRAM:
     signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
 
 import functools
+import os
 import shutil
 import threading
 from collections.abc import Callable
@@ -87,6 +89,10 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
             fail("input nested too deeply to read")
         except KeyboardInterrupt:  # before a command's own handler is in place (start-up)
             note("interrupted")
+            if PROGRAM:  # an interrupt inside an import can still end the process by SIGINT
+                sys.stdout.flush()  # at exit (seen as status -2 by the fuzz suite): end now
+                sys.stderr.flush()
+                os._exit(130)
             raise typer.Exit(130) from None
 
     return guarded
