@@ -2,9 +2,24 @@
 
 from __future__ import annotations
 
-import shutil
+import signal
+import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Optional
+
+# Ctrl-C while the program starts (these imports, typer building the commands: a second or so)
+# exits 130 quietly, not with a traceback; each command puts the default handler back first.
+# Only as the `rtneat` program: a process that merely imports this module keeps its handler.
+_program = Path(sys.argv[0]) if sys.argv and sys.argv[0] else Path()
+PROGRAM = "rtneat" in (_program.name, _program.parent.name)
+if PROGRAM:
+    signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
+
+import functools
+import os
+import shutil
+import threading
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional, ParamSpec
 
 import typer
 from rich.console import Console
@@ -21,6 +36,8 @@ from rich.progress import (
 
 from rtneat.errors import RtneatError
 
+P = ParamSpec("P")
+
 if TYPE_CHECKING:
     from rtneat.config import Config
     from rtneat.tasks.game import EvolvingGame, GameSummary
@@ -31,6 +48,8 @@ app = typer.Typer(
     help="Real-time NEAT (rtNEAT) neuroevolution: run, resume, inspect and compare experiments.",
 )
 console = Console(stderr=True)
+
+MAX_DRAWN_GENES = 2_000  # a drawing takes seconds up to here; beyond, no one can read it anyway
 
 SetOption = Annotated[
     Optional[list[str]],  # noqa: UP045 - typer needs Optional here
@@ -61,9 +80,47 @@ def prepare(config: Config) -> None:
         pass  # a read-only cache: numba's own, or none
 
 
-def fail(message: str, code: int = 2) -> None:
+def fail(message: str, code: int = 2) -> NoReturn:
     console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
+
+
+def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
+    """Every failure is one line and exit 2: the input's (RtneatError) and the machine's (a
+    full disk, a read-only or vanished directory, an over-long name, no memory, input nested
+    too deep); a Ctrl-C no handler below caught is one line and exit 130."""
+
+    @functools.wraps(command)
+    def guarded(*args: P.args, **kwargs: P.kwargs) -> None:
+        if threading.current_thread() is threading.main_thread():  # start-up is over (the top)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+        try:
+            command(*args, **kwargs)
+        except RtneatError as exc:
+            fail(str(exc))
+        except OSError as exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            fail(f"{where}{exc.strerror or exc}")
+        except MemoryError:
+            fail("out of memory (use a smaller population.size or --agents)")
+        except RecursionError:
+            fail("input nested too deeply to read")
+        except KeyboardInterrupt:  # before a command's own handler is in place (start-up)
+            note("interrupted")
+            if PROGRAM:  # an interrupt inside an import can still end the process by SIGINT
+                sys.stdout.flush()  # at exit (seen as status -2 by the fuzz suite): end now
+                sys.stderr.flush()
+                os._exit(130)
+            raise typer.Exit(130) from None
+
+    return guarded
+
+
+def check_seed(seed: int, option: str = "--seed") -> None:
+    from rtneat.config import MAX_COUNT
+
+    if not 0 <= seed <= MAX_COUNT:
+        fail(f"{option}: {seed} must be an integer in [0, 2**62]")
 
 
 class _Bar:
@@ -123,6 +180,7 @@ def _summary_line(summary, out_dir: Path) -> str:
 
 
 @app.command("list")
+@environment_errors
 def list_experiments() -> None:
     """List the shipped experiments, one line each."""
     from rtneat.experiments.registry import descriptions
@@ -134,6 +192,7 @@ def list_experiments() -> None:
 
 
 @app.command()
+@environment_errors
 def run(
     experiment: Annotated[str, typer.Argument(help="A shipped experiment name or a TOML file.")],
     seed: Annotated[int, typer.Option(help="Seed of every random choice in the run.")] = 1,
@@ -149,15 +208,15 @@ def run(
 ) -> None:
     """Run an experiment to its budget or stop fitness and write its results."""
     from rtneat.experiments.registry import load_experiment
-    from rtneat.experiments.runner import RUN_FILES, run_experiment
+    from rtneat.experiments.runner import RUN_FILES, EarlierRunKept, run_experiment
+    from rtneat.io.rundir import check_output_dir
 
-    try:
-        config = load_experiment(experiment, set_ or [])
-    except RtneatError as exc:
-        fail(str(exc))
+    check_seed(seed)
+    config = load_experiment(experiment, set_ or [])
     if config.task.type == "game":
         fail(f"{experiment} is a real-time game experiment; run it with `rtneat game {experiment}`")
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
+    check_output_dir(target, "--out")
     existing = [f for f in RUN_FILES if (target / f).exists()]
     if existing and not overwrite:
         fail(
@@ -168,19 +227,27 @@ def run(
     prepare(config)
     try:
         result = run_experiment(
-            config, seed, target, ProgressReporter(f"{config.experiment.name} seed {seed}", quiet)
+            config,
+            seed,
+            target,
+            ProgressReporter(f"{config.experiment.name} seed {seed}", quiet),
+            overwrite=overwrite,
         )
+    except EarlierRunKept:
+        note(f"interrupted before the new run's first checkpoint: {target} keeps the earlier run")
+        raise typer.Exit(130) from None
     except KeyboardInterrupt:
         note(f"interrupted: what was done is saved in {target}; continue: rtneat resume {target}")
         raise typer.Exit(130) from None
-    except RtneatError as exc:
+    except (RtneatError, OSError):
         if created:
             shutil.rmtree(target, ignore_errors=True)
-        fail(str(exc))
+        raise
     typer.echo(_summary_line(result.summary(), target))
 
 
 @app.command()
+@environment_errors
 def resume(
     run_dir: Annotated[Path, typer.Argument(help="A run directory holding checkpoint.json.")],
     reproductions: Annotated[
@@ -190,30 +257,36 @@ def resume(
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
 ) -> None:
     """Continue a run from its checkpoint, exactly as if it had never stopped."""
+    from rtneat.config import MAX_COUNT, check_min_lifetime
     from rtneat.experiments.runner import Run
+    from rtneat.io.rundir import locked
 
-    try:
+    if reproductions is not None and not 0 <= reproductions <= MAX_COUNT:
+        fail(f"--reproductions: {reproductions} must be an integer in [0, 2**62]")
+    if not (run_dir / "checkpoint.json").is_file():
+        fail(f"{run_dir / 'checkpoint.json'}: no checkpoint to resume (is {run_dir} a run?)")
+    with locked(run_dir):
         run_ = Run.from_checkpoint(run_dir / "checkpoint.json")
-    except RtneatError as exc:
-        fail(str(exc))
-    prepare(run_.config)
-    budget = run_.config.run.reproductions if reproductions is None else reproductions
-    if budget < run_.reproductions:
-        fail(f"--reproductions: {budget} is below the {run_.reproductions} already done")
-    label = f"{run_.config.experiment.name} seed {run_.seed}"
-    try:
-        run_.advance(budget, ProgressReporter(label, quiet), on_checkpoint=run_.write_checkpoint)
-    except KeyboardInterrupt:
-        run_.write_outputs()
-        note(f"interrupted: saved in {run_dir}; continue: rtneat resume {run_dir}")
-        raise typer.Exit(130) from None
-    except RtneatError as exc:
-        fail(str(exc))
-    summary = run_.write_outputs()
+        budget = run_.config.run.reproductions if reproductions is None else reproductions
+        if budget < run_.reproductions:
+            fail(f"--reproductions: {budget} is below the {run_.reproductions} already done")
+        check_min_lifetime(run_.config, budget)
+        prepare(run_.config)
+        label = f"{run_.config.experiment.name} seed {run_.seed}"
+        try:
+            run_.advance(
+                budget, ProgressReporter(label, quiet), on_checkpoint=run_.write_checkpoint
+            )
+        except KeyboardInterrupt:
+            run_.write_outputs()
+            note(f"interrupted: saved in {run_dir}; continue: rtneat resume {run_dir}")
+            raise typer.Exit(130) from None
+        summary = run_.write_outputs()
     typer.echo(_summary_line(summary, run_dir))
 
 
 @app.command("eval")
+@environment_errors
 def eval_genome(
     genome_file: Annotated[Path, typer.Argument(help="A genome JSON file (best.json).")],
     inputs: Annotated[list[float], typer.Argument(help="One value per input node.")],
@@ -236,6 +309,7 @@ def eval_genome(
 
 
 @app.command()
+@environment_errors
 def show(
     genome_file: Annotated[Path, typer.Argument(help="A genome JSON file (best.json).")],
     out_file: Annotated[
@@ -245,14 +319,20 @@ def show(
 ) -> None:
     """Draw a genome's network to a PNG."""
     from rtneat.analysis.plots import draw_network
-    from rtneat.io.jsonio import load_genome
+    from rtneat.io.jsonio import atomic_path, load_genome
+    from rtneat.io.rundir import check_output_file
 
-    try:
-        genome = load_genome(genome_file)
-    except RtneatError as exc:
-        fail(str(exc))
     target = out_file or genome_file.with_suffix(".png")
-    draw_network(genome, target, title=genome_file.name)
+    check_output_file(target, "--out", ".png")
+    genome = load_genome(genome_file)
+    genes = len(genome.nodes) + len(genome.connections)
+    if genes > MAX_DRAWN_GENES:
+        fail(
+            f"{genome_file}: {len(genome.nodes)} nodes and {len(genome.connections)} connections; "
+            f"show draws genomes of at most {MAX_DRAWN_GENES} nodes and connections together"
+        )
+    with atomic_path(target) as png:
+        draw_network(genome, png, title=genome_file.name)
     typer.echo(str(target))
 
 
@@ -276,6 +356,7 @@ class SweepProgressBar(_Bar):
 
 
 @app.command()
+@environment_errors
 def sweep(
     experiments: Annotated[
         list[str], typer.Argument(help="Shipped experiment names or TOML files.")
@@ -296,9 +377,11 @@ def sweep(
 ) -> None:
     """Run every experiment over many seeds in parallel; rerun the same command to continue."""
     from rtneat.sweeps.sweep import Backend, LocalPool, plan_sweep, run_sweep
+    from rtneat.io.rundir import check_output_dir
 
     try:
         tasks = plan_sweep(experiments, seeds, first_seed, set_ or [])
+        check_output_dir(out_dir, "--out")
         if scheduler is not None and workers is not None:
             fail("--workers sets the local pool; a Dask cluster has the workers started on it")
         backend: Backend
@@ -321,6 +404,7 @@ def sweep(
 
 
 @app.command()
+@environment_errors
 def report(
     results_dir: Annotated[Path, typer.Argument(help="A sweep's --out directory.")],
     baseline: Annotated[
@@ -383,6 +467,7 @@ def _check_game_options(
 
 
 @app.command()
+@environment_errors
 def game(
     experiment: Annotated[
         str, typer.Argument(help="A shipped game experiment name or a TOML file.")
@@ -413,25 +498,53 @@ def game(
     ] = None,
 ) -> None:
     """Evolve agents in the real-time game: in a window, or headless with metrics and a frame."""
-    from rtneat.experiments.registry import load_experiment
+    from rtneat.config import MAX_COUNT, check_memory
     from rtneat.tasks.game import EvolvingGame, require_game
+    from rtneat.experiments.registry import load_experiment
+    from rtneat.io.rundir import check_output_dir, check_output_file
 
     _check_game_options(headless, ticks, screenshot, gif, gif_every)
+    check_seed(seed)
     if not headless:
         _require_viewer()
-    if agents is not None and agents < 2:
+    if agents is not None and not 2 <= agents <= MAX_COUNT:
         fail(f"--agents: {agents}; rtNEAT needs at least 2 agents")
-    try:
-        config = load_experiment(experiment, set_ or [])
-        require_game(config)
-        if not headless:
-            session = EvolvingGame(config, seed=seed, num_agents=agents)
-    except RtneatError as exc:
-        fail(str(exc))
+    if ticks is not None and ticks > MAX_COUNT:
+        fail(f"--ticks: {ticks} must be at most 2**62")
+    if gif is not None:
+        check_output_file(gif, "--gif", ".gif")
+    if screenshot is not None:
+        check_output_file(screenshot, "--screenshot", ".png")
+    config = load_experiment(experiment, set_ or [])
+    require_game(config)
+    if agents is not None:
+        check_memory(config, agents, "--agents")
+    if gif is not None:
+        _check_gif_memory(config, ticks or 0, gif_every)
+    if headless:
+        check_output_dir(out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}", "--out")
+    else:
+        session = EvolvingGame(config, seed=seed, num_agents=agents)
     if headless:
         _run_game_headless(config, seed, agents, ticks or 0, out_dir, gif, gif_every)
     else:
         _run_game_window(session, ticks, screenshot)
+
+
+def _check_gif_memory(config: Config, ticks: int, every: int) -> None:
+    """The GIF's frames are held in memory until the end (one byte a pixel): refuse too many."""
+    from rtneat.config import available_memory
+    from rtneat.game.render import MAX_GIF_FRAMES
+
+    frames = min(MAX_GIF_FRAMES, -(-ticks // every))
+    need = frames * round(config.game.width) * round(config.game.height)
+    have = available_memory()
+    if have is not None and need > have:
+        fail(
+            f"--gif: {frames} frames of {config.game.width:g}×{config.game.height:g} px need "
+            f"about {need / 2**30:.1f} GiB, more than the {have / 2**30:.1f} GiB available "
+            "(raise --gif-every or lower --ticks)"
+        )
 
 
 def _run_game_headless(
@@ -444,22 +557,37 @@ def _run_game_headless(
     gif_every: int,
 ) -> None:
     from rtneat.game.render import GifRecorder
-    from rtneat.tasks.game import run_headless
+    from rtneat.tasks.game import min_lifetime_ticks, run_headless
+    from rtneat.io.rundir import locked
 
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
-    recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
-    try:
-        run_ = run_headless(
-            config,
-            seed=seed,
-            ticks=ticks,
-            out_dir=target,
-            num_agents=agents,
-            reporter=GameProgress(f"{config.experiment.name} seed {seed}"),
-            gif=recorder,
+    if min_lifetime_ticks(config) > ticks:
+        note(
+            f"note: population.min_lifetime {config.population.min_lifetime} s is "
+            f"{min_lifetime_ticks(config)} ticks, more than --ticks {ticks}: no agent will be "
+            "replaced in this run"
         )
-    except RtneatError as exc:
-        fail(str(exc))
+    recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
+    created = not target.exists()
+    try:
+        with locked(target):  # one writer; temp files a killed game left are removed
+            run_ = run_headless(
+                config,
+                seed=seed,
+                ticks=ticks,
+                out_dir=target,
+                num_agents=agents,
+                reporter=GameProgress(f"{config.experiment.name} seed {seed}"),
+                gif=recorder,
+            )
+    except KeyboardInterrupt:
+        saved = f" and {gif}" if recorder is not None and recorder.frames else ""
+        note(f"interrupted: metrics, summary and the final frame are written to {target}{saved}")
+        raise typer.Exit(130) from None
+    except BaseException:
+        if created:  # a game that failed leaves no directory
+            shutil.rmtree(target, ignore_errors=True)
+        raise
     typer.echo(_game_summary_line(run_.summary(), target))
 
 

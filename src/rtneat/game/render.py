@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
 from rtneat.game.world import World
+from rtneat.io.jsonio import atomic_path
 
 BACKGROUND, OUTSIDE, INSIDE, OUTLINE, TEXT = range(5)
 PALETTE_RGB: tuple[tuple[int, int, int], ...] = (
@@ -26,6 +27,7 @@ PALETTE_RGB: tuple[tuple[int, int, int], ...] = (
     (20, 20, 20),  # HUD text
 )
 AGENT_RADIUS = 4
+MAX_GIF_FRAMES = 2000  # a GIF keeps at most this many frames (memory: one byte a pixel each)
 
 
 @cache
@@ -128,7 +130,12 @@ class GifRecorder:
     """
 
     def __init__(
-        self, path: str | Path, *, every: int = 6, scale: float = 1.0, max_frames: int = 2000
+        self,
+        path: str | Path,
+        *,
+        every: int = 6,
+        scale: float = 1.0,
+        max_frames: int = MAX_GIF_FRAMES,
     ) -> None:
         if every < 1:
             raise ValueError(f"every must be ≥ 1, got {every}")
@@ -155,12 +162,14 @@ class GifRecorder:
             raise ValueError("no frames captured; call capture(world) each tick first")
         duration_ms = max(20, round(1000 * self.every / self._tick_rate))
         first, *rest = self.frames
-        first.save(
-            self.path,
-            save_all=True,
-            append_images=rest,
-            duration=duration_ms,
-            loop=0,
-            optimize=False,
-        )
+        with atomic_path(self.path) as tmp:
+            first.save(
+                tmp,
+                format="GIF",
+                save_all=True,
+                append_images=rest,
+                duration=duration_ms,
+                loop=0,
+                optimize=False,
+            )
         return len(self.frames)

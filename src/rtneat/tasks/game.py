@@ -47,7 +47,7 @@ from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.store import get_genome
-from rtneat.io.jsonio import write_json
+from rtneat.io.jsonio import atomic_path, write_json, write_text
 from rtneat.jit import warm_up
 from rtneat.genome.innovation import Registry, new_registry
 from rtneat.network.population import PopulationNetwork
@@ -376,9 +376,10 @@ class HeadlessRun:
             config = config.replace(
                 population=dataclasses.replace(config.population, size=self.game.num_agents)
             )
-        (out_dir / "config.toml").write_text(config.to_toml())
-        (out_dir / "metrics.csv").write_text(metrics_csv(self.rows))
-        render_frame(self.game.world, hud=self.hud()).save(out_dir / "final.png")
+        write_text(out_dir / "config.toml", config.to_toml())
+        write_text(out_dir / "metrics.csv", metrics_csv(self.rows))
+        with atomic_path(out_dir / "final.png") as png:
+            render_frame(self.game.world, hud=self.hud()).save(png)
         summary = self.summary()
         write_json(out_dir / "summary.json", asdict(summary))
         return summary
@@ -399,12 +400,21 @@ def run_headless(
     if ticks < 0:
         raise ConfigError(f"--ticks: {ticks} must be ≥ 0")
     run = HeadlessRun(EvolvingGame(config, seed=seed, num_agents=num_agents), stop_at_90, gif)
-    run.advance(ticks, reporter)
-    if gif is not None:
+    try:
+        run.advance(ticks, reporter)
+    except KeyboardInterrupt:  # what was simulated is kept, as `rtneat run` keeps its work
+        # (the metrics rows are whole; the summary and frame show the world as it stopped)
+        _write(run, out_dir, gif)
+        raise
+    _write(run, out_dir, gif)
+    return run
+
+
+def _write(run: HeadlessRun, out_dir: Path | None, gif: GifRecorder | None) -> None:
+    if gif is not None and gif.frames:
         gif.save()
     if out_dir is not None:
         run.write_outputs(out_dir)
-    return run
 
 
 def check_fitness(fitness: np.ndarray) -> None:
