@@ -14,7 +14,7 @@ import pytest
 
 import rtneat
 from rtneat.errors import CheckpointError, ConfigError
-from rtneat.experiments import results
+from rtneat.sweeps import results
 from rtneat.sweeps.results import RESULTS_FILE, ResultsDB
 from rtneat.sweeps.sweep import parent_alive, plan_sweep
 
