@@ -31,19 +31,19 @@ def test_evolving_game_is_a_game_session_with_thesis_timing() -> None:
     game = small_game()
     assert isinstance(game, GameSession)
     assert min_lifetime_ticks(game.config) == 180  # 3.0 s × 60 ticks (§5.2)
-    assert game.loop.population.ineligible_fraction == 0.25
+    assert game.config.population.ineligible_fraction == 0.25
     for _ in range(179):
         assert game.step() == []  # nobody has lived the 3.0 s yet
     # eq. 11: n = 180 / (40 · 0.25) = 18 ticks between replacements: ticks 180, 198, ..., 360
     done = sum(len(game.step()) for _ in range(181))
-    assert done == 11 and game.loop.reproductions == 11
+    assert done == 11 and game.reproductions == 11
 
 
-def test_ages_of_the_loop_and_the_world_stay_equal() -> None:
+def test_ages_of_the_core_and_the_world_stay_equal() -> None:
     game = small_game()
     for _ in range(600):
         game.step()
-    np.testing.assert_array_equal(game.loop.age, game.world.ages)
+    np.testing.assert_array_equal(game.core.agents.age, game.world.ages)
 
 
 def test_brain_swap_keeps_the_body_where_it_is_and_restarts_age_and_fitness() -> None:
@@ -53,21 +53,18 @@ def test_brain_swap_keeps_the_body_where_it_is_and_restarts_age_and_fitness() ->
     before = None
     for _ in range(50):
         before = game.world.positions.copy()
-        replacements = game.step()
-        if replacements:
+        replaced = game.step()
+        if replaced:
             break
-    assert replacements, "no replacement within 50 ticks after the minimum lifetime"
-    slot = replacements[0].slot
+    assert replaced, "no replacement within 50 ticks after the minimum lifetime"
+    slot = replaced[0]
     # The body moved one tick with its old brain and then kept its place: no respawn at the spawn.
     moved = np.linalg.norm(game.world.positions[slot] - before[slot])
     assert moved <= game.world.max_speed * np.sqrt(2) * game.world.dt + 1e-9
     assert game.world.ages[slot] == 0 and game.world.fitness_sum[slot] == 0.0
+    assert game.core.agents.age[slot] == 0 and game.core.agents.fitness[slot] == 0.0
     # The brain in the slot is the child's: the batched network agrees with a fresh one.
-    from rtneat.network.population import PopulationNetwork
-
-    fresh = PopulationNetwork.from_genomes(game.loop.genomes, dtype=game.brains.dtype)
-    obs = game.world.observe()
-    np.testing.assert_allclose(game.brains.activate(obs), fresh.activate(obs))
+    assert_brains_are_the_genomes(game)
 
 
 def test_restart_replays_the_run_exactly_and_move_objective_moves_it() -> None:
@@ -147,28 +144,30 @@ def test_bad_game_input_is_one_line_and_exit_2_before_any_work(tmp_path: Path) -
     assert not out.exists()
 
 
-def test_a_schedule_hook_re_sets_the_mutated_brains_and_restarts_their_lives() -> None:
-    """Hooks run after each replacement; a mutated slot gets its new brain and is a newborn again."""
-    mutated: list[int] = []
+def test_schedule_mutations_re_set_the_brains_and_restart_their_lives() -> None:
+    """After a replacement the core's schedule (game-combined-2: exploit ranks 10-30 %, explore
+    the worst 20 %) mutates agents in place; each mutated slot gets its new brain and is a
+    newborn again, in the core and in the world, its body where it was."""
+    game = small_game(name="game-combined-2")
+    for _ in range(179):
+        assert game.step() == []
+    before = game.world.positions.copy()
+    replaced = game.step()  # tick 180: the first replacement, then the schedule's passes
+    assert len(replaced) == 1 and game.schedule_mutations > 0
+    newborn = np.flatnonzero(game.world.ages == 0).tolist()
+    assert len(newborn) == 1 + game.schedule_mutations and set(replaced) < set(newborn)
+    np.testing.assert_array_equal(game.core.agents.age, game.world.ages)
+    assert (game.world.fitness_sum[newborn] == 0.0).all()
+    moved = np.linalg.norm(game.world.positions[newborn] - before[newborn], axis=1)
+    assert (moved <= game.world.max_speed * np.sqrt(2) * game.world.dt + 1e-9).all()
+    assert_brains_are_the_genomes(game)
 
-    def hook(loop, rng):  # a stand-in schedule: perturb the oldest agent's first weight
-        slot = int(np.argmax(loop.age))
-        connections = loop.genomes[slot].connections
-        key = next(iter(connections))
-        connections[key] = connections[key]._replace(weight=connections[key].weight + 1.0)
-        mutated.append(slot)
-        return [slot]
 
-    config = load_experiment("game-circle-100")
-    game = EvolvingGame(config, seed=3, num_agents=40, hooks=lambda c, r: [hook])
-    for _ in range(200):
-        replacements = game.step()
-        if replacements:
-            break
-    slot = mutated[-1]
-    assert game.world.ages[slot] == 0 and game.loop.age[slot] == 0
+def assert_brains_are_the_genomes(game: EvolvingGame) -> None:
+    """The batched brains answer as networks built afresh from the core's genomes."""
     from rtneat.network.population import PopulationNetwork
 
+    genomes = [game.genome(slot) for slot in range(game.num_agents)]
+    fresh = PopulationNetwork.from_genomes(genomes, dtype=game.brains.dtype)
     obs = game.world.observe()
-    fresh = PopulationNetwork.from_genomes(game.loop.genomes, dtype=game.brains.dtype).activate(obs)
-    np.testing.assert_allclose(game.brains.activate(obs), fresh)
+    np.testing.assert_allclose(game.brains.activate(obs), fresh.activate(obs))
