@@ -1,117 +1,210 @@
-"""The rtNEAT loop: removal of the worst eligible agent, eq. 11, eq. 12, speciation dynamics."""
+"""The rtNEAT loop on the core: removal of the worst eligible agent, eq. 11, eq. 12, parents from
+the top of a species, speciation dynamics; driven through the compiled functions directly."""
 
 from __future__ import annotations
+
+import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
 
-from rtneat.config import PopulationConfig, SpeciationConfig
 from rtneat.errors import FitnessError
-from rtneat.evolution import RtNeat, replacement_interval
-from rtneat.evolution.species import adjusted_fitness
-from rtneat.evolution.vector_agents import VectorAgent, VectorOps
+from rtneat.evolution.core import (
+    SORT_BELOW,
+    choose_parents,
+    parent_species,
+    rank_by_adjusted_fitness,
+    replace,
+    worst_eligible,
+)
+from rtneat.evolution.speciation import adjust_threshold, respeciate
+from rtneat.evolution.state import build_vector_core
+from rtneat.experiments.registry import load_experiment
+from rtneat.tasks.game import EvolvingGame, check_fitness, replacement_rate
 
 
-def vector_loop(n: int = 10, *, min_lifetime: float = 0, threshold: float = 5.0, seed: int = 0):
-    rng = np.random.default_rng(seed)
-    agents = [VectorAgent(np.array([float(i) * 10, 0.0])) for i in range(n)]
-    pop = PopulationConfig(size=n, target_species=3)
-    spec = SpeciationConfig(threshold=threshold, threshold_floor=0.5, respeciate_every=0)
-    return RtNeat(agents, VectorOps(1.0, 0.1), pop, spec, rng, min_lifetime=min_lifetime)
-
-
-def test_replacement_interval_is_eq_11():
-    assert replacement_interval(180, 50, 0.25) == pytest.approx(14.4)
-    assert replacement_interval(180, 10_000, 0.25) == pytest.approx(0.072)
-
-
-def test_tick_replaces_on_the_eq_11_schedule_even_when_n_is_fractional():
-    loop = vector_loop(10, min_lifetime=4)  # n = 4 / (10 · 0.25) = 1.6 ticks
-    for slot in range(10):
-        loop.set_fitness(slot, 1.0)
-    loop.age[:] = 4  # everyone starts old enough, so no due replacement is skipped
-    total = sum(len(loop.tick()) for _ in range(160))
-    assert total == 100  # 160 / 1.6
-
-
-def test_fitness_sharing_divides_by_species_size():
-    assert adjusted_fitness(np.array([1.0, 2.0]), np.array([2, 4])).tolist() == [0.5, 0.5]
-
-
-def test_replace_removes_the_lowest_adjusted_fitness_among_eligible_agents():
-    loop = vector_loop(10, min_lifetime=3)  # points 10 apart, threshold 5: ten species of one
-    for slot in range(10):
-        loop.set_fitness(slot, 1.0 + slot)
-    loop.age[:] = 5
-    loop.age[0] = 0  # the worst agent is too young to be judged
-    replacement = loop.replace()
-    assert replacement is not None and replacement.slot == 1
-    assert loop.age[1] == 0 and loop.fitness[1] == 0.0
-
-
-def test_no_replacement_while_nobody_is_old_enough():
-    loop = vector_loop(5, min_lifetime=10)
-    assert loop.replace() is None
-
-
-def test_parent_species_are_drawn_in_proportion_to_their_average_fitness():
-    # Two species (far apart points); species B's mean fitness is 3x species A's.
-    rng = np.random.default_rng(3)
-    agents = [VectorAgent(np.array([0.0, 0.0])) for _ in range(4)] + [
-        VectorAgent(np.array([100.0, 0.0])) for _ in range(4)
+def vector_core(positions, *, min_lifetime: float = 0, threshold: float = 5.0, seed: int = 0,
+                **population):  # fmt: skip
+    """Vector agents at `positions` (points farther apart than δt are species of their own),
+    no periodic re-speciation, δt moving every replacement toward 3 species."""
+    overrides = [
+        f"population.size={len(positions)}",
+        f"population.min_lifetime={min_lifetime}",
+        "population.target_species=3",
+        f"speciation.threshold={threshold}",
+        "speciation.respeciate_every=0",
+        "speciation.threshold_every=1",
+        *(f"population.{key}={value}" for key, value in population.items()),
     ]
-    pop = PopulationConfig(size=8, target_species=2)
-    spec = SpeciationConfig(threshold=5.0, respeciate_every=0)
-    loop = RtNeat(agents, VectorOps(0.0001, 0.0001), pop, spec, rng, min_lifetime=0)
-    loop.fitness[:] = [1, 1, 1, 1, 3, 3, 3, 3]
-    species_a = int(loop.species_of[0])
-    draws = [loop._choose_parent_species() for _ in range(4000)]
-    share_a = np.mean([d == species_a for d in draws])
-    assert share_a == pytest.approx(0.25, abs=0.025)  # Pr = 1 / (1 + 3); binomial sd ≈ 0.007
+    config = load_experiment("vector-agents", overrides)
+    rng = np.random.default_rng(seed)
+    positions = np.array(positions, dtype=np.float64)
+    return build_vector_core(config, positions, rng, np.random.default_rng(seed + 1))
 
 
-def test_the_child_takes_the_freed_slot_and_joins_a_species():
-    loop = vector_loop(6, min_lifetime=0)
-    for slot in range(6):
-        loop.set_fitness(slot, float(slot + 1))
-    r = loop.replace()
-    assert r.slot == 0
-    assert loop.species_of[0] == r.child_species
-    assert 0 in loop.speciation.species[r.child_species].members
-    assert sum(len(s.members) for s in loop.speciation.species.values()) == 6
+def in_a_row(n: int) -> list[list[float]]:
+    return [[10.0 * i, 0.0] for i in range(n)]
 
 
-def test_dynamic_threshold_moves_toward_the_target_and_respects_the_floor():
-    loop = vector_loop(10, threshold=5.0)  # ten species, target 3: the threshold must rise
-    loop.speciation.adjust_threshold()
-    assert loop.speciation.threshold > 5.0
-    loop.speciation.species = dict(list(loop.speciation.species.items())[:1])
+def species_sizes(core) -> dict[int, int]:
+    ids, counts = np.unique(core.species.of, return_counts=True)
+    return dict(zip(ids.tolist(), counts.tolist(), strict=True))
+
+
+def test_replacement_interval_is_eq_11() -> None:
+    """n = m / (|P|·I) ticks between replacements; the game takes its inverse, exact."""
+    assert 1 / replacement_rate(50, 0.25, 180) == Fraction(72, 5)  # 14.4
+    assert 1 / replacement_rate(10_000, 0.25, 180) == Fraction(9, 125)  # 0.072
+
+
+def test_the_game_replaces_on_the_eq_11_schedule_even_when_n_is_fractional() -> None:
+    """100 agents: n = 180 / (100 · 0.25) = 7.2 ticks, so the 360 ticks after everyone is old
+    enough hold exactly 50 replacements, 7 or 8 ticks apart: none lost to rounding."""
+    game = EvolvingGame(load_experiment("game-circle-100"), seed=1, num_agents=100)
+    for _ in range(180):
+        game.step()
+    first = game.reproductions
+    counts = [len(game.step()) for _ in range(360)]
+    assert game.reproductions - first == sum(counts) == 50
+    assert set(counts) == {0, 1}  # n > 1: never two in one tick
+    gaps = np.diff(np.flatnonzero(counts))
+    assert set(gaps.tolist()) == {7, 8}  # 7.2 on average
+
+
+def test_fitness_sharing_divides_by_species_size() -> None:
+    """f' = f / |S| (eq. 10): a lone agent of fitness 1 outranks four sharing fitness 2 each."""
+    core = vector_core([[0.0, 0.0]] * 4 + [[100.0, 0.0]])
+    core.agents.fitness[:] = [2.0, 2.0, 2.0, 2.0, 1.0]
+    assert rank_by_adjusted_fitness(core).tolist() == [4, 0, 1, 2, 3]  # 1/1 > 2/4; ties by slot
+
+
+def test_replace_removes_the_lowest_adjusted_fitness_among_eligible_agents() -> None:
+    core = vector_core(in_a_row(10), min_lifetime=3)  # ten species of one
+    core.agents.fitness[:] = 1.0 + np.arange(10)
+    core.agents.age[:] = 5
+    core.agents.age[0] = 2  # the worst agent is one tick too young to be judged
+    assert worst_eligible(core.agents, core.species, core.params) == 1
+    assert replace(core) == 1
+    assert core.agents.age[1] == 0 and core.agents.fitness[1] == 0.0
+    assert core.agents.reproductions[0] == 1
+
+
+def test_an_agent_is_eligible_from_exactly_min_lifetime_ticks() -> None:
+    core = vector_core(in_a_row(6), min_lifetime=12)
+    core.agents.fitness[:] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    core.agents.age[:] = [11, 11, 12, 11, 40, 11]
+    assert worst_eligible(core.agents, core.species, core.params) == 2
+
+
+def test_no_replacement_while_nobody_is_old_enough() -> None:
+    core = vector_core(in_a_row(5), min_lifetime=10)
+    core.agents.age[:] = 9
+    assert replace(core) == -1
+    assert core.agents.reproductions[0] == 0
+
+
+def test_parent_species_are_drawn_in_proportion_to_their_average_fitness() -> None:
+    """Eq. 12: two species, B's mean fitness 3× A's (sizes differ: means, not sums, count)."""
+    core = vector_core([[0.0, 0.0]] * 2 + [[100.0, 0.0]] * 6)
+    fitness = np.array([1.0, 1.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0])
+    a, b = int(core.species.of[0]), int(core.species.of[2])
+    assert a != b and core.species.count[0] == 2
+    rng = np.random.default_rng(3)
+    draws = np.array([parent_species(core.species, fitness, rng) for _ in range(4000)])
+    assert set(draws.tolist()) == {a, b}
+    share_a = np.mean(draws == a)
+    assert share_a == pytest.approx(0.25, abs=0.03)  # Pr = 1 / (1 + 3); binomial sd ≈ 0.007
+
+
+def test_a_species_without_fitness_is_drawn_uniformly() -> None:
+    core = vector_core(in_a_row(4))
+    rng = np.random.default_rng(5)
+    draws = [parent_species(core.species, np.zeros(4), rng) for _ in range(4000)]
+    shares = np.bincount(draws, minlength=4) / 4000
+    np.testing.assert_allclose(shares, 0.25, atol=0.03)  # sd ≈ 0.007 each
+
+
+@pytest.mark.parametrize("members", [10, SORT_BELOW + 36])  # sorted, and partitioned
+def test_parents_come_from_the_top_survival_fraction_of_their_species(members) -> None:
+    """`survival_threshold` 0.4: only the best ceil(0.4·|S|) by raw fitness breed, each as
+    often; two parents are distinct. Ties in fitness go to the lower slot."""
+    core = vector_core([[0.0, 0.0]] * members, survival_threshold=0.4, crossover_prob=0.5)
+    rng = np.random.default_rng(7)
+    fitness = np.round(rng.random(members), 1)  # many ties
+    sid = int(core.species.of[0])
+    keep = math.ceil(0.4 * members)
+    top = np.argsort(-fitness, kind="stable")[:keep]
+    drawn = [choose_parents(sid, core.species, fitness, core.params, rng) for _ in range(3000)]
+    pairs = [p for p in drawn if len(p) == 2]
+    assert all(p[0] != p[1] for p in pairs)
+    assert len(pairs) / len(drawn) == pytest.approx(0.5, abs=0.04)  # crossover_prob
+    firsts = [int(p[0]) for p in drawn]
+    assert set(firsts) == set(top.tolist())
+    shares = np.bincount(firsts, minlength=members)[top] / len(drawn)
+    np.testing.assert_allclose(shares, 1 / keep, atol=0.035)  # sd ≤ 0.009
+
+
+def test_partitioned_parents_are_the_sorted_ones() -> None:
+    """Above SORT_BELOW members the pool is found by partition, not sort: the same slots."""
+    size = 2 * SORT_BELOW
+    core = vector_core([[0.0, 0.0]] * size, survival_threshold=1.0, crossover_prob=1.0)
+    fitness = np.round(np.random.default_rng(8).random(size), 1)
+    pool = np.argsort(-fitness, kind="stable")
+    rng, twin = np.random.default_rng(9), np.random.default_rng(9)
+    for _ in range(200):
+        got = choose_parents(int(core.species.of[0]), core.species, fitness, core.params, rng)
+        i = twin.integers(0, size)  # choose_parents' draws, replayed
+        twin.random()
+        j = twin.integers(0, size - 1)
+        assert got.tolist() == [pool[i], pool[j if j < i else j + 1]]
+
+
+def test_the_child_takes_the_freed_slot_and_joins_a_species() -> None:
+    core = vector_core(in_a_row(6))
+    core.agents.fitness[:] = 1.0 + np.arange(6)
+    assert replace(core) == 0
+    species = core.species
+    assert species.of[0] >= 0 and species.pos[species.of[0]] >= 0
+    assert sum(species_sizes(core).values()) == 6
+    alive = set(species.ids[: species.count[0]].tolist())
+    assert set(species_sizes(core)) == alive  # no empty species kept, no member without one
+
+
+def test_dynamic_threshold_moves_toward_the_target_and_respects_the_floor() -> None:
+    core = vector_core(in_a_row(10), threshold=5.0)  # ten species, target 3: δt must rise
+    params, species = core.params, core.species
+    adjust_threshold(species, params.target_species, params.threshold_floor, params.threshold_step)
+    assert species.threshold[0] == 5.0 + params.threshold_step
+    species.count[0] = 1  # too few species: δt falls, down to the floor and no further
     for _ in range(1000):
-        loop.speciation.adjust_threshold()
-    assert loop.speciation.threshold == loop.speciation.config.threshold_floor
+        adjust_threshold(
+            species, params.target_species, params.threshold_floor, params.threshold_step
+        )
+    assert species.threshold[0] == params.threshold_floor
+    species.count[0] = 3  # on target: δt stays
+    adjust_threshold(species, params.target_species, params.threshold_floor, params.threshold_step)
+    assert species.threshold[0] == params.threshold_floor
 
 
-def test_respeciation_regroups_the_whole_population():
-    loop = vector_loop(10, threshold=5.0)
-    assert len(loop.speciation.species) == 10
-    loop.speciation.threshold = 1000.0
-    loop.speciation.respeciate(loop.genomes, loop.ops.distance, loop.ops.copy, loop.rng)
-    assert len(loop.speciation.species) == 1
-    assert set(loop.species_of.tolist()) == set(loop.speciation.species)
+def test_respeciation_regroups_the_whole_population() -> None:
+    core = vector_core(in_a_row(10), threshold=5.0)
+    assert core.species.count[0] == 10
+    core.species.threshold[0] = 1000.0
+    respeciate(core.pop, core.species, core.params, core.dense, core.rng)
+    assert core.species.count[0] == 1
+    assert set(core.species.of.tolist()) == {int(core.species.ids[0])}
 
 
 @pytest.mark.parametrize("value", [-0.1, float("nan"), float("inf")])
-def test_a_negative_or_non_finite_fitness_is_refused_naming_the_agent(value):
-    loop = vector_loop(4)
+def test_a_negative_or_non_finite_fitness_is_refused_naming_the_agent(value) -> None:
+    fitness = np.array([0.0, 0.5, value, 1.0])
     with pytest.raises(FitnessError, match=r"agent 2: fitness"):
-        loop.set_fitness(2, value)
-    loop.fitness[3] = value
-    with pytest.raises(FitnessError, match="agent 3"):
-        loop.check_fitness()
+        check_fitness(fitness)
+    check_fitness(np.array([0.0, 0.5, 1.0]))
 
 
-def test_vector_agents_evolve_toward_the_circle():
-    from rtneat.experiments.registry import load_experiment
+def test_vector_agents_evolve_toward_the_circle() -> None:
     from rtneat.experiments.runner import run_experiment
 
     run = run_experiment(load_experiment("vector-agents"), seed=4)
