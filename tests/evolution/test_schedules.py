@@ -1,15 +1,19 @@
-"""Mutation schedules (SPEC §5, thesis §5.1.2-5.1.5): rank ranges, protect_young, configs, runs."""
+"""Mutation schedules (SPEC §5, thesis §5.1.2-5.1.5): rank ranges, protect_young, configs, runs.
+
+The schedule runs on the core (`evolution.core.schedule`): these tests set fitness and ages on a
+run's core, call it, and read which slots it changed, in order, and what became of them.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import itertools
-from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from reference.eda import EDAMutator
 from rtneat.config import (
     Config,
     ExploitMutationConfig,
@@ -18,17 +22,16 @@ from rtneat.config import (
     config_from_dict,
 )
 from rtneat.errors import ConfigError
-from rtneat.evolution.schedules import (
-    Schedule,
-    SchedulePass,
-    range_positions,
-    rank_order,
-    select_slots,
-    worst_positions,
-)
+from rtneat.evolution.core import NO_PASS, rank_by_adjusted_fitness, schedule
+from rtneat.evolution.schedules import range_positions, rank_order, worst_positions
+from rtneat.evolution.state import genome_at, pass_count
+from rtneat.experiments.problems import make_problem
 from rtneat.experiments.registry import load_experiment
-from rtneat.experiments.runner import Run
-from rtneat.mutation.eda import EDAMutator
+from rtneat.experiments.runner import Run, seed_streams
+from rtneat.genome.store import ACTIVATION_CODES
+from rtneat.mutation.eda import model_to_dict
+from rtneat.mutation.neat import mutation_params
+from rtneat.tasks.truth_table import TruthTable
 
 SCHEDULE_EXPERIMENTS = {
     "xor3-explore-10": ("explore", 0.1, None),
@@ -44,41 +47,6 @@ SCHEDULE_EXPERIMENTS = {
     "xor3-eda-10-30": ("eda", None, [0.1, 0.3]),
     "xor3-eda-20-60": ("eda", None, [0.2, 0.6]),
 }
-
-
-def xor3_run(size: int = 50, seed: int = 1, **schedule) -> Run:
-    """An xor3 run of `size` agents in one species (so f' orders as f), with a schedule."""
-    data = load_experiment("xor3").to_dict()
-    data["population"]["size"] = size
-    data["speciation"]["threshold"] = 1e6
-    data["schedule"].update(schedule)
-    return Run(config_from_dict(data), seed, None)
-
-
-def set_ranking(run: Run, rng: np.random.Generator) -> list[int]:
-    """Give every agent a distinct fitness, all of age ≥ m; return the slots best first."""
-    loop = run.loop
-    by_rank = [int(s) for s in rng.permutation(loop.size)]
-    for rank, slot in enumerate(by_rank):
-        loop.fitness[slot] = 1.0 - rank / (2 * loop.size)
-    loop.age[:] = 100
-    return by_rank
-
-
-class Recorder:
-    """A mutator that changes nothing and remembers whom it was given."""
-
-    def __init__(self) -> None:
-        self.seen: list[int] = []
-
-    def mutate(self, genome, rng) -> list[str]:
-        self.seen.append(id(genome))
-        return ["recorded"]
-
-
-def recorded_slots(run: Run, recorder: Recorder) -> list[int]:
-    slot_of = {id(g): s for s, g in enumerate(run.loop.genomes)}
-    return [slot_of[i] for i in recorder.seen]
 
 
 # -- the rank-range rule -------------------------------------------------------------------------
@@ -126,25 +94,61 @@ def test_ties_in_adjusted_fitness_go_to_the_lower_slot():
     assert rank_order(adjusted).tolist() == [1, 3, 0, 2, 5, 4]
 
 
-def test_select_slots_skips_protected_agents_without_filling_in():
-    order = np.array([4, 2, 0, 1, 3])
-    protected = np.array([True, False, False, False, False])  # slot 0, at rank 3
-    assert select_slots(order, range(1, 4), protected) == [2, 1]
-
-
 # -- the schedule on a population ----------------------------------------------------------------
 
 
+def xor3_core(size: int = 50, seed: int = 1, **schedule):
+    """The core of an xor3 run of `size` agents in one species (so f' orders as f), with a
+    schedule whose NEAT mutators always change the genomes they are given (every weight is
+    mutated), so the slots it returns are the slots it selected."""
+    data = load_experiment("xor3").to_dict()
+    data["population"]["size"] = size
+    data["speciation"]["threshold"] = 1e6
+    data["schedule"].update(schedule)
+    for section in ("explore_mutation", "exploit_mutation"):
+        data[section]["mutate_weight_prob"] = 1.0
+    config = config_from_dict(data)
+    init, evolution, schedule_rng = seed_streams(seed)
+    return make_problem(config).build(init, evolution, schedule_rng)
+
+
+def set_ranking(core, rng: np.random.Generator) -> list[int]:
+    """Give every agent a distinct fitness, all of age ≥ m; return the slots best first."""
+    size = core.agents.fitness.shape[0]
+    by_rank = [int(s) for s in rng.permutation(size)]
+    for rank, slot in enumerate(by_rank):
+        core.agents.fitness[slot] = 1.0 - rank / (2 * size)
+    core.agents.age[:] = 100
+    return by_rank
+
+
+def genomes(core) -> list:
+    return [genome_at(core, slot) for slot in range(core.agents.fitness.shape[0])]
+
+
 def test_exploit_range_10_30_mutates_ranks_6_to_15_of_50():
-    run = xor3_run(50)
-    by_rank = set_ranking(run, np.random.default_rng(0))
-    recorder = Recorder()
-    schedule = Schedule(
-        [SchedulePass("exploit", partial(range_positions, start=0.1, stop=0.3), recorder)]
-    )
-    changed = schedule(run.loop, np.random.default_rng(1))
-    assert recorded_slots(run, recorder) == by_rank[5:15]
+    core = xor3_core(50, kind="exploit", exploit_range=[0.1, 0.3])
+    by_rank = set_ranking(core, np.random.default_rng(0))
+    before = genomes(core)
+    changed = schedule(core).tolist()
     assert changed == by_rank[5:15]
+    after = genomes(core)
+    assert [s for s in range(50) if after[s] != before[s]] == sorted(by_rank[5:15])
+
+
+def test_the_core_ranks_by_adjusted_fitness_ties_to_the_lower_slot():
+    """`rank_by_adjusted_fitness` is `rank_order` of f' = f / |species| (eq. 10)."""
+    core = xor3_core(30, seed=2)
+    rng = np.random.default_rng(3)
+    species = core.species
+    assert species.count[0] == 1
+    species.ids[1], species.pos[1], species.count[0] = 1, 1, 2  # a second species, of 12
+    second = rng.permutation(30)[:12]
+    species.of[second] = 1
+    fitness = np.round(rng.random(30), 1) * 12  # many ties, within and across species
+    core.agents.fitness[:] = fitness
+    sizes = np.where(species.of == 1, 12, 18)
+    assert rank_by_adjusted_fitness(core).tolist() == rank_order(fitness / sizes).tolist()
 
 
 @pytest.mark.parametrize("size", [50, 33, 12])
@@ -152,86 +156,104 @@ def test_exploit_range_10_30_mutates_ranks_6_to_15_of_50():
 @pytest.mark.parametrize("pairing", [(0.1, [0.0, 0.1]), (0.2, [0.1, 0.3]), (0.4, [0.2, 0.6])])
 def test_every_kind_selects_exactly_its_ranks(size, kind, pairing):
     x, (a, b) = pairing
-    run = xor3_run(size, kind=kind, explore_fraction=x, exploit_range=[a, b])
-    by_rank = set_ranking(run, np.random.default_rng(size))
-    run.schedule(run.loop, np.random.default_rng(2))
+    core = xor3_core(size, kind=kind, explore_fraction=x, exploit_range=[a, b])
+    by_rank = set_ranking(core, np.random.default_rng(size))
+    changed = schedule(core).tolist()
     explored = by_rank[size - int(round(x * 100)) * size // 100 :]
     exploited = by_rank[int(round(a * 100)) * size // 100 : int(round(b * 100)) * size // 100]
     expected = {
-        "explore": {"explore": explored},
-        "exploit": {"exploit": exploited},
-        "combined": {"exploit": exploited, "explore": explored},
-        "eda": {"eda": exploited},
+        "explore": explored,
+        "exploit": exploited,
+        "combined": exploited + explored,  # exploitation runs first
+        "eda": exploited,
     }[kind]
-    assert run.schedule.last == expected
-    assert list(run.schedule.last) == list(expected)  # exploitation runs first
+    assert changed == expected
 
 
 def test_protect_young_skips_young_agents_and_the_range_shrinks():
-    run = xor3_run(50)
-    by_rank = set_ranking(run, np.random.default_rng(3))
+    core = xor3_core(50, kind="exploit", exploit_range=[0.1, 0.3])
+    by_rank = set_ranking(core, np.random.default_rng(3))
     young = [by_rank[6], by_rank[9], by_rank[15]]  # ranks 7 and 10 inside [10%, 30%], 16 outside
-    run.loop.age[young] = 0
-    recorder = Recorder()
-    positions = partial(range_positions, start=0.1, stop=0.3)
-    Schedule([SchedulePass("exploit", positions, recorder)])(run.loop, np.random.default_rng(4))
-    assert recorded_slots(run, recorder) == [s for s in by_rank[5:15] if s not in young]
+    core.agents.age[young] = 0
+    assert schedule(core).tolist() == [s for s in by_rank[5:15] if s not in young]
 
 
 def test_protect_young_uses_the_minimum_lifetime():
-    run = xor3_run(50, kind="explore", explore_fraction=0.2)
-    by_rank = set_ranking(run, np.random.default_rng(5))
-    m = run.loop.min_lifetime
-    run.loop.age[by_rank[-1]] = int(m) - 1  # one tick short: protected
-    run.loop.age[by_rank[-2]] = int(m)  # exactly m: old enough
-    run.schedule(run.loop, np.random.default_rng(6))
-    assert run.schedule.last["explore"] == by_rank[40:49]
+    core = xor3_core(50, kind="explore", explore_fraction=0.2)
+    by_rank = set_ranking(core, np.random.default_rng(5))
+    m = core.params.min_lifetime
+    core.agents.age[by_rank[-1]] = int(m) - 1  # one tick short: protected
+    core.agents.age[by_rank[-2]] = int(m)  # exactly m: old enough
+    assert schedule(core).tolist() == by_rank[40:49]
 
 
 def test_protect_young_off_mutates_young_agents_too():
-    run = xor3_run(50, kind="explore", explore_fraction=0.2, protect_young=False)
-    by_rank = set_ranking(run, np.random.default_rng(7))
-    run.loop.age[:] = 0
-    run.schedule(run.loop, np.random.default_rng(8))
-    assert run.schedule.last["explore"] == by_rank[40:]
+    core = xor3_core(50, kind="explore", explore_fraction=0.2, protect_young=False)
+    by_rank = set_ranking(core, np.random.default_rng(7))
+    core.agents.age[:] = 0
+    assert schedule(core).tolist() == by_rank[40:]
 
 
 def test_eda_schedule_builds_its_model_from_the_top_20_percent():
-    run = xor3_run(50, kind="eda", exploit_range=[0.2, 0.6])
-    by_rank = set_ranking(run, np.random.default_rng(9))
-    expected = EDAMutator(power=0.5).build_model(run.loop.genomes[s].copy() for s in by_rank[:10])
-    run.schedule(run.loop, np.random.default_rng(10))
-    assert run.schedule.eda.model.to_dict() == expected.to_dict()
+    """The model is the reference EDA mutator's, built from the 10 best of 50 (young ones too)."""
+    core = xor3_core(50, kind="eda", exploit_range=[0.2, 0.6])
+    by_rank = set_ranking(core, np.random.default_rng(9))
+    core.agents.age[by_rank[3]] = 0
+    top = genomes(core)
+    expected = EDAMutator(power=0.5).build_model(top[s] for s in by_rank[:10])
+    schedule(core)
+    assert model_to_dict(core.model) == expected.to_dict()
+    assert core.model.genomes[0] == 10
 
 
 def test_incremental_eda_schedule_accumulates_its_model_across_replacements():
     data = load_experiment("xor3-eda-10-30").to_dict()
     data["eda"]["reset"] = False
-    run = Run(config_from_dict(data), 1, None)
-    run.loop.age[:] = 100
+    init, evolution, schedule_rng = seed_streams(1)
+    core = make_problem(config_from_dict(data)).build(init, evolution, schedule_rng)
+    core.agents.age[:] = 100
     for _ in range(3):
-        run.schedule(run.loop, np.random.default_rng(11))
-    assert run.schedule.eda.model.genomes == 30
+        schedule(core)
+    assert core.model.genomes[0] == 30
 
 
 def test_schedule_mutates_with_its_own_parameters_and_the_runs_registry():
-    run = xor3_run(50, kind="combined", explore_fraction=0.2, exploit_range=[0.1, 0.3])
-    explore, exploit = run.schedule.passes[1].mutator, run.schedule.passes[0].mutator
-    assert explore.params == MutationConfig() and exploit.params == ExploitMutationConfig()
-    assert explore.registry is run.problem.registry and exploit.registry is run.problem.registry
+    """Exploit with table 3's parameters, explore with table 2's; new nodes are the run's."""
+    config = load_experiment("xor3-combined-2")
+    data = config.to_dict()
+    data["explore_mutation"]["add_node_prob"] = 1.0
+    init, evolution, schedule_rng = seed_streams(1)
+    core = make_problem(config_from_dict(data)).build(init, evolution, schedule_rng)
+    net = config.network
+    code = ACTIVATION_CODES[net.activation]
+    exploit, _ = core.passes.mutation
+    assert exploit == mutation_params(ExploitMutationConfig(), code, net.response, False)
+    explore_config = dataclasses.replace(MutationConfig(), add_node_prob=1.0)
+    assert core.passes.mutation[1] == mutation_params(explore_config, code, net.response, False)
+    core.agents.age[:] = 100
+    first_new = int(core.registry.next_node[0])
+    before = genomes(core)
+    changed = schedule(core).tolist()
+    after = genomes(core)
+    new_nodes = {n for s in changed for n in after[s].nodes if n not in before[s].nodes}
+    assert new_nodes and min(new_nodes) >= first_new
+    assert max(new_nodes) < core.registry.next_node[0]
 
 
 def test_no_schedule_by_default():
-    run = xor3_run(50)
-    assert run.schedule is None and run.hooks == []
+    core = xor3_core(50)
+    assert pass_count(core) == 0 and (core.passes.kind == NO_PASS).all()
+    before = genomes(core)
+    assert schedule(core).tolist() == [] and genomes(core) == before
 
 
 def test_mutated_agents_are_rescored_after_each_replacement():
     config = load_experiment("xor3-combined-3")
     run = Run(config.replace(run=RunConfig(reproductions=60)), 2, None)
     run.advance(60)
-    for slot, genome in enumerate(run.loop.genomes):
-        assert run.loop.fitness[slot] == run.problem.evaluate(genome)
+    table = TruthTable.from_rows(config.task.inputs, config.task.outputs)
+    for slot in range(run.size):
+        assert run.core.agents.fitness[slot] == table.genome_fitness(genome_at(run.core, slot))
 
 
 # -- config --------------------------------------------------------------------------------------
@@ -365,15 +387,15 @@ def test_short_run_of_each_experiment_completes_and_is_deterministic(name):
     first, second = Run(short(name), 3, None), Run(short(name), 3, None)
     first.advance(80)
     second.advance(80)
-    assert first.loop.reproductions == 80 or first.solved
+    assert first.reproductions == 80 or first.solved
     assert first.metrics == second.metrics
-    assert first.problem.encode(first.best_genome) == second.problem.encode(second.best_genome)
+    assert first.best_genome == second.best_genome
 
 
 @pytest.mark.parametrize(
     ("name", "eda"), [("xor3-combined-2", {}), ("xor3-eda-10-30", {"reset": False})]
 )
-def test_resume_from_a_checkpoint_continues_bit_for_bit(tmp_path: Path, name, eda):
+def test_resume_from_a_checkpoint_continues_bit_for_bit(tmp_path: Path, name, eda, run_state):
     config = short(name, 120, **eda)
     straight = Run(config, 4, None)
     straight.advance(120)
@@ -382,12 +404,6 @@ def test_resume_from_a_checkpoint_continues_bit_for_bit(tmp_path: Path, name, ed
     first.write_checkpoint()
     resumed = Run.from_checkpoint(tmp_path / "checkpoint.json")
     resumed.advance(120)
-
-    def state(run: Run) -> dict:
-        data = run.checkpoint_state()
-        data.pop("wall_s")
-        return data
-
-    assert state(resumed) == state(straight)
+    assert run_state(resumed) == run_state(straight)
     if eda:
-        assert state(straight)["schedule"]["eda_model"]["genomes"] > 0
+        assert straight.checkpoint_state()["schedule"]["eda_model"]["genomes"] > 0
