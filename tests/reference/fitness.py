@@ -19,10 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from itertools import chain
 from typing import NoReturn
-
-import numpy as np
 
 from rtneat.genome.genes import NodeGene, NodeType
 from rtneat.genome.genome import Genome

@@ -37,19 +37,19 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from rtneat.config import Config
-from rtneat.errors import ConfigError
+from reference.innovation import InnovationRegistry
+from reference.neat import NEATMutator
 from reference.protocol import NeatOps
 from reference.rtneat import Replacement, ReplacementHook, RtNeat
 from reference.schedules import make_schedule
+from rtneat.config import Config
+from rtneat.errors import ConfigError
 from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
-from reference.innovation import InnovationRegistry
 from rtneat.io.jsonio import write_json
 from rtneat.jit import warm_up
-from reference.neat import NEATMutator
 from rtneat.network.population import PopulationNetwork
 
 HookFactory = Callable[[Config, InnovationRegistry], Sequence[ReplacementHook]]

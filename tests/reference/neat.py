@@ -10,10 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from reference.innovation import InnovationRegistry
 from rtneat.config import MutationConfig
 from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome, valid_new_pairs
-from reference.innovation import InnovationRegistry
 
 
 @dataclass

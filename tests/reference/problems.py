@@ -7,14 +7,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from rtneat.config import Config
+from reference.fitness import python_table_fitness
+from reference.innovation import InnovationRegistry
+from reference.neat import NEATMutator
 from reference.protocol import GenomeOps, NeatOps
 from reference.vector_agents import VectorAgent, VectorOps
+from rtneat.config import Config
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
-from reference.innovation import InnovationRegistry
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
-from reference.fitness import python_table_fitness
-from reference.neat import NEATMutator
 from rtneat.tasks.truth_table import TruthTable
 
 

@@ -7,9 +7,9 @@ from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
-from rtneat.config import SpeciationConfig
 from reference.crossover import crossover
 from reference.distance import compatibility_distance
+from rtneat.config import SpeciationConfig
 from rtneat.genome.genome import Genome
 
 G = TypeVar("G")

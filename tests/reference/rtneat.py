@@ -13,10 +13,10 @@ from typing import Any, Generic, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from reference.protocol import GenomeOps, HasFitness
+from reference.species import Speciation, adjusted_fitness
 from rtneat.config import PopulationConfig, SpeciationConfig
 from rtneat.errors import FitnessError
-from reference.protocol import GenomeOps, HasFitness, NeatOps
-from reference.species import Speciation, adjusted_fitness
 
 G = TypeVar("G", bound=HasFitness)
 
@@ -117,9 +117,7 @@ class RtNeat(Generic[G]):
         self.reproductions = 0
         self.threshold_every = speciation.every(speciation.threshold_every, size)
         self.respeciate_every = speciation.every(speciation.respeciate_every, size)
-        self.speciation: Speciation[G] = Speciation(
-            speciation, size, population.target_species
-        )
+        self.speciation: Speciation[G] = Speciation(speciation, size, population.target_species)
         for slot, genome in enumerate(self.genomes):
             self.speciation.assign(slot, genome, ops.distance, ops.copy)
 

@@ -24,14 +24,13 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from rtneat import __version__
-from rtneat.config import Config, config_from_dict
-from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
+from reference.problems import Problem, TruthTableProblem, make_problem
 from reference.rtneat import ReplacementHook, RtNeat
 from reference.schedules import Schedule, make_schedule
-from reference.problems import Problem, TruthTableProblem, make_problem
+from rtneat import __version__
+from rtneat.config import Config, config_from_dict
+from rtneat.errors import CheckpointError, ConfigError
 from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
-
 
 METRICS_FIELDS = (
     "reproduction",

@@ -31,12 +31,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.config import Config
+from reference.eda import EDAModel, EDAMutator
+from reference.innovation import InnovationRegistry
+from reference.neat import NEATMutator
 from reference.protocol import Mutator
 from reference.rtneat import RtNeat
-from reference.innovation import InnovationRegistry
-from reference.eda import EDAModel, EDAMutator
-from reference.neat import NEATMutator
+from rtneat.config import Config
 
 
 def rank_cut(fraction: float, size: int) -> int:
