@@ -391,6 +391,15 @@ def sweep(
             backend = DaskCluster(scheduler)
         else:
             backend = LocalPool(workers)
+            # Compiled once here, each kind of run: the workers then load it from the cache.
+            from rtneat.config import config_from_dict
+
+            kinds = {}
+            for task in tasks:
+                config = config_from_dict(task.config)
+                kinds.setdefault((config.task.type, config.network.mode, config.schedule.kind), config)
+            for config in kinds.values():
+                prepare(config)
         outcome = run_sweep(tasks, out_dir, backend, SweepProgressBar(quiet))
     except KeyboardInterrupt:
         note(

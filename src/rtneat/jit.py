@@ -259,3 +259,29 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
         return stub
 
     return wrap
+
+
+class Compiled:
+    """A compiled function called again and again with arguments of the same types (a driver's
+    `Core`, its task): typed once, then called through its compiled entry point. Through the
+    dispatcher numba re-derives the type of every argument on each call, milliseconds for a
+    NamedTuple of a hundred arrays; the entry point only unboxes them (tens of µs).
+    `retype()` after the arguments' types may have changed."""
+
+    def __init__(self, fn: Callable[..., Any]) -> None:
+        self.fn = fn
+        self.entry: Callable[..., Any] | None = None
+
+    def __call__(self, *args: Any) -> Any:
+        if self.entry is not None:
+            return self.entry(*args)
+        result = self.fn(*args)  # compiles, or loads from the cache, and types the arguments
+        overloads = getattr(self.fn, "overloads", None)
+        if overloads is not None:
+            signature = tuple(self.fn.typeof_pyval(a) for a in args)  # type: ignore[attr-defined]
+            if signature in overloads:
+                self.entry = overloads[signature].entry_point
+        return result
+
+    def retype(self) -> None:
+        self.entry = None
