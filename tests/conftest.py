@@ -40,3 +40,32 @@ def checkpoint_text(run: Any) -> str:
 def run_state() -> Callable[[Any], str]:
     """`checkpoint_text`: a shipped or a reference run's state, to compare bit for bit."""
     return checkpoint_text
+
+
+# -- the compiled core, loaded once -------------------------------------------------------------
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_core() -> None:
+    """Compile (or load from numba's cache) every kind of run the suite starts, once, before any
+    test: tests that run the CLI in a subprocess then load the cache in a second instead of
+    compiling for minutes on a fresh machine, and stay within their time limits."""
+    from rtneat.experiments.registry import load_experiment
+    from rtneat.experiments.runner import warm_up_core
+    from rtneat.tasks.game import EvolvingGame
+
+    for name, overrides in [
+        ("xor2-connected", []),
+        ("xor3", ["network.mode=recurrent"]),
+        ("xor3-combined-2", []),
+        ("xor3-explore-10", []),
+        ("xor3-exploit-0-10", []),
+        ("xor3-eda-10-30", []),
+        ("vector-agents", []),
+    ]:
+        warm_up_core(load_experiment(name, overrides))
+    for name in ("game-circle-100", "game-combined-2", "game-eda-2"):
+        game = EvolvingGame(load_experiment(name), seed=0, num_agents=8)
+        for _ in range(200):  # replacements (and schedules) start after 3 s of 60 ticks
+            game.step()
+        assert game.reproductions > 0

@@ -163,7 +163,8 @@ def test_ctrl_c_keeps_a_consistent_checkpoint_and_resume_finishes_the_run_exactl
     import time
 
     env = {**os.environ, "PYTHONPATH": str(Path(rtneat.__file__).parents[1])}
-    args = ["--set", "run.stop_fitness=2", "--set", "run.reproductions=4000", "--quiet"]
+    # Long enough (~2 s in the core) that the signal lands mid-run, not in the final writes.
+    args = ["--set", "run.stop_fitness=2", "--set", "run.reproductions=40000", "--quiet"]
     straight = tmp_path / "straight"
     assert invoke("run", "xor2-connected", "--out", str(straight), *args).exit_code == 0
     out = tmp_path / "interrupted"
@@ -177,14 +178,13 @@ def test_ctrl_c_keeps_a_consistent_checkpoint_and_resume_finishes_the_run_exactl
     deadline = time.monotonic() + 60
     while not (out / "checkpoint.json").exists() and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(0.3)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     if process.returncode == 0:  # finished before the signal arrived: nothing to resume
         pytest.skip("the run finished before it could be interrupted")
     assert process.returncode == 130 and "rtneat resume" in stderr
     done = json.loads((out / "summary.json").read_text())["reproductions"]
-    assert 0 < done < 4000
+    assert 0 < done < 40000
     assert invoke("resume", str(out), "--quiet").exit_code == 0
     for name in ("metrics.csv", "best.json"):
         assert (out / name).read_bytes() == (straight / name).read_bytes()

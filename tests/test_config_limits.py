@@ -103,7 +103,7 @@ def test_m_at_most_the_population_never_leaves_a_tick_without_a_birth():
     )
     run = Run(config, 1, None)
     run.advance(60)
-    assert run.loop.ticks == run.loop.reproductions == 60
+    assert run.core.agents.ticks[0] == run.reproductions == 60
 
 
 def test_the_game_counts_min_lifetime_in_seconds_times_the_tick_rate():

@@ -94,13 +94,13 @@ def test_a_run_resumed_from_a_mid_run_checkpoint_continues_bit_for_bit(tmp_path,
     resumed = Run.from_checkpoint(tmp_path / "checkpoint.json")
     resumed.advance(100)
     assert resumed.metrics == straight.metrics
-    assert resumed.loop.fitness.tolist() == straight.loop.fitness.tolist()
+    assert resumed.core.agents.fitness.tolist() == straight.core.agents.fitness.tolist()
 
 
 def test_a_stop_fitness_above_any_reachable_fitness_runs_the_whole_budget(tiny_config):
     config = load_experiment("xor2-connected", ["run.reproductions=80", "run.stop_fitness=1.5"])
     run = run_experiment(config, 1)
-    assert run.loop.reproductions == 80 and not run.solved
+    assert run.reproductions == 80 and not run.solved
 
 
 def test_a_corrupt_checkpoint_is_refused(tmp_path, tiny_config):

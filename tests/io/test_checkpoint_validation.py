@@ -124,7 +124,7 @@ def test_a_checkpoint_of_another_config_than_its_directory_is_refused(checkpoint
     with pytest.raises(CheckpointError, match="does not match .*config.toml"):
         Run.from_checkpoint(checkpoint)
     toml.unlink()  # a checkpoint saved on its own (the API) has nothing to be compared with
-    assert Run.from_checkpoint(checkpoint).loop.reproductions == 120
+    assert Run.from_checkpoint(checkpoint).reproductions == 120
 
 
 def test_a_sound_checkpoint_passes_and_its_digest_is_of_its_content(checkpoint):
@@ -132,4 +132,4 @@ def test_a_sound_checkpoint_passes_and_its_digest_is_of_its_content(checkpoint):
     validate_checkpoint(data, METRICS_FIELDS)
     assert data[DIGEST] == content_digest(data)
     assert data["experiment"] == "xor2-connected"
-    assert Run.from_checkpoint(checkpoint).loop.reproductions == 120
+    assert Run.from_checkpoint(checkpoint).reproductions == 120

@@ -14,7 +14,7 @@ import pytest
 
 import rtneat
 from rtneat.errors import OutputError
-from rtneat.experiments.runner import EarlierRunKept, run_experiment
+from rtneat.experiments.runner import EarlierRunKept, Run, run_experiment
 from rtneat.io.jsonio import atomic_path, is_temp_name, write_text
 from rtneat.io.rundir import RunDirectory, exchange, locked
 
@@ -29,56 +29,61 @@ class Boom(RuntimeError):
     pass
 
 
-def failing_at(reproduction: int):
-    def hook(loop, rng):
-        if loop.reproductions >= reproduction:
-            raise Boom(f"failed at {loop.reproductions}")
-        return []
+def failing_at(monkeypatch, reproduction: int, error: type[BaseException] = Boom) -> None:
+    """Runs evolve up to `reproduction`, then fail with `error` (a failure mid-run)."""
+    evolve = Run._evolve_compiled
 
-    return hook
+    def failing(run: Run, until: int) -> None:
+        if run.reproductions >= reproduction:
+            raise error(f"failed at {run.reproductions}")
+        evolve(run, min(until, reproduction))
+
+    monkeypatch.setattr(Run, "_evolve_compiled", failing)
 
 
 def test_an_overwrite_that_fails_before_its_first_checkpoint_keeps_the_earlier_run(
-    tmp_path, tiny_config
+    tmp_path, tiny_config, monkeypatch
 ):
     out = tmp_path / "run"
     run_experiment(tiny_config, 1, out)
     before = _snapshot(out)
+    failing_at(monkeypatch, 10)
     with pytest.raises(Boom):
-        run_experiment(tiny_config, 2, out, hooks=[failing_at(10)], overwrite=True)
+        run_experiment(tiny_config, 2, out, overwrite=True)
     assert _snapshot(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no staging left
 
 
-def test_an_overwrite_replaces_the_earlier_run_once_it_checkpoints(tmp_path, tiny_config):
+def test_an_overwrite_replaces_the_earlier_run_once_it_checkpoints(
+    tmp_path, tiny_config, monkeypatch
+):
     out = tmp_path / "run"
     run_experiment(tiny_config, 1, out)
+    failing_at(monkeypatch, 60)
     with pytest.raises(Boom):  # checkpoint_every is 50: swapped in at 50, fails at 60
-        run_experiment(tiny_config, 2, out, hooks=[failing_at(60)], overwrite=True)
+        run_experiment(tiny_config, 2, out, overwrite=True)
     assert json.loads((out / "checkpoint.json").read_text())["seed"] == 2
     assert not (out / "summary.json").exists()  # a failed run never looks finished
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
 def test_an_overwrite_interrupted_before_its_first_checkpoint_keeps_the_earlier_run(
-    tmp_path, tiny_config
+    tmp_path, tiny_config, monkeypatch
 ):
     out = tmp_path / "run"
     run_experiment(tiny_config, 1, out)
     before = _snapshot(out)
-
-    def interrupt(loop, rng):
-        raise KeyboardInterrupt
-
+    failing_at(monkeypatch, 1, KeyboardInterrupt)
     with pytest.raises(EarlierRunKept):
-        run_experiment(tiny_config, 2, out, hooks=[interrupt], overwrite=True)
+        run_experiment(tiny_config, 2, out, overwrite=True)
     assert _snapshot(out) == before
 
 
-def test_a_fresh_run_that_fails_leaves_no_directory(tmp_path, tiny_config):
+def test_a_fresh_run_that_fails_leaves_no_directory(tmp_path, tiny_config, monkeypatch):
     out = tmp_path / "fresh"
+    failing_at(monkeypatch, 5)
     with pytest.raises(Boom):
-        run_experiment(tiny_config, 1, out, hooks=[failing_at(5)])
+        run_experiment(tiny_config, 1, out)
     assert not out.exists()
 
 

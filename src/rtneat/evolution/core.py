@@ -380,3 +380,15 @@ def schedule(core: Core) -> Any:
                 sort_row(pop, slot)
                 changed.append(slot)
     return np.array(changed, dtype=np.int64)
+
+
+@jit
+def replace_due(core: Any, due: int, passes: int, replaced: Any) -> int:
+    """Real time: the tick's `due` replacements (eq. 11), each tried once (a try with nobody old
+    enough replaces no one, -1 in `replaced`); stops early, before a replacement that might not
+    fit the stores. The count of tries done (the caller grows the core and calls for the rest)."""
+    for k in range(due):
+        if not has_room(core, passes):
+            return k
+        replaced[k] = replace(core)
+    return due

@@ -38,7 +38,7 @@ from rtneat.experiments.problems import Problem, make_problem
 from rtneat.io.checkpoint import check_checkpoint
 from rtneat.io.jsonio import atomic_path, load_checkpoint, save_checkpoint, write_json, write_text
 from rtneat.io.rundir import RunDirectory
-from rtneat.jit import debug_checks
+from rtneat.jit import Compiled, debug_checks
 from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
@@ -46,8 +46,7 @@ from rtneat.tasks.steady_state import (
     metrics_rows,
     new_metrics_log,
     record,
-    score,
-    track_best,
+    score_all,
 )
 
 METRICS_FIELDS = (
@@ -145,15 +144,13 @@ class Run:
         self.problem: Problem = make_problem(config)
         init_rng, evo_rng, self.schedule_rng = seed_streams(seed)
         self.core: Any = self.problem.build(init_rng, evo_rng, self.schedule_rng)
-        task = self.problem.task
-        for slot in range(self.size):
-            if not score(self.core, slot, task):
-                raise InvalidGenomeError(f"agent {slot}: its genome cannot be scored")
+        self._best = np.array([-1.0])
+        bad = score_all(self.core, self.problem.task, self._best)
+        if bad >= 0:
+            raise InvalidGenomeError(f"agent {bad}: its genome cannot be scored")
         # Scored at birth, the initial agents are fully judged: eligible for removal at once.
         self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
-        self._best = np.array([-1.0])
-        for slot in range(self.size):
-            track_best(self.core, slot, self._best)
+        self._evolve_call = Compiled(evolve)  # typed once: a call then costs µs, not ms
         self.metrics: list[dict[str, Any]] = []
         self.wall_s = 0.0
         self._record()
@@ -237,11 +234,12 @@ class Run:
         log = new_metrics_log(max(0, until - self.reproductions) // run.metrics_every + 1)
         passes = pass_count(self.core)
         while True:
-            status = evolve(self.core, self.problem.task, self._best, until, run.stop_fitness,
-                            run.metrics_every, log, passes)  # fmt: skip
+            status = self._evolve_call(self.core, self.problem.task, self._best, until,
+                                       run.stop_fitness, run.metrics_every, log, passes)  # fmt: skip
             if status != NEED_ROOM:
                 break
             self.core = self.problem.grow(self.core)
+            self._evolve_call.retype()
         self.metrics.extend(metrics_rows(log))
         if status == INVALID:
             raise InvalidGenomeError("the core bred a genome it cannot score")

@@ -122,3 +122,14 @@ def evolve(core: Any, task: Any, best: np.ndarray, until: int, stop: float,
         if core.agents.reproductions[0] % metrics_every == 0:
             record(core, log)
     return DONE
+
+
+@jit
+def score_all(core: Any, task: Any, best: np.ndarray) -> int:
+    """Every slot scored in slot order and the best tracked (a run's initial population); -1,
+    or the first slot that cannot be scored."""
+    for slot in range(core.agents.fitness.shape[0]):
+        if not score(core, slot, task):
+            return slot
+        track_best(core, slot, best)
+    return -1
