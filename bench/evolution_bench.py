@@ -16,7 +16,7 @@ import time
 from rtneat.config import Config
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import Run, run_experiment
-from rtneat.jit import warm_up
+from rtneat.jit import jit_enabled
 
 
 def _xor3_config(size: int, reproductions: int, respeciate_every: int | None = None) -> Config:
@@ -57,7 +57,7 @@ def compiled_replacement_seconds(
     run = Run(_xor3_config(size, 10**9, respeciate_every), seed, None)
     warm = max(respeciate_every, 50)
     run.advance(warm)
-    assert run.compiled is not None, "the compiled loop is not ready (warm_up(wait=True))"
+    assert run.compiled is not None, "the compiled loop is not ready"
     start = time.perf_counter()
     run.advance(warm + replacements)
     took = time.perf_counter() - start
@@ -99,4 +99,4 @@ def neat_python_marginal_seconds(repeats: int, seeds: tuple[int, ...] = (1, 2, 3
 
 def ensure_compiled() -> bool:
     """Wait for the numba kernels (if numba is installed), so the fast path is what is timed."""
-    return warm_up(wait=True)
+    return jit_enabled()  # the core compiles on first use (numba's disk cache after that)

@@ -27,7 +27,6 @@ from typing import Any, NamedTuple
 HERE = Path(__file__).resolve().parent
 RTNEAT = str(Path(sys.executable).parent / "rtneat")
 BASELINE = [sys.executable, str(HERE / "neat_python_baseline.py")]
-WARM_UP = [sys.executable, "-c", "from rtneat.jit import warm_up; warm_up(wait=True)"]
 POPULATION = 50  # neat-python genomes per generation; rtneat's xor3 |P| is 50 too
 GENERATIONS = 8000 // POPULATION  # as many evaluations as xor3's 8000 reproductions
 UNREACHABLE = "run.stop_fitness=1.5"  # eq. 13 is at most 1: every run uses its whole budget
@@ -349,11 +348,19 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="rtneat-bench-") as tmp:
         session = Session(args.quick, Path(tmp))
-        # A process that waits for every kernel, not a run: a run does not wait for its
-        # background compile, so after a cold one the cache would still be incomplete.
-        compile_s = wall_seconds(Command(WARM_UP))
+        # Short runs of what is measured: the core compiles on first use, so these fill the
+        # cache (or load it) before anything is timed.
+        warm_up = [
+            [RTNEAT, "run", "xor3", "--quiet", "--set", "run.reproductions=200"],
+            [RTNEAT, "game", "--headless", "--ticks", "200"],
+        ]
+        compile_s = sum(
+            wall_seconds(Command([*argv, "--out", str(Path(tmp) / f"warm-{i}")]))
+            for i, argv in enumerate(warm_up)
+        )
         session.notes.append(
-            f"warm-up process (compile or load every numba kernel, waiting): {compile_s:.1f} s"
+            f"warm-up processes (compile or load the core: a short run, a short game): "
+            f"{compile_s:.1f} s"
         )
         rows = [row for fn in REGISTRY for row in fn(session)]
     print_table(rows, session.notes)

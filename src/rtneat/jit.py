@@ -1,11 +1,9 @@
-"""Optional numba kernels, compiled off the critical path, with pure-Python/numpy fallbacks.
+"""The one decorator of the core, `jit` (numba's `njit`, cached on disk), and its switches.
 
-A kernel is declared with `@kernel(signature)` around a plain Python function. `numba` is an
-optional dependency (the `fast` extra): without it, or with `RTNEAT_NO_NUMBA=1`, every caller uses
-its fallback. With it, `warm_up()` compiles all declared kernels on one background thread (loaded
-from numba's on-disk cache after the first time, `cache=True`), and `Kernel.compiled` stays None
-until that is done, so no caller ever waits for the JIT. Callers must give bit-identical results
-on both paths (tests check), so switching path mid-run changes nothing.
+numba is a required dependency. `RTNEAT_NO_JIT=1` makes `jit` the identity, so the same source
+runs as plain Python with the same bits (for pdb and tracebacks into the algorithm);
+`RTNEAT_DEBUG=1` turns bounds checks on. A function compiles on its first call, for the
+argument types it gets, and numba's cache (`cache_dir`) keeps it for later processes.
 """
 
 from __future__ import annotations
@@ -20,102 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-_KERNELS: list[Kernel] = []
 _POSITIONAL = inspect.Parameter.POSITIONAL_OR_KEYWORD
-_LOCK = threading.Lock()
-_THREAD: threading.Thread | None = None
-_DONE = threading.Event()
-
-
-def numba_enabled() -> bool:
-    """Whether numba kernels may be used (installed and not disabled by RTNEAT_NO_NUMBA)."""
-    if os.environ.get("RTNEAT_NO_NUMBA", "") not in ("", "0"):
-        return False
-    try:
-        import importlib.util
-
-        return importlib.util.find_spec("numba") is not None
-    except (ImportError, ValueError):  # pragma: no cover - broken environments
-        return False
-
-
-class Kernel:
-    """A Python function and, once compiled, its numba version (`compiled`, else None)."""
-
-    def __init__(
-        self, fn: Callable[..., Any], signature: str | list[str], helpers: tuple[str, ...]
-    ) -> None:
-        self.py_func = fn
-        self.signature = signature
-        self.helpers = helpers
-        self.compiled: Callable[..., Any] | None = None
-        self.__doc__ = fn.__doc__
-        self.__name__ = fn.__name__
-
-    def compile(self) -> None:
-        import numba
-
-        _use_cache_dir()
-
-        namespace = self.py_func.__globals__
-        for name in self.helpers:  # plain functions the kernel calls: compiled alongside it
-            if not isinstance(namespace[name], numba.core.registry.CPUDispatcher):
-                namespace[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(
-                    namespace[name]
-                )
-        self.compiled = numba.njit(
-            self.signature, cache=True, nogil=True, error_model="numpy", boundscheck=False
-        )(self.py_func)
-
-
-def kernel(
-    signature: str | list[str], helpers: tuple[str, ...] = ()
-) -> Callable[[Callable[..., Any]], Kernel]:
-    """Declare a numba kernel with an explicit signature (so it compiles eagerly, off-thread).
-
-    `helpers` names module-level plain functions the kernel calls; they are compiled with it.
-    """
-
-    def wrap(fn: Callable[..., Any]) -> Kernel:
-        k = Kernel(fn, signature, helpers)
-        _KERNELS.append(k)
-        return k
-
-    return wrap
-
-
-# Modules that declare kernels: imported by the compile thread so every kernel gets compiled.
-KERNEL_MODULES = ("rtneat.network.kernels",)
-
-
-def _compile_all() -> None:
-    import importlib
-
-    try:
-        for name in KERNEL_MODULES:
-            importlib.import_module(name)
-        for k in list(_KERNELS):
-            if k.compiled is None:
-                k.compile()
-    finally:
-        _DONE.set()
-
-
-def warm_up(*, wait: bool = False) -> bool:
-    """Start compiling every declared kernel on a background thread (once); True if numba is used.
-
-    `wait=True` blocks until compiled (tests and benchmarks that must measure the fast path).
-    """
-    global _THREAD
-    if not numba_enabled():
-        return False
-    with _LOCK:
-        if _THREAD is None:
-            _THREAD = threading.Thread(target=_compile_all, name="rtneat-jit", daemon=True)
-            _THREAD.start()
-    if wait:
-        _DONE.wait()
-    return True
 
 
 def jit_enabled() -> bool:
@@ -163,7 +66,7 @@ def _use_cache_dir() -> None:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:
         return  # not writable: numba's default (beside the sources, or none)
-    numba.config.CACHE_DIR = str(folder)
+    numba.config.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
 
 
 def jit(fn: Callable[..., Any]) -> Any:
@@ -187,7 +90,9 @@ def announce_compiling(work: Callable[[], None], say: Callable[[str], None]) -> 
         if not done.wait(0.5):
             say("compiling rtneat's core for this machine, once (about a minute on 2 cores)...")
             done.wait()
-            say(f"compiled in {time.perf_counter() - started:.0f} s; later runs load it from the cache")
+            say(
+                f"compiled in {time.perf_counter() - started:.0f} s; later runs load it from the cache"
+            )
 
     watcher = threading.Thread(target=watch, daemon=True)
     watcher.start()

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rtneat.jit import numba_enabled, warm_up
+from rtneat.jit import jit_enabled
 from rtneat.network.kernels import sigmoid32, sigmoid32_numpy
 
-needs_numba = pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
+needs_numba = pytest.mark.skipif(not jit_enabled(), reason="RTNEAT_NO_JIT=1: nothing compiled")
 
 
 def float32_grid() -> np.ndarray:
@@ -24,13 +24,9 @@ def float32_grid() -> np.ndarray:
 
 
 def compiled_sigmoid32(z: np.ndarray) -> np.ndarray:
-    warm_up(wait=True)
-    import numba
-
-    block = sigmoid32 if hasattr(sigmoid32, "py_func") else numba.njit(sigmoid32)
     y = np.empty_like(z)
     scale = np.empty_like(z)
-    block(z, y, scale, scale.view(np.int32))
+    sigmoid32(z, y, scale, scale.view(np.int32))
     return y
 
 

@@ -7,20 +7,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from reference.innovation import InnovationRegistry
+from reference.neat import NEATMutator
 from rtneat.config import MutationConfig
-from rtneat.genome import ACTIVATIONS, Genome, InnovationRegistry, initial_genome
+from rtneat.genome import ACTIVATIONS, Genome, initial_genome
+from rtneat.genome.genes import ConnectionGene
 from rtneat.genome.genome import Mode, first_hidden_id
-from rtneat.jit import numba_enabled, warm_up
-from rtneat.mutation import NEATMutator
+from rtneat.genome.store import get_genome, store_of
 from rtneat.network import PopulationNetwork, compile_genome
-from rtneat.network.kernels import sigmoid32_numpy
+from rtneat.network.kernels import RECURRENT_BOUND, sigmoid32_numpy
 
-BACKENDS = [
-    "numpy",
-    pytest.param(
-        "numba", marks=pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
-    ),
-]
+BACKENDS = ["numpy", "numba"]
 
 INPUTS, OUTPUTS = 3, 2
 # Summation order may differ from the BLAS dot product of the single-genome evaluator, so
@@ -122,6 +119,9 @@ class Float32Reference(Reference):
                 else:
                     assert step.activation == "identity"
                     values[step.slot] = z
+                if network.recurrent:
+                    bound = f32(RECURRENT_BOUND)
+                    values[step.slot] = min(max(values[step.slot], -bound), bound)
             if network.recurrent:
                 self.states[i] = values
             rows.append(values[network.output_slots])
@@ -254,16 +254,14 @@ def test_tables_and_value_buffer_grow_past_their_first_capacity(backend: str) ->
     _assert_agrees(population, Reference(genomes), rng.normal(size=(2, INPUTS)))
 
 
-@pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
 def test_numba_and_numpy_backends_agree_through_relocations_and_compaction(
     mode: Mode, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Many swaps of growing and shrinking genomes: ranges move, holes get compacted."""
-    from rtneat.network import population
+    from rtneat.network import numba_backend
 
-    monkeypatch.setattr(population._Region, "slack", 0)  # compact as soon as holes outweigh
-    warm_up(wait=True)
+    monkeypatch.setattr(numba_backend._Region, "slack", 0)  # compact as soon as holes outweigh
     rng = np.random.default_rng(17)
     source = GenomeSource(mode, rng)
     agents = 8
@@ -281,14 +279,15 @@ def test_numba_and_numpy_backends_agree_through_relocations_and_compaction(
             fast.reset(slot)
             slow.reset(slot)
         if step % 50 == 49:  # besides the automatic compactions once holes outweigh live cells
-            assert fast._packed is not None
-            fast._packed.compact()
+            assert isinstance(fast._backend, numba_backend.NumbaBackend)
+            fast._backend.compact()
         x = rng.normal(0.0, 2.0, size=(agents, INPUTS))
         np.testing.assert_allclose(
             fast.activate(x), slow.activate(x), rtol=TOLERANCE, atol=TOLERANCE
         )
     assert fast.num_connections == slow.num_connections
-    assert fast._packed is not None and fast._packed.compactions > 0
+    assert isinstance(fast._backend, numba_backend.NumbaBackend)
+    assert fast._backend.compactions > 0
 
 
 def test_unknown_backend_is_rejected() -> None:
@@ -296,7 +295,6 @@ def test_unknown_backend_is_rejected() -> None:
         PopulationNetwork(2, INPUTS, OUTPUTS, backend="gpu")
 
 
-@pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
 def test_float32_kernel_is_exactly_float32_arithmetic_through_many_swaps(mode: Mode) -> None:
     """The float32 path (the game's) is plain float32 arithmetic with `sigmoid32`, bit for bit.
@@ -316,24 +314,22 @@ def test_float32_kernel_is_exactly_float32_arithmetic_through_many_swaps(mode: M
         x = rng.normal(0.0, 2.0, size=(agents, INPUTS))
         got = population.activate(x)
         assert got.dtype == np.float32
-        with np.errstate(over="ignore", invalid="ignore"):  # recurrent identity loops blow up
-            want = reference.activate(x.astype(np.float32))
+        want = reference.activate(x.astype(np.float32))
         assert np.array_equal(got.view(np.int32), want.view(np.int32))
         close = wide.activate(x)
         if mode == "feedforward":  # recurrent relu/identity loops amplify float32 rounding
             np.testing.assert_allclose(got, close, rtol=1e-3, atol=1e-4)
 
 
-@pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
 def test_float32_kernel_is_exact_across_blocks_planned_walked_and_replanned(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """More agents than one block of the kernel, and swaps into every block: each block runs its
     plan, walks its swapped agents, and (after a few walked agents here) re-plans."""
-    from rtneat.network import population
+    from rtneat.network import numba_backend
     from rtneat.network.kernels import CHUNK
 
-    monkeypatch.setattr(population, "WALKED_SHARE", CHUNK // 3)
+    monkeypatch.setattr(numba_backend, "WALKED_SHARE", CHUNK // 3)
     rng = np.random.default_rng(29)
     source = GenomeSource("feedforward", rng, activations=("sigmoid", "identity", "relu"))
     pool = [source.genome() for _ in range(40)]
@@ -353,18 +349,65 @@ def test_float32_kernel_is_exact_across_blocks_planned_walked_and_replanned(
         )
 
 
-@pytest.mark.skipif(not numba_enabled(), reason="numba not installed")
 def test_a_genome_beyond_the_packed_layouts_cell_limit_is_rejected(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """Local cells, fan-in and level are stored as uint16: a bigger genome is an error, not a
     silent wraparound (the real limit, 65,535 nodes, is lowered here to keep the test small)."""
-    from rtneat.network import population
+    from rtneat.network import program
 
-    monkeypatch.setattr(population, "MAX_CELLS", INPUTS + 1 + OUTPUTS)
+    monkeypatch.setattr(program, "MAX_CELLS", INPUTS + 1 + OUTPUTS)
     source = GenomeSource("feedforward", np.random.default_rng(1))
     genome = source.genome()
     while not genome.hidden_ids:  # one hidden node is one cell too many
         genome = source.genome()
     with pytest.raises(ValueError, match="packed layout"):
         PopulationNetwork(1, INPUTS, OUTPUTS, backend="numba").set_genome(0, genome)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_set_row_evaluates_bit_for_bit_as_set_genome(backend: str, mode: Mode, seed: int) -> None:
+    """A brain swapped in from a store row is the brain of the genome `get_genome` reads from
+    that row: the same outputs, bit for bit, in both dtypes, through swaps and recurrent state."""
+    rng = np.random.default_rng(seed)
+    source = GenomeSource(mode, rng)
+    agents = 6
+    store = store_of([source.genome() for _ in range(agents)])
+    genomes = [get_genome(store, row, mode) for row in range(agents)]
+    for dtype in (np.float64, np.float32):
+        by_genome = PopulationNetwork.from_genomes(genomes, dtype=dtype, backend=backend)
+        by_row = PopulationNetwork(agents, INPUTS, OUTPUTS, mode=mode, dtype=dtype, backend=backend)
+        for slot in range(agents):
+            by_row.set_row(slot, store, slot)
+        for _ in range(5):
+            slot = int(rng.integers(agents))
+            child = store_of([source.genome()])
+            by_genome.set_genome(slot, get_genome(child, 0, mode))
+            by_row.set_row(slot, child, 0)
+            x = rng.normal(0.0, 2.0, size=(agents, INPUTS))
+            want = by_genome.activate(x)
+            got = by_row.activate(x)
+            assert np.array_equal(got.view(np.uint8), want.view(np.uint8))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_recurrent_state_through_identity_loops_stays_finite(backend: str) -> None:
+    """An identity node on a cycle of gain 2 doubles each step; its value stops at the bound
+    instead of overflowing to inf (and then NaN) after 128 steps in float32."""
+    rng = np.random.default_rng(31)
+    registry = InnovationRegistry(next_node=first_hidden_id(INPUTS, OUTPUTS))
+    genome = initial_genome(
+        INPUTS, OUTPUTS, registry, rng, connected=True, activation="identity", mode="recurrent"
+    )
+    out = genome.output_ids[0]
+    loop = registry.connection(out, out)
+    genome.connections[loop] = ConnectionGene(loop, out, out, 2.0, True)
+    for dtype in (np.float32, np.float64):
+        brains = PopulationNetwork.from_genomes([genome], dtype=dtype, backend=backend)
+        for _ in range(2000):
+            y = brains.activate(np.ones((1, INPUTS)))
+        assert np.isfinite(y).all()
+        assert abs(float(y[0, 0])) == RECURRENT_BOUND

@@ -1,4 +1,4 @@
-"""Compiled network evaluation (numba kernels; `rtneat.jit` compiles them off-thread).
+"""Compiled network evaluation (`rtneat.jit.jit`: numba, or plain Python under RTNEAT_NO_JIT).
 
 The kernel follows SPEC §1: inputs and bias (1.0) take their values, every other node, in
 topological order, is `act(response · Σ w·value(src))` over its enabled incoming connections,
@@ -12,6 +12,12 @@ summed left to right in gene order (no fused multiply-add).
   sums as a few vectorised passes per group (about twice as fast in float32 as walking the
   programs, whose per-node loops vary in length). An agent swapped since its block was planned is
   walked from its program until enough of them make the kernel re-plan the block.
+- Recurrent state is bounded: a node's value is kept within ±`RECURRENT_BOUND`. Identity and relu
+  nodes on a cycle otherwise grow geometrically (an identity output with a self-loop of weight 2
+  doubles every step) until float32 overflows, and then `inf - inf` gives NaN. The bound is far
+  above any value a feed-forward network of bounded inputs reaches (it is applied in recurrent
+  mode only), and the game's world maps outputs through tanh, whose value at ±2^20 is ±1 exactly
+  in float32 and float64: the limit of tanh at ±inf.
 - Sigmoid: float64 uses libm `exp` (the numpy evaluators' numbers). float32 uses `sigmoid32`, a
   branch-free polynomial exp in plain float32 arithmetic that LLVM vectorises; `sigmoid32_numpy`
   is the same operations in numpy, equal bit for bit (tests check).
@@ -24,7 +30,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.jit import jit, kernel
+from rtneat.jit import jit
 
 # Activation codes shared with network/population.py and tasks/truth_table.py.
 
@@ -40,6 +46,7 @@ EXP_POLY = tuple(
     np.float32(c)
     for c in (1.9875691500e-4, 1.3981999507e-3, 8.3334519073e-3, 4.1665795894e-2, 1.6666665459e-1)
 )
+RECURRENT_BOUND = 2.0**20  # |value| of any node in recurrent mode (see the module docstring)
 HALF = np.float32(0.5)
 ONE = np.float32(1.0)
 
@@ -59,6 +66,17 @@ def activate(code: int, z: float) -> float:
     return math.exp(-(z * z))
 
 
+@jit
+def bounded(x: float) -> float:
+    """`x` within ±`RECURRENT_BOUND` (NaN stays NaN: no finite state leads to it)."""
+    if x > RECURRENT_BOUND:
+        return RECURRENT_BOUND
+    if x < -RECURRENT_BOUND:
+        return -RECURRENT_BOUND
+    return x
+
+
+@jit
 def sigmoid32(z: np.ndarray, y: np.ndarray, scale: np.ndarray, scale_bits: np.ndarray) -> None:
     """`y = 1/(1+exp(-z))` over float32 blocks, branch free; `scale_bits` is `scale`'s int32 view.
 
@@ -80,6 +98,7 @@ def sigmoid32(z: np.ndarray, y: np.ndarray, scale: np.ndarray, scale_bits: np.nd
         y[i] = (ONE if z[i] >= 0 else e) / (ONE + e)
 
 
+@jit
 def sigmoid_block(
     z: np.ndarray, y: np.ndarray, scale: np.ndarray, scale_bits: np.ndarray, count: int
 ) -> None:
@@ -141,6 +160,7 @@ _STEP = (
 )
 
 
+@jit
 def plan_block(
     first: int,
     last: int,
@@ -260,10 +280,7 @@ def plan_block(
     block_plan[b, LEVELS] = level_row - node0
 
 
-@kernel(
-    [_STEP.format(t="float64"), _STEP.format(t="float32")],
-    helpers=("activate", "sigmoid32", "sigmoid_block", "plan_block"),
-)
+@jit
 def population_step(
     inputs: np.ndarray,
     outputs: np.ndarray,
@@ -399,7 +416,8 @@ def population_step(
                 values[np.uint64(node_cell[start + i])] = y[i]
             for o in range(level_plan[level_row, OTHERS_FROM], level_plan[level_row, OTHERS_TO]):
                 at = others[o]
-                values[np.uint64(node_cell[at])] = activate(node_activation[at], z[at - start])
+                y_at = activate(node_activation[at], z[at - start])
+                values[np.uint64(node_cell[at])] = bounded(y_at) if recurrent else y_at
         level = 1
         while live:  # the walked agents, level by level: an agent's nodes wait on each other
             n = np.uint64(0)
@@ -443,7 +461,8 @@ def population_step(
             for i in range(np.int64(walked_others)):
                 sum_at = np.uint64(target[1, i])
                 code = record_activation[np.uint64(target[2, i])]
-                values[np.uint64(target[0, sum_at])] = activate(code, z[sum_at])
+                y_at = activate(code, z[sum_at])
+                values[np.uint64(target[0, sum_at])] = bounded(y_at) if recurrent else y_at
             level += 1
         for a in range(first, last):
             base = np.uint64(value_base[a]) + np.uint64(k + 1)

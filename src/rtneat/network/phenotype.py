@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import Genome, reaches, topological_order
 from rtneat.network.activations import ACTIVATION_FUNCTIONS
+from rtneat.network.kernels import RECURRENT_BOUND
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,8 @@ class Network:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """One step for a batch: `inputs[B, k]` → `(outputs[B, m], node values[B, slots])`.
 
-        `state` is the previous step's node values (recurrent mode; zeros when None).
+        `state` is the previous step's node values (recurrent mode; zeros when None). In
+        recurrent mode every value is kept within ±`kernels.RECURRENT_BOUND`, as in the kernel.
         """
         x = np.asarray(inputs, dtype=np.float64)
         if x.ndim != 2 or x.shape[1] != self.num_inputs:
@@ -53,7 +55,10 @@ class Network:
             total = values[:, step.sources] @ step.weights
             if self.recurrent and step.back_sources.size:
                 total = total + previous[:, step.back_sources] @ step.back_weights
-            values[:, step.slot] = ACTIVATION_FUNCTIONS[step.activation](step.response * total)
+            value = ACTIVATION_FUNCTIONS[step.activation](step.response * total)
+            if self.recurrent:  # state fed back through identity or relu nodes stays finite
+                value = np.clip(value, -RECURRENT_BOUND, RECURRENT_BOUND)
+            values[:, step.slot] = value
         return values[:, self.output_slots], values
 
     def evaluate(self, inputs: NDArray[np.floating]) -> NDArray[np.float64]:

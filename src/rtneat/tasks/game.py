@@ -48,7 +48,7 @@ from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.store import get_genome
 from rtneat.io.jsonio import write_json
-from rtneat.jit import warm_up
+from rtneat.jit import jit_enabled
 from rtneat.genome.innovation import Registry, new_registry
 from rtneat.network.population import PopulationNetwork
 
@@ -126,10 +126,11 @@ def replacement_rate(size: int, ineligible_fraction: float, min_lifetime: int) -
 
 
 def brain_dtype() -> np.dtype:
-    """The game's brains: float32 where the numba kernel runs them (plain float32 arithmetic and
-    `sigmoid32`, measured faster: bench/run.py), float64 on the numpy fallback, whose float32 is
-    no faster. A run is deterministic either way; a seed's run differs between the two."""
-    return np.dtype(np.float32 if warm_up() else np.float64)
+    """The game's brains: float32 on the compiled kernel (plain float32 arithmetic and
+    `sigmoid32`, measured faster: bench/run.py), float64 on the numpy backend of RTNEAT_NO_JIT
+    runs, whose float32 is no faster. A run is deterministic either way; a seed's run differs
+    between the two."""
+    return np.dtype(np.float32 if jit_enabled() else np.float64)
 
 
 class EvolvingGame:

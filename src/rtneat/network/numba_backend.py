@@ -1,0 +1,324 @@
+"""The compiled backend of `PopulationNetwork`: every agent's program packed in flat arrays,
+stepped by one `kernels.population_step` call (numba, or plain Python under RTNEAT_NO_JIT).
+
+A swap writes one program (`network.program`) into its slot's ranges (a few slice writes),
+relocating the slot to the end only when the new program outgrows the slot's spare capacity.
+The kernel evaluates each block of `kernels.CHUNK` agents from the block's plan
+(`kernels.plan_block`: its nodes grouped by level and fan-in), which is O(block) to rewrite, so
+a swap does not rewrite it: the kernel walks the slot's program instead, until an eighth of the
+block's slots are walked (`WALKED_SHARE`) and the block is re-planned.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import DTypeLike, NDArray
+
+from rtneat.genome.genome import Genome
+from rtneat.genome.store import GenomeStore
+from rtneat.network.kernels import (
+    CHUNK,
+    EDGE_ROOM,
+    EDGE_START,
+    NODE_ROOM,
+    NODE_START,
+    population_step,
+)
+from rtneat.network.program import Program, agent_program, row_program
+
+# One node record of the packed layout (`kernels.NODE`, `FORWARD`, `BACK`, `LEVEL`).
+RECORD = np.dtype(
+    [("node", np.uint16), ("forward", np.uint16), ("back", np.uint16), ("level", np.uint16)]
+)
+MAX_VALUE_CELLS = 2**32  # cells of all agents together: the kernel's plans index them as uint32
+WALKED_SHARE = 8  # `NumbaBackend` re-plans a block once 1/8 of its slots are walked
+
+
+class _Region:
+    """A growable array with per-slot contiguous ranges that carry spare capacity."""
+
+    slack = 256  # abandoned cells tolerated beyond the live count before compacting
+
+    def __init__(self, slots: int, columns: dict[str, DTypeLike], capacity: int) -> None:
+        self.columns = {name: np.zeros(max(capacity, 1), dtype=d) for name, d in columns.items()}
+        self.start = np.zeros(slots, dtype=np.int64)
+        self.capacity = np.zeros(slots, dtype=np.int64)
+        self.used = 0  # cells handed out (live or abandoned by a relocation)
+        self.live = 0  # cells of current ranges
+
+    def reserve(self, slot: int, need: int) -> int:
+        """Start of a range of at least `need` cells for `slot`: in place if it fits."""
+        if need <= self.capacity[slot]:
+            return int(self.start[slot])
+        capacity = need + need // 2 + 2  # spare room: a slightly bigger child swaps in place
+        size = len(next(iter(self.columns.values()))) if self.columns else self.used + capacity
+        if self.used + capacity > size:
+            grown = max(2 * size, self.used + capacity)
+            for name, column in self.columns.items():
+                wide = np.zeros(grown, dtype=column.dtype)
+                wide[: self.used] = column[: self.used]
+                self.columns[name] = wide
+        self.live += capacity - int(self.capacity[slot])
+        self.start[slot] = self.used
+        self.capacity[slot] = capacity
+        self.used += capacity
+        return int(self.start[slot])
+
+    @property
+    def fragmented(self) -> bool:
+        """Whether ranges abandoned by relocations hold more cells than the live ones."""
+        return self.used > 2 * self.live + self.slack
+
+    def compact(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Close the holes: ranges laid out again in slot order. Returns (gather index, shift).
+
+        `gather[i]` is the old cell now at cell i; `shift[slot]` how far each slot's range moved.
+        """
+        new_start = np.zeros_like(self.start)
+        np.cumsum(self.capacity[:-1], out=new_start[1:])
+        total = int(self.capacity.sum())
+        shift = new_start - self.start
+        gather = np.arange(total, dtype=np.int64) - np.repeat(shift, self.capacity)
+        for name, column in self.columns.items():
+            moved = np.zeros(max(total, 1), dtype=column.dtype)
+            moved[:total] = column[gather]
+            self.columns[name] = moved
+        self.start = new_start
+        self.used = self.live = total
+        return gather, shift
+
+
+class NumbaBackend:
+    """Every agent's program contiguous in flat arrays, stepped by one compiled kernel call."""
+
+    name = "numba"
+
+    def __init__(
+        self, num_agents: int, num_inputs: int, num_outputs: int, dtype: np.dtype, recurrent: bool
+    ) -> None:
+        n = num_agents
+        self.recurrent = recurrent
+        self.num_inputs, self.num_outputs, self.dtype = num_inputs, num_outputs, dtype
+        self.fixed = num_inputs + 1 + num_outputs
+        self.records = _Region(
+            n,
+            {
+                "record": RECORD,
+                "activation": np.int8,
+                "response": dtype,
+            },
+            4 * n,
+        )
+        self.connections = _Region(n, {"source": np.uint16, "weight": dtype}, 16 * n)
+        self.cells = _Region(n, {}, 0)
+        self.compactions = 0
+        self.scaled = False  # whether any program ever had a response other than 1
+        self.count = np.zeros(n, dtype=np.int64)  # evaluated nodes of each slot
+        self.edges = np.zeros(n, dtype=np.int64)  # connections of each slot
+        self.values = np.zeros(max(1, n * (self.fixed + 4)), dtype=dtype)
+        self.previous = np.zeros_like(self.values)
+        for slot in range(n):
+            self._cells(slot, self.fixed)
+        empty = np.zeros(0, RECORD)
+        self._record_view = (empty, empty.view(np.uint16).reshape(-1, 4))
+        blocks = -(-n // CHUNK)
+        self.stale = np.ones(blocks, dtype=np.bool_)  # blocks whose plan must be rewritten
+        self.walked = np.zeros(n, dtype=np.bool_)  # slots swapped since their block's plan
+        self.walkers = np.zeros(blocks, dtype=np.int64)  # walked slots of each block
+        self.cursor = np.zeros((min(n, CHUNK), 4), dtype=np.int64)  # the kernel's walk state
+        self.block_plan = np.zeros((blocks, 5), dtype=np.int64)
+        self._lay_out_plan()
+
+    def _lay_out_plan(self) -> None:
+        """Give every block plan regions for its nodes and edges with spare room, all stale.
+
+        Run when a block outgrows its room: the spare quarter makes that rare.
+        """
+        nodes, edges = self._block_totals()
+        plan = self.block_plan
+        plan[:, NODE_ROOM] = nodes + nodes // 4 + 16  # > nodes: `back_start` has one row more
+        plan[:, EDGE_ROOM] = edges + edges // 4 + 64
+        for start, room in ((NODE_START, NODE_ROOM), (EDGE_START, EDGE_ROOM)):
+            plan[1:, start] = np.cumsum(plan[:-1, room])
+        node_rows = int(plan[:, NODE_ROOM].sum())
+        edge_rows = int(plan[:, EDGE_ROOM].sum())
+        self.level_plan = np.zeros((node_rows, 6), dtype=np.int64)
+        self.bucket_plan = np.zeros((node_rows, 4), dtype=np.int64)
+        self.node_cell = np.zeros(node_rows, dtype=np.uint32)
+        self.node_response = np.zeros(node_rows, dtype=self.dtype)
+        self.node_activation = np.zeros(node_rows, dtype=np.int8)
+        self.others = np.zeros(node_rows, dtype=np.uint32)
+        self.back_start = np.zeros(node_rows, dtype=np.int64)
+        self.edge_cell = np.zeros(edge_rows, dtype=np.uint32)
+        self.edge_weight = np.zeros(edge_rows, dtype=self.dtype)
+        self._level_scratch()
+        self._replan(slice(None))
+
+    def _level_scratch(self) -> None:
+        """The kernel's buffers: a level holds at most a block's plan, or all walked records."""
+        widest = int(self.block_plan[:, NODE_ROOM].max(initial=1))
+        size = max(widest, len(self.records.columns["record"]))
+        self.level_sums = np.zeros((3, size), dtype=self.dtype)  # z, y, back-edge sums
+        self.level_target = np.zeros((3, size), dtype=np.int64)
+        self.level_scale = np.zeros(size, dtype=np.float32)
+
+    def _block_totals(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Nodes and edges of each block's programs."""
+        starts = np.arange(0, len(self.count), CHUNK)
+        return np.add.reduceat(self.count, starts), np.add.reduceat(self.edges, starts)
+
+    def _replan(self, blocks: slice | int) -> None:
+        """Have the kernel rewrite these blocks' plans (it clears their slots' `walked`)."""
+        self.stale[blocks] = True
+        self.walkers[blocks] = 0
+        self.replanning = True
+
+    def _walk(self, slot: int) -> None:
+        """Before `slot` changes program: the kernel walks it from its program until the block is
+        re-planned, once 1/`WALKED_SHARE` of its slots are walked (a walk costs about a planned
+        agent's time again, a re-plan a few hundred of them). The plan's nodes of the old program
+        still run, before the walk, so the walk's writes are the ones left in the slot's cells."""
+        block = slot // CHUNK
+        if self.stale[block] or self.walked[slot]:
+            return
+        self.walked[slot] = True
+        self.walkers[block] += 1
+        if self.walkers[block] * WALKED_SHARE >= min(CHUNK, len(self.walked)):
+            self._replan(block)
+
+    def _cells(self, slot: int, need: int) -> int:
+        base = self.cells.reserve(slot, need)
+        if self.cells.used > len(self.values):
+            grown = max(2 * len(self.values), self.cells.used)
+            if grown > MAX_VALUE_CELLS:
+                raise ValueError(f"the packed layout holds at most {MAX_VALUE_CELLS:,} cells")
+            for name in ("values", "previous"):
+                wide = np.zeros(grown, dtype=self.dtype)
+                old = getattr(self, name)
+                wide[: len(old)] = old
+                setattr(self, name, wide)
+        return base
+
+    def _record_rows(self) -> NDArray[np.uint16]:
+        """The record column as `[rows, 4]` uint16 (kernels.NODE, ...), cached: a view per call
+        costs a microsecond, and a structured-array write three times a plain one."""
+        column = self.records.columns["record"]
+        if self._record_view[0] is not column:  # the column grew or was compacted
+            self._record_view = (column, column.view(np.uint16).reshape(-1, 4))
+        return self._record_view[1]
+
+    def set_genome(self, slot: int, genome: Genome) -> None:
+        self.set_program(slot, agent_program(genome))
+
+    def set_row(self, slot: int, store: GenomeStore, row: int) -> None:
+        self.set_program(slot, row_program(store, row, self.recurrent))
+
+    def reset(self, slot: int) -> None:
+        self.zero(slot)
+
+    def reset_all(self) -> None:
+        self.values[:] = 0.0
+        self.previous[:] = 0.0
+
+    @property
+    def num_connections(self) -> int:
+        return int(self.edges.sum())
+
+    def set_program(self, slot: int, program: Program) -> None:
+        record, activation, response, source, weight, cells = program
+        count, edges = len(record), len(source)
+        self._walk(slot)
+        r = self.records.reserve(slot, count)
+        c = self.connections.reserve(slot, edges)
+        base = self._cells(slot, cells)
+        rec = self.records.columns
+        self._record_rows()[r : r + count] = record
+        rec["activation"][r : r + count] = activation
+        rec["response"][r : r + count] = response
+        self.connections.columns["source"][c : c + edges] = source
+        self.connections.columns["weight"][c : c + edges] = weight
+        self.count[slot] = count
+        self.edges[slot] = edges
+        if not self.scaled:  # (a Python loop: cheaper than numpy's calls on ~10 numbers)
+            self.scaled = any(x != 1.0 for x in response.tolist())
+        self.zero(slot)
+        del base
+        if self.records.fragmented or self.connections.fragmented or self.cells.fragmented:
+            self.compact()
+
+    def compact(self) -> None:
+        """Re-lay every region without holes; records' connection offsets follow their slot."""
+        self.compactions += 1
+        self.records.compact()
+        self.connections.compact()
+        gather, _ = self.cells.compact()
+        for name in ("values", "previous"):
+            setattr(self, name, getattr(self, name)[gather].copy())
+        self._replan(slice(None))  # the plans hold absolute value cells
+
+    def clear(self, slot: int) -> None:
+        self._walk(slot)
+        self.count[slot] = 0
+        self.edges[slot] = 0
+        self.zero(slot)
+
+    def zero(self, slot: int) -> None:
+        start = int(self.cells.start[slot])
+        end = start + int(self.cells.capacity[slot])
+        self.values[start:end] = 0.0
+        self.previous[start:end] = 0.0
+
+    def _fit_plan(self) -> None:
+        """Re-lay the plan regions if a stale block's nodes or edges outgrew its room."""
+        nodes, edges = self._block_totals()
+        plan = self.block_plan
+        outgrown = (nodes >= plan[:, NODE_ROOM]) | (edges > plan[:, EDGE_ROOM])
+        if (outgrown & self.stale).any():
+            self._lay_out_plan()
+        self.replanning = False
+
+    def step(self, inputs: NDArray[np.floating]) -> NDArray[np.floating]:
+        inputs = np.ascontiguousarray(inputs, dtype=self.dtype)
+        recurrent = self.recurrent
+        if recurrent:
+            self.values, self.previous = self.previous, self.values
+        outputs = np.empty((inputs.shape[0], self.num_outputs), dtype=self.dtype)
+        if self.replanning:
+            self._fit_plan()
+        rec = self.records.columns
+        if self.level_sums.shape[1] < len(rec["record"]):  # (`_lay_out_plan` fits the plans)
+            self._level_scratch()
+        population_step(
+            inputs,
+            outputs,
+            self.values,
+            self.previous,
+            recurrent,
+            self.scaled,
+            self.cells.start,
+            self.records.start,
+            self.count,
+            self.connections.start,
+            self._record_rows(),
+            rec["activation"],
+            rec["response"],
+            self.connections.columns["source"],
+            self.connections.columns["weight"],
+            self.stale,
+            self.walked,
+            self.block_plan,
+            self.level_plan,
+            self.bucket_plan,
+            self.node_cell,
+            self.node_response,
+            self.node_activation,
+            self.others,
+            self.back_start,
+            self.edge_cell,
+            self.edge_weight,
+            self.cursor,
+            self.level_sums,
+            self.level_target,
+            self.level_scale,
+        )
+        return outputs
