@@ -7,7 +7,7 @@ simulation tick:
    (`PopulationNetwork.activate`, SPEC §8), and `world.step(actions)` moves the bodies;
 2. the world's lifetime fitness (mean of eq. 14 over each agent's life) is written into the rtNEAT
    core's `fitness`, and eq. 11's replacements run (`evolution.core.replace`, several per tick when
-   n < 1): the removed agent's slot gets the child's brain (`set_genome`, O(genome)) and
+   n < 1): the removed agent's slot gets the child's brain from its row (`set_row`, O(genome)) and
    `world.respawn_brain(slot)` restarts its age and fitness while the body stays where it is
    (§2.9 step 6, §4.3 "NEATAgent");
 3. after each replacement the schedule hooks (SPEC §5) mutate rank ranges; each slot they change
@@ -46,10 +46,10 @@ from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
+from rtneat.genome.innovation import Registry, new_registry
 from rtneat.genome.store import get_genome
 from rtneat.io.jsonio import write_json
 from rtneat.jit import jit_enabled
-from rtneat.genome.innovation import Registry, new_registry
 from rtneat.network.population import PopulationNetwork
 
 METRICS_FIELDS = (
@@ -200,22 +200,8 @@ class EvolvingGame:
         (several per tick when n < 1) and, after each, the schedule; the slots replaced."""
         world = self._world
         world.step(self.brains.activate(world.observe()))
-        agents = self.core.agents
-        agents.fitness[:] = world.lifetime_fitness()
-        check_fitness(agents.fitness)
-        tick_ages(self.core)
-        tick = int(agents.ticks[0])
-        due = math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
-        replaced = []
-        for _ in range(due):
-            if not has_room(self.core, self._passes):
-                self.core = grow(self.core)
-            slot = replace(self.core)
-            if slot >= 0:
-                replaced.append(slot)
-        for slot in replaced:
-            self._swap_brain(slot)
-            self._apply_schedule()
+        replaced = self._replace(self._judge())
+        self._swap_brains(replaced)
         return replaced
 
     def stats(self) -> SessionStats:
@@ -223,9 +209,39 @@ class EvolvingGame:
 
     # -- evolution in the world -------------------------------------------------------------
 
+    def _judge(self) -> int:
+        """The world's lifetime fitness into the core, ages a tick on; how many replacements
+        eq. 11 makes due this tick."""
+        agents = self.core.agents
+        agents.fitness[:] = self._world.lifetime_fitness()
+        check_fitness(agents.fitness)
+        tick_ages(self.core)
+        tick = int(agents.ticks[0])
+        return math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
+
+    def _replace(self, due: int) -> list[int]:
+        """`due` replacements of eq. 11 (the store grown first when a child might not fit);
+        the slots given a child."""
+        replaced = []
+        for _ in range(due):
+            if not has_room(self.core, self._passes):
+                self.core = grow(self.core)
+            slot = replace(self.core)
+            if slot >= 0:
+                replaced.append(slot)
+        return replaced
+
+    def _swap_brains(self, replaced: list[int]) -> None:
+        """Each child's brain into its slot, then after each the schedule."""
+        for slot in replaced:
+            self._swap_brain(slot)
+            self._apply_schedule()
+
     def _swap_brain(self, slot: int) -> None:
-        """rtNEAT step 6 (§2.9, §4.3): the child's network in the freed slot; the body stays."""
-        self.brains.set_genome(slot, self.genome(slot))
+        """rtNEAT step 6 (§2.9, §4.3): the child's network in the freed slot; the body stays.
+
+        The core breeds slot i's genome into row i of its store, so the brain comes from there."""
+        self.brains.set_row(slot, self.core.pop, slot)
         self._world.respawn_brain(slot)
 
     def _apply_schedule(self) -> None:
