@@ -1,7 +1,10 @@
 """Game benchmarks: headless `World.step` ticks/s, with brains, with evolution, and render time.
 
 `benchmarks(quick)` returns rows `(name, value, unit)`; higher is better for `ticks/s`, lower for
-`ms/frame`. Run `PYTHONPATH=src python bench/game_bench.py [--quick]` to print them.
+`ms/frame` and `ms/tick`. Run `PYTHONPATH=src python bench/game_bench.py [--quick]` to print
+them, or `... --breakdown 10000 100000` for only where an evolving game's tick goes at those
+sizes (brains, world, fitness and ages, replacements, brain swaps with the schedule), beside the
+bare world step of the same size as the baseline measured in the same run.
 """
 
 from __future__ import annotations
@@ -69,6 +72,53 @@ def evolving_game(n: int, seconds: float, overrides: tuple[str, ...] = ()) -> fl
     return rate(game.step, seconds)
 
 
+PARTS = ("brains", "world", "fitness and ages", "replacements", "swaps and schedule")
+
+
+def timed_step(game: EvolvingGame, spent: dict[str, float]) -> None:
+    """`EvolvingGame.step` part by part, with each part's time added to `spent`."""
+    world = game.world
+    clock = time.perf_counter
+    t0 = clock()
+    actions = game.brains.activate(world.observe())
+    t1 = clock()
+    world.step(actions)
+    t2 = clock()
+    due = game._judge()
+    t3 = clock()
+    replaced = game._replace(due)
+    t4 = clock()
+    game._swap_brains(replaced)
+    t5 = clock()
+    times = ((t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5))
+    for part, (start, end) in zip(PARTS, times, strict=True):
+        spent[part] += end - start
+
+
+def tick_breakdown(n: int, ticks: int, overrides: tuple[str, ...] = ()) -> list[Row]:
+    """Milliseconds per tick of each part of an evolving game of `n` agents in steady state
+    (after 3.0 s, replacements running), over `ticks` ticks; the bare world step beside it."""
+    config = load_experiment("game-circle-100", list(overrides))
+    game = EvolvingGame(config, seed=1, num_agents=n)
+    for _ in range(min_lifetime_ticks(config)):
+        game.step()
+    spent = dict.fromkeys(PARTS, 0.0)
+    started = time.perf_counter()
+    for _ in range(ticks):
+        timed_step(game, spent)
+    wall = time.perf_counter() - started
+    label = f"N={n}" + "".join(f" {o}" for o in overrides)
+    rows: list[Row] = [
+        (f"tick {label}: {part}", 1000 * spent[part] / ticks, "ms/tick") for part in PARTS
+    ]
+    rows.append((f"tick {label}: whole", 1000 * wall / ticks, "ms/tick"))
+    rows.append((f"evolving game {label}", ticks / wall, "ticks/s"))
+    rows.append(
+        (f"world.step {label} float32 (baseline)", world_only(n, 1.0, np.float32), "ticks/s")
+    )
+    return rows
+
+
 def render_ms(n: int, seconds: float) -> float:
     world = World(n)
     world.reset(seed=0)
@@ -93,19 +143,19 @@ def benchmarks(quick: bool) -> list[Row]:
         )
     for n in (50, 1_000):
         rows.append((f"evolving game N={n}", evolving_game(n, seconds), "ticks/s"))
-    if not quick:  # re-speciating 10,000 genomes every 5 replacements dominates: switch it off
-        no_respeciation = ("speciation.respeciate_every=0",)
-        rows.append(
-            (
-                "evolving game N=10000 no respeciation",
-                evolving_game(10_000, seconds, no_respeciation),
-                "ticks/s",
-            )
-        )
+    if not quick:
+        rows += tick_breakdown(10_000, 200)
+        # re-speciating 10,000 genomes every 5 replacements dominates: switch it off
+        rows += tick_breakdown(10_000, 200, ("speciation.respeciate_every=0",))
     rows.append(("render_frame N=10000", render_ms(10_000, seconds), "ms/frame"))
     return rows
 
 
 if __name__ == "__main__":
-    for name, value, unit in benchmarks(quick="--quick" in sys.argv):
-        print(f"{name:36s} {value:12.1f} {unit}")
+    if "--breakdown" in sys.argv:
+        sizes = [int(a) for a in sys.argv[sys.argv.index("--breakdown") + 1 :]]
+        rows = [row for n in sizes for row in tick_breakdown(n, max(3, 300_000 // n))]
+    else:
+        rows = benchmarks(quick="--quick" in sys.argv)
+    for name, value, unit in rows:
+        print(f"{name:44s} {value:12.2f} {unit}")
