@@ -21,9 +21,10 @@ from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
 
+from rtneat.evolution.protocol import NeatOps
+
 from rtneat.evolution import rtneat as loop_module
 from rtneat.evolution import species as species_module
-from rtneat.evolution.protocol import NeatOps
 from rtneat.experiments.problems import TruthTableProblem
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import Run

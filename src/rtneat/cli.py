@@ -376,8 +376,8 @@ def sweep(
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
 ) -> None:
     """Run every experiment over many seeds in parallel; rerun the same command to continue."""
-    from rtneat.sweeps.sweep import Backend, LocalPool, plan_sweep, run_sweep
     from rtneat.io.rundir import check_output_dir
+    from rtneat.sweeps.sweep import Backend, LocalPool, plan_sweep, run_sweep
 
     try:
         tasks = plan_sweep(experiments, seeds, first_seed, set_ or [])
@@ -394,10 +394,12 @@ def sweep(
             # Compiled once here, each kind of run: the workers then load it from the cache.
             from rtneat.config import config_from_dict
 
-            kinds = {}
+            kinds: dict[tuple[str, str, str], Config] = {}
             for task in tasks:
                 config = config_from_dict(task.config)
-                kinds.setdefault((config.task.type, config.network.mode, config.schedule.kind), config)
+                kinds.setdefault(
+                    (config.task.type, config.network.mode, config.schedule.kind), config
+                )
             for config in kinds.values():
                 prepare(config)
         outcome = run_sweep(tasks, out_dir, backend, SweepProgressBar(quiet))
@@ -508,9 +510,9 @@ def game(
 ) -> None:
     """Evolve agents in the real-time game: in a window, or headless with metrics and a frame."""
     from rtneat.config import MAX_COUNT, check_memory
-    from rtneat.tasks.game import EvolvingGame, require_game
     from rtneat.experiments.registry import load_experiment
     from rtneat.io.rundir import check_output_dir, check_output_file
+    from rtneat.tasks.game import EvolvingGame, require_game
 
     _check_game_options(headless, ticks, screenshot, gif, gif_every)
     check_seed(seed)
@@ -566,8 +568,8 @@ def _run_game_headless(
     gif_every: int,
 ) -> None:
     from rtneat.game.render import GifRecorder
-    from rtneat.tasks.game import min_lifetime_ticks, run_headless
     from rtneat.io.rundir import locked
+    from rtneat.tasks.game import min_lifetime_ticks, run_headless
 
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
     if min_lifetime_ticks(config) > ticks:

@@ -30,10 +30,10 @@ from rtneat.evolution.speciation import (
     respeciate,
 )
 from rtneat.genome.crossover import crossover_row
+from rtneat.genome.innovation import Registry
 from rtneat.genome.store import GenomeStore, copy_row, sort_row
 from rtneat.jit import generic, jit
 from rtneat.mutation.eda import EdaModel, eda_mutate_row, model_add, model_reset
-from rtneat.genome.innovation import Registry
 from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, MutationParams, mutate_row
 
 SORT_BELOW = 64  # species smaller than this are sorted to find parents; larger ones partitioned
@@ -229,7 +229,7 @@ def breed(core: Any, parents: Any, slot: int) -> None:
 
 
 @generic()
-def has_room(core: Any, passes: int) -> bool:
+def has_room(core: Any, passes: int) -> bool:  # type: ignore[empty-body]
     """Whether one replacement, and `passes` schedule passes after it, surely fit the stores."""
 
 
@@ -354,7 +354,11 @@ def schedule(core: Core) -> Any:
     slots at its rank positions in rank order, skipping agents younger than m when
     `protect_young`. The slots changed, in order (a slot twice if two passes changed it)."""
     passes, pop, rng, model, registry = (
-        core.passes, core.pop, core.schedule_rng, core.model, core.registry
+        core.passes,
+        core.pop,
+        core.schedule_rng,
+        core.model,
+        core.registry,
     )
     age, m, recurrent = core.agents.age, core.params.min_lifetime, core.params.recurrent
     order = rank_by_adjusted_fitness(core)

@@ -29,7 +29,7 @@ class SpeciesState(NamedTuple):
     ids: np.ndarray
     pos: np.ndarray
     of: np.ndarray
-    count: np.ndarray
+    count: np.ndarray  # type: ignore[assignment]  # a field, not tuple.count
     next_id: np.ndarray
     threshold: np.ndarray
 
@@ -50,7 +50,7 @@ def release_rep(reps: Any, k: int, dense: Any) -> None:
 
 
 @generic()
-def rep_distance(pop: Any, slot: int, reps: Any, k: int, dense: Any, params: Any) -> float:
+def rep_distance(pop: Any, slot: int, reps: Any, k: int, dense: Any, params: Any) -> float:  # type: ignore[empty-body]
     """The compatibility distance between the slot's genome and the prepared representative."""
 
 

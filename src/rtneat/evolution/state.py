@@ -29,16 +29,15 @@ from rtneat.evolution.schedules import range_positions, rank_cut, worst_position
 from rtneat.evolution.speciation import SpeciesState
 from rtneat.evolution.vector_agents import Jump, VectorCore, new_vector_store
 from rtneat.genome.genome import Genome
+from rtneat.genome.innovation import Registry, registry_from_dict, registry_to_dict
 from rtneat.genome.store import (
     ACTIVATION_CODES,
-    GenomeStore,
     get_genome,
     new_store,
     put_genome,
     reserve,
 )
 from rtneat.mutation.eda import grow_model, model_from_dict, model_to_dict, new_model
-from rtneat.genome.innovation import Registry, registry_from_dict, registry_to_dict
 from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, MutationParams, mutation_params
 
 
@@ -80,7 +79,7 @@ def schedule_passes(config: Config, size: int) -> SchedulePasses:
     a, b = s.exploit_range
     exploit = range_positions(size, a, b)
     explore = worst_positions(size, s.explore_fraction)
-    kinds = {
+    by_kind: dict[str, list[tuple[int, range, Any]]] = {
         "none": [],
         "explore": [(NEAT_PASS, explore, config.explore_mutation)],
         "exploit": [(NEAT_PASS, exploit, config.exploit_mutation)],
@@ -89,12 +88,13 @@ def schedule_passes(config: Config, size: int) -> SchedulePasses:
             (NEAT_PASS, explore, config.explore_mutation),
         ],
         "eda": [(EDA_PASS, exploit, config.mutation)],
-    }[s.kind]
+    }
+    passes = by_kind[s.kind]
     kind = np.full(MAX_PASSES, NO_PASS, dtype=np.int64)
     start = np.zeros(MAX_PASSES, dtype=np.int64)
     stop = np.zeros(MAX_PASSES, dtype=np.int64)
     mutation = [offspring_mutation(config)] * MAX_PASSES
-    for p, (k, positions, section) in enumerate(kinds):
+    for p, (k, positions, section) in enumerate(passes):
         kind[p], start[p], stop[p] = k, positions.start, positions.stop
         mutation[p] = _mutation(config, section)
     return SchedulePasses(

@@ -22,9 +22,9 @@ from rtneat.evolution.state import (
 )
 from rtneat.evolution.vector_agents import point_to_dict, put_point
 from rtneat.genome.genome import first_hidden_id, initial_genome, validate_genome
+from rtneat.genome.innovation import new_registry
 from rtneat.genome.store import get_genome, put_genome
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
-from rtneat.genome.innovation import new_registry
 from rtneat.tasks.truth_table import Table, TruthTable
 from rtneat.tasks.vector_agents import Circle
 
@@ -114,7 +114,9 @@ class VectorAgentProblem:
     def build(self, init: np.random.Generator, evolution: np.random.Generator,
               schedule: np.random.Generator) -> Any:  # fmt: skip
         r = self.config.task.spawn_range
-        positions = np.array([init.uniform(-r, r, size=2) for _ in range(self.config.population.size)])
+        positions = np.array(
+            [init.uniform(-r, r, size=2) for _ in range(self.config.population.size)]
+        )
         return build_vector_core(self.config, positions, evolution, schedule)
 
     def grow(self, core: Any) -> Any:

@@ -97,5 +97,3 @@ def _add_genes_of_equal_parent(store: GenomeStore, child: int, other: int,
         weight[child, n] = weight[other, g]
         enabled[child, n] = enabled[other, g]
         store.conn_count[child] = n + 1
-
-

@@ -16,6 +16,7 @@ class Marks(Protocol):
 
     def connection(self, in_node: int, out_node: int) -> int: ...
 
+
 Mode = Literal["feedforward", "recurrent"]
 MODES = ("feedforward", "recurrent")
 SOURCES = (NodeType.INPUT, NodeType.BIAS)

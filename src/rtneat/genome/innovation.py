@@ -19,6 +19,7 @@ from rtneat.jit import jit
 # A node pair (a, b) as one int64 key, a * 2**32 + b (node ids are below 2**31).
 PAIR_BASE = 2**32
 
+
 class Registry(NamedTuple):
     """The run-wide innovation registry (historical marking, thesis §4.5.1, Stanley 2002 §3.2):
     the same node pair gets the same innovation and the same split the same node id in every
@@ -32,7 +33,6 @@ class Registry(NamedTuple):
     def connection(self, in_node: int, out_node: int) -> int:
         """The pair's innovation (for `Genome` builders at the edge, as `initial_genome`)."""
         return int(connection_innovation(self, in_node, out_node))
-
 
 
 def new_registry(next_node: int) -> Registry:
@@ -125,5 +125,3 @@ def fresh_node(registry: Registry) -> int:
     node = registry.next_node[0]
     registry.next_node[0] = node + 1
     return node
-
-

@@ -69,7 +69,7 @@ _DTYPES = {"weight": np.float64, "sorted_weight": np.float64, "node_resp": np.fl
 
 def new_store(rows: int, genes: int = 32, nodes: int = 16) -> GenomeStore:
     """An empty store of `rows` rows with room for `genes` genes and `nodes` nodes each."""
-    arrays = {}
+    arrays: dict[str, np.ndarray] = {}
     for name in GenomeStore._fields:
         dtype = np.bool_ if name == "enabled" else _DTYPES.get(name, np.int64)
         if name in GENE_FIELDS:

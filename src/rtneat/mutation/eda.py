@@ -27,7 +27,7 @@ class EdaModel(NamedTuple):
     `seen[0]` entries of `order` are the innovations seen, first-seen first; `genomes[0]` the
     genomes added."""
 
-    count: np.ndarray
+    count: np.ndarray  # type: ignore[assignment]  # a field, not tuple.count
     mean: np.ndarray
     m2: np.ndarray
     src: np.ndarray
@@ -94,7 +94,12 @@ def model_reset(model: EdaModel) -> None:
 def model_add(pop: GenomeStore, row: int, model: EdaModel) -> None:
     """`EDAModel.add` of the row's genome: Welford updates of its genes in innovation order."""
     count, mean, m2, src, dst, order = (
-        model.count, model.mean, model.m2, model.src, model.dst, model.order
+        model.count,
+        model.mean,
+        model.m2,
+        model.src,
+        model.dst,
+        model.order,
     )
     model.genomes[0] += 1
     n = pop.conn_count[row]

@@ -344,6 +344,12 @@ def keep_genes(store: GenomeStore, row: int, keep: np.ndarray) -> None:
     n = 0
     for e in range(keep.shape[0]):
         if keep[e]:
-            inn[n], src[n], dst[n], weight[n], enabled[n] = inn[e], src[e], dst[e], weight[e], enabled[e]
+            inn[n], src[n], dst[n], weight[n], enabled[n] = (
+                inn[e],
+                src[e],
+                dst[e],
+                weight[e],
+                enabled[e],
+            )
             n += 1
     store.conn_count[row] = n

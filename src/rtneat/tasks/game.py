@@ -7,7 +7,7 @@ simulation tick:
    (`PopulationNetwork.activate`, SPEC §8), and `world.step(actions)` moves the bodies;
 2. the world's lifetime fitness (mean of eq. 14 over each agent's life) is written into the rtNEAT
    core's `fitness`, and eq. 11's replacements run (`evolution.core.replace`, several per tick when
-   n < 1): the removed agent's slot gets the child's brain (`set_genome`, O(genome)) and
+   n < 1): the removed agent's slot gets the child's brain from its row (`set_row`, O(genome)) and
    `world.respawn_brain(slot)` restarts its age and fitness while the body stays where it is
    (§2.9 step 6, §4.3 "NEATAgent");
 3. after each replacement the schedule hooks (SPEC §5) mutate rank ranges; each slot they change
@@ -40,16 +40,16 @@ import numpy as np
 
 from rtneat.config import Config
 from rtneat.errors import ConfigError, FitnessError
-from rtneat.evolution.core import has_room, replace, schedule, tick_ages
+from rtneat.evolution.core import replace_due, schedule, tick_ages
 from rtneat.evolution.state import build_core, grow, pass_count
 from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
+from rtneat.genome.innovation import Registry, new_registry
 from rtneat.genome.store import get_genome
 from rtneat.io.jsonio import atomic_path, write_json, write_text
-from rtneat.jit import warm_up
-from rtneat.genome.innovation import Registry, new_registry
+from rtneat.jit import Compiled, jit_enabled
 from rtneat.network.population import PopulationNetwork
 
 METRICS_FIELDS = (
@@ -126,10 +126,11 @@ def replacement_rate(size: int, ineligible_fraction: float, min_lifetime: int) -
 
 
 def brain_dtype() -> np.dtype:
-    """The game's brains: float32 where the numba kernel runs them (plain float32 arithmetic and
-    `sigmoid32`, measured faster: bench/run.py), float64 on the numpy fallback, whose float32 is
-    no faster. A run is deterministic either way; a seed's run differs between the two."""
-    return np.dtype(np.float32 if warm_up() else np.float64)
+    """The game's brains: float32 on the compiled kernel (plain float32 arithmetic and
+    `sigmoid32`, measured faster: bench/run.py), float64 on the numpy backend of RTNEAT_NO_JIT
+    runs, whose float32 is no faster. A run is deterministic either way; a seed's run differs
+    between the two."""
+    return np.dtype(np.float32 if jit_enabled() else np.float64)
 
 
 class EvolvingGame:
@@ -182,6 +183,11 @@ class EvolvingGame:
         self.brains = PopulationNetwork.from_genomes(initial, dtype=brain_dtype())
         self._world.reset(seed=streams.world)
         self.schedule_mutations = 0
+        # Compiled calls typed once: through numba's dispatcher each would re-derive the
+        # `Core`'s type (milliseconds); a tick makes three of them.
+        self._tick_ages = Compiled(tick_ages)
+        self._replace_due = Compiled(replace_due)
+        self._schedule = Compiled(schedule)
 
     @property
     def reproductions(self) -> int:
@@ -199,22 +205,8 @@ class EvolvingGame:
         (several per tick when n < 1) and, after each, the schedule; the slots replaced."""
         world = self._world
         world.step(self.brains.activate(world.observe()))
-        agents = self.core.agents
-        agents.fitness[:] = world.lifetime_fitness()
-        check_fitness(agents.fitness)
-        tick_ages(self.core)
-        tick = int(agents.ticks[0])
-        due = math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
-        replaced = []
-        for _ in range(due):
-            if not has_room(self.core, self._passes):
-                self.core = grow(self.core)
-            slot = replace(self.core)
-            if slot >= 0:
-                replaced.append(slot)
-        for slot in replaced:
-            self._swap_brain(slot)
-            self._apply_schedule()
+        replaced = self._replace(self._judge())
+        self._swap_brains(replaced)
         return replaced
 
     def stats(self) -> SessionStats:
@@ -222,9 +214,40 @@ class EvolvingGame:
 
     # -- evolution in the world -------------------------------------------------------------
 
+    def _judge(self) -> int:
+        """The world's lifetime fitness into the core, ages a tick on; how many replacements
+        eq. 11 makes due this tick."""
+        agents = self.core.agents
+        agents.fitness[:] = self._world.lifetime_fitness()
+        check_fitness(agents.fitness)
+        self._tick_ages(self.core)
+        tick = int(agents.ticks[0])
+        return math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
+
+    def _replace(self, due: int) -> list[int]:
+        """`due` replacements of eq. 11 (the store grown first when a child might not fit);
+        the slots given a child."""
+        slots = np.full(due, -1, dtype=np.int64)
+        done = 0
+        while done < due:  # one compiled call, unless a store must grow between replacements
+            done += self._replace_due(self.core, due - done, self._passes, slots[done:])
+            if done < due:
+                self.core = grow(self.core)
+                for call in (self._tick_ages, self._replace_due, self._schedule):
+                    call.retype()
+        return [int(slot) for slot in slots if slot >= 0]
+
+    def _swap_brains(self, replaced: list[int]) -> None:
+        """Each child's brain into its slot, then after each the schedule."""
+        for slot in replaced:
+            self._swap_brain(slot)
+            self._apply_schedule()
+
     def _swap_brain(self, slot: int) -> None:
-        """rtNEAT step 6 (§2.9, §4.3): the child's network in the freed slot; the body stays."""
-        self.brains.set_genome(slot, self.genome(slot))
+        """rtNEAT step 6 (§2.9, §4.3): the child's network in the freed slot; the body stays.
+
+        The core breeds slot i's genome into row i of its store, so the brain comes from there."""
+        self.brains.set_row(slot, self.core.pop, slot)
         self._world.respawn_brain(slot)
 
     def _apply_schedule(self) -> None:
@@ -237,7 +260,7 @@ class EvolvingGame:
         """
         if not self._passes:
             return
-        changed = dict.fromkeys(schedule(self.core).tolist())
+        changed = dict.fromkeys(self._schedule(self.core).tolist())
         for slot in changed:
             self._swap_brain(slot)
             self.core.agents.age[slot] = 0  # the loop's ages stay the world's

@@ -30,7 +30,7 @@ INVALID = 3  # a child could not be scored (wrong shape or cyclic: a bug upstrea
 
 
 @generic(on=2)
-def score(core: Any, slot: int, task: Any) -> bool:
+def score(core: Any, slot: int, task: Any) -> bool:  # type: ignore[empty-body]
     """The task's fitness of the slot's genome, written to the agent's fitness (and the
     store's); False if the genome cannot be scored."""
 
@@ -46,7 +46,7 @@ class MetricsLog(NamedTuple):
     threshold: np.ndarray
     best_nodes: np.ndarray
     best_connections: np.ndarray
-    count: np.ndarray
+    count: np.ndarray  # type: ignore[assignment]  # a field, not tuple.count
 
 
 def new_metrics_log(rows: int) -> MetricsLog:
