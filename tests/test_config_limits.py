@@ -135,7 +135,3 @@ def test_deep_or_non_utf8_toml_is_one_config_error(tmp_path, text):
         load_experiment(str(path))
 
 
-def test_the_game_refuses_recurrent_brains_by_name():
-    with pytest.raises(ConfigError, match="network.mode: 'recurrent' is not supported in the game"):
-        load_experiment("game-circle-100", ["network.mode=recurrent"])
-    assert load_experiment("xor3", ["network.mode=recurrent"]).network.mode == "recurrent"

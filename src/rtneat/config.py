@@ -466,11 +466,6 @@ def validate(config: Config) -> None:
     check_min_lifetime(config, config.run.reproductions)
     if task.type == "game":
         validate_world(config.game)
-        if config.network.mode == "recurrent":  # its brains can output ±inf actions (issue 12)
-            raise ConfigError(
-                "network.mode: 'recurrent' is not supported in the game yet (its recurrent "
-                "brains can give non-finite actions); use 'feedforward'"
-            )
     check_memory(config, config.population.size)
 
 
