@@ -49,7 +49,7 @@ from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.io.jsonio import write_json
-from rtneat.jit import warm_up
+from rtneat.jit import jit_enabled
 from rtneat.network.population import PopulationNetwork
 
 HookFactory = Callable[[Config, InnovationRegistry], Sequence[ReplacementHook]]
@@ -141,7 +141,7 @@ def brain_dtype() -> np.dtype:
     """The game's brains: float32 where the numba kernel runs them (plain float32 arithmetic and
     `sigmoid32`, measured faster: bench/run.py), float64 on the numpy fallback, whose float32 is
     no faster. A run is deterministic either way; a seed's run differs between the two."""
-    return np.dtype(np.float32 if warm_up() else np.float64)
+    return np.dtype(np.float32 if jit_enabled() else np.float64)
 
 
 class EvolvingGame:
