@@ -1,8 +1,9 @@
 """Evolution benchmarks: rtNEAT replacement cost against |P|, and XOR3 against neat-python.
 
-- Replacement cost: one `Run.step()` (replacement + scoring the child) of XOR3 at |P| = 50 and
-  |P| = 5,000, after warming up; re-speciation every K replacements with K = 5 at |P| = 50 (the
-  config) and K scaled with |P| (same re-speciations per agent turnover) at 5,000.
+- Replacement cost: one replacement with the child's scoring, on the compiled core, of XOR3 at
+  |P| = 50 and |P| = 5,000 (`Run.advance` over many, after warming up); re-speciation every K
+  replacements with K = 5 at |P| = 50 (the config) and K scaled with |P| (same re-speciations
+  per agent turnover) at 5,000.
 - XOR3 marginal cost: the slope of wall time between a 1,000- and a 6,000-reproduction run
   (|P| = 50, stop fitness unreachable), against neat-python 2.0's own generational NEAT on XOR3
   (pop 50), slope between 20 and 120 generations, per evaluation.
@@ -15,7 +16,7 @@ import time
 
 from rtneat.config import Config
 from rtneat.experiments.registry import load_experiment
-from rtneat.experiments.runner import Run, run_experiment
+from rtneat.experiments.runner import Run, run_experiment, warm_up_core
 from rtneat.jit import warm_up
 
 
@@ -34,36 +35,18 @@ def _xor3_config(size: int, reproductions: int, respeciate_every: int | None = N
 def replacement_seconds(
     size: int, replacements: int, respeciate_every: int, seed: int = 1
 ) -> float:
-    """Mean seconds of one `Run.step()` (replace + score: the Python path, which schedules and
-    the game use) at |P| = size, after a warm-up."""
-    run = Run(_xor3_config(size, 10**9, respeciate_every), seed, None)
-    warm = max(respeciate_every, 50)
-    for _ in range(warm):
-        run.step()
-    start = time.perf_counter()
-    for _ in range(replacements):
-        run.step()
-    return (time.perf_counter() - start) / replacements
-
-
-def compiled_replacement_seconds(
-    size: int, replacements: int, respeciate_every: int, seed: int = 1
-) -> float:
-    """Mean seconds of one replacement (with scoring) in the compiled loop at |P| = size.
-
-    `Run.advance` ends by converting the population back to `Genome` objects; that conversion
-    is timed on its own and left out.
-    """
+    """Mean seconds of one replacement with the child's scoring at |P| = size, on the core:
+    the marginal cost of `Run.advance` over `replacements` more, after a warm-up (its Python
+    edge, one compiled call per 250 replacements, is included)."""
     run = Run(_xor3_config(size, 10**9, respeciate_every), seed, None)
     warm = max(respeciate_every, 50)
     run.advance(warm)
-    assert run.compiled is not None, "the compiled loop is not ready (warm_up(wait=True))"
     start = time.perf_counter()
     run.advance(warm + replacements)
     took = time.perf_counter() - start
-    start = time.perf_counter()
-    run.sync()
-    return (took - (time.perf_counter() - start)) / replacements
+    if run.reproductions != warm + replacements:
+        raise RuntimeError(f"the run stopped at {run.reproductions} reproductions")
+    return took / replacements
 
 
 def xor3_run_seconds(reproductions: int, seed: int) -> float:
@@ -98,5 +81,7 @@ def neat_python_marginal_seconds(repeats: int, seeds: tuple[int, ...] = (1, 2, 3
 
 
 def ensure_compiled() -> bool:
-    """Wait for the numba kernels (if numba is installed), so the fast path is what is timed."""
+    """Compile (or load) the core's steady-state path and wait for the network kernels (if
+    numba is installed), so that no figure includes the JIT; True if numba is used."""
+    warm_up_core(load_experiment("xor3"))
     return warm_up(wait=True)

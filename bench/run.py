@@ -20,9 +20,10 @@ import numpy as np
 
 from bench_table import print_lines
 from rtneat.config import MutationConfig
-from rtneat.genome import Genome, InnovationRegistry, initial_genome
+from rtneat.genome import Genome, initial_genome, new_registry
 from rtneat.genome.genome import first_hidden_id
-from rtneat.mutation import NEATMutator
+from rtneat.genome.store import ACTIVATION_CODES, get_genome, new_store, put_genome, reserve
+from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, mutate_row, mutation_params
 from rtneat.network import PopulationNetwork, compile_genome
 
 try:  # the `bench` extra
@@ -81,16 +82,27 @@ def benchmark(fn: Benchmark) -> Benchmark:
 
 
 def grow_genomes(count: int, rng: np.random.Generator) -> list[Genome]:
-    registry = InnovationRegistry(next_node=first_hidden_id(INPUTS, OUTPUTS))
-    params = MutationConfig(add_connection_prob=0.6, add_node_prob=0.2, remove_connection_prob=0.05)
-    mutator = NEATMutator(params, registry)
-    genomes = []
-    for _ in range(count):
-        genome = initial_genome(INPUTS, OUTPUTS, registry, rng, connected=True)
-        while sum(c.enabled for c in genome.connections.values()) < CONNECTIONS:
-            mutator.mutate(genome, rng)
-        genomes.append(genome)
-    return genomes
+    """Fully connected initial genomes mutated by the shipped NEAT mutator (`mutate_row`, one
+    registry for all) until each has `CONNECTIONS` enabled connections."""
+    registry = new_registry(first_hidden_id(INPUTS, OUTPUTS))
+    section = MutationConfig(
+        add_connection_prob=0.6, add_node_prob=0.2, remove_connection_prob=0.05
+    )
+    params = mutation_params(section, ACTIVATION_CODES["sigmoid"], 1.0, recurrent=False)
+    store = new_store(count, genes=64, nodes=32)
+    for row in range(count):
+        store = put_genome(
+            store, row, initial_genome(INPUTS, OUTPUTS, registry, rng, connected=True)
+        )
+        while np.count_nonzero(store.enabled[row, : store.conn_count[row]]) < CONNECTIONS:
+            # mutate_row checks no room: the caller reserves its growth bound
+            store = reserve(
+                store,
+                int(store.conn_count[row]) + MAX_NEW_GENES,
+                int(store.node_count[row]) + MAX_NEW_NODES,
+            )
+            mutate_row(store, row, registry, rng, params)
+    return [get_genome(store, row) for row in range(count)]
 
 
 def seconds_per_call(fn: Callable[[], object], repeats: int, number: int = 1) -> float:
@@ -250,31 +262,22 @@ def swap_cost(ctx: Context) -> list[Row]:
 
 @benchmark
 def replacement_cost(ctx: Context) -> list[Row]:
-    """One XOR3 replacement (`Run.step`) at |P| = 50 against |P| = 5,000 (target: ≤ 3× dearer)."""
-    from evolution_bench import compiled_replacement_seconds, replacement_seconds
+    """One XOR3 replacement with its scoring, on the core, at |P| = 50 against |P| = 5,000
+    (target: ≤ 3× dearer)."""
+    from evolution_bench import replacement_seconds
 
-    count = 300 if ctx.quick else 1_500
-    small = min(replacement_seconds(50, count, 5) for _ in range(2 if ctx.quick else 3))
+    count = 1_000 if ctx.quick else 5_000
+    small = min(replacement_seconds(50, 3 * count, 5) for _ in range(2 if ctx.quick else 3))
     scaled = 5 * 5_000 // 50  # re-speciate at the same per-agent rate as K = 5 at |P| = 50
     big = min(replacement_seconds(5_000, count, scaled) for _ in range(1 if ctx.quick else 2))
-    fast_small = min(compiled_replacement_seconds(50, 3 * count, 5) for _ in range(2))
-    fast_big = min(compiled_replacement_seconds(5_000, count, scaled) for _ in range(2))
     rows = [
-        Row("replacement |P|=50, Python path: µs/replacement", small * 1e6, "µs", "-", None),
+        Row("replacement |P|=50: µs/replacement", small * 1e6, "µs", "-", None),
         Row(
-            f"replacement |P|=5,000 (K={scaled}), Python path: µs/replacement",
+            f"replacement |P|=5,000 (K={scaled}): µs/replacement",
             big * 1e6,
             "µs",
             "same at |P|=50",
             small * 1e6,
-        ),
-        Row("replacement |P|=50, compiled loop: µs/replacement", fast_small * 1e6, "µs", "-", None),
-        Row(
-            f"replacement |P|=5,000 (K={scaled}), compiled loop: µs/replacement",
-            fast_big * 1e6,
-            "µs",
-            "same at |P|=50",
-            fast_small * 1e6,
         ),
     ]
     if not ctx.quick:
@@ -303,9 +306,8 @@ def replacement_cost(ctx: Context) -> list[Row]:
             )
         )
     ctx.notes.append(
-        f"replacement cost |P|=5,000 / |P|=50 = {big / small:.2f} on the Python path (target ≤ 3;"
-        f" K scaled to {scaled}), {fast_big / fast_small:.2f} in the compiled loop"
-        " (its |P|=50 cost is what shrank)"
+        f"replacement cost |P|=5,000 / |P|=50 = {big / small:.2f} (target ≤ 3; K scaled to"
+        f" {scaled})"
     )
     return rows
 
@@ -380,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
     from evolution_bench import ensure_compiled
 
     if ensure_compiled():
-        ctx.notes.append("numba kernels compiled (waited for them before timing)")
+        ctx.notes.append("the core and the numba kernels compiled or loaded before timing")
     else:
         ctx.notes.append("numba not installed: numpy fallbacks timed")
     if FeedForwardNetwork is None:
