@@ -27,7 +27,14 @@ from typing import Any, NamedTuple
 HERE = Path(__file__).resolve().parent
 RTNEAT = str(Path(sys.executable).parent / "rtneat")
 BASELINE = [sys.executable, str(HERE / "neat_python_baseline.py")]
-WARM_UP = [sys.executable, "-c", "from rtneat.jit import warm_up; warm_up(wait=True)"]
+# Compiles (or loads) the core's steady-state path and every network kernel, waiting for both.
+WARM_UP_CODE = (
+    "import time; t = time.perf_counter();"
+    " from rtneat.experiments.registry import load_experiment;"
+    " from rtneat.experiments.runner import warm_up_core; from rtneat.jit import warm_up;"
+    " warm_up_core(load_experiment('xor3')); warm_up(wait=True); print(time.perf_counter() - t)"
+)
+WARM_UP = [sys.executable, "-c", WARM_UP_CODE]
 POPULATION = 50  # neat-python genomes per generation; rtneat's xor3 |P| is 50 too
 GENERATIONS = 8000 // POPULATION  # as many evaluations as xor3's 8000 reproductions
 UNREACHABLE = "run.stop_fitness=1.5"  # eq. 13 is at most 1: every run uses its whole budget
@@ -183,52 +190,45 @@ def xor3_marginal(session: Session) -> list[Row]:
     ]
 
 
-# A process that compiles one small kernel (eagerly, from its signature) and prints the seconds.
-COMPILE_ONE = [
-    sys.executable,
-    "-c",
-    "import time, numba, rtneat.tasks.kernels as k; t = time.perf_counter();"
-    " k.table_fitness.compile(); print(time.perf_counter() - t)",
-]
-
-
 def index_files(directory: Path) -> int:
     return sum(1 for _ in directory.rglob("*.nbi"))
 
 
 def fresh_cache(session: Session, name: str) -> dict[str, str]:
+    """An environment whose compiled core lives in a new empty dir (`RTNEAT_CACHE_DIR`)."""
     cache = session.tmp / name
     cache.mkdir()
-    return {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    return {**os.environ, "RTNEAT_CACHE_DIR": str(cache)}
 
 
 @benchmark
 def cold_cache(session: Session) -> list[Row]:
-    """The xor3 run with numba's cache in a fresh empty dir (`NUMBA_CACHE_DIR`): a first run."""
+    """The xor3 run with the core's cache in a fresh empty dir (`RTNEAT_CACHE_DIR`): a first
+    run on a machine, which compiles the core before it starts."""
+    from rtneat.jit import cache_dir
+
     command = rtneat_run(session, "xor3", "cold")
     times, written = [], []
     for i in range(session.repeats(1, 2)):
         env = fresh_cache(session, f"numba-cache-{i}")
         times.append(wall_seconds(command._replace(env=env)))
-        written.append(index_files(Path(env["NUMBA_CACHE_DIR"])))
-    import rtneat
-
-    default = index_files(Path(rtneat.__file__).parent)
+        written.append(index_files(Path(env["RTNEAT_CACHE_DIR"])))
+    default = index_files(cache_dir())
     session.notes.append(
-        f"cold cache: the fresh NUMBA_CACHE_DIR got {'/'.join(map(str, written))} numba index "
-        f"files (so numba honours it; the warm default cache in the package holds {default}): "
-        "a first run exits before its background compile is done, on the Python path"
+        f"cold cache: the fresh RTNEAT_CACHE_DIR got {'/'.join(map(str, written))} numba index "
+        f"files (so the run honours it; the warm default cache {cache_dir()} holds {default})"
     )
     if not session.quick:
-        cold = run_output(Command(COMPILE_ONE, fresh_cache(session, "numba-cache-one")))
-        warm = run_output(Command(COMPILE_ONE))
+        cold = run_output(Command(WARM_UP, fresh_cache(session, "numba-cache-warm-up")))
+        warm = run_output(Command(WARM_UP))
         session.notes.append(
-            f"one kernel (tasks.kernels.table_fitness) compiles in {float(cold):.1f} s into a "
-            f"fresh NUMBA_CACHE_DIR, loads in {float(warm):.2f} s from the warm cache"
+            f"the core's warm-up alone (warm_up_core on xor3, network kernels) takes "
+            f"{float(cold):.1f} s into a fresh RTNEAT_CACHE_DIR, {float(warm):.2f} s from the "
+            "warm cache"
         )
     return [
         Row(
-            "xor3 whole run, 8000 reproductions, cold numba cache",
+            "xor3 whole run, 8000 reproductions, cold core cache",
             statistics.median(times),
             "s",
             "same, warm cache",
@@ -349,11 +349,11 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="rtneat-bench-") as tmp:
         session = Session(args.quick, Path(tmp))
-        # A process that waits for every kernel, not a run: a run does not wait for its
-        # background compile, so after a cold one the cache would still be incomplete.
+        # So that no timed process compiles: the core's xor3 path and the network kernels
+        # (which a run does not wait for) are compiled into, or loaded from, the cache first.
         compile_s = wall_seconds(Command(WARM_UP))
         session.notes.append(
-            f"warm-up process (compile or load every numba kernel, waiting): {compile_s:.1f} s"
+            f"warm-up process (compile or load the core and every numba kernel): {compile_s:.1f} s"
         )
         rows = [row for fn in REGISTRY for row in fn(session)]
     print_table(rows, session.notes)

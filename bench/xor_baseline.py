@@ -22,7 +22,7 @@ def one(job: tuple[str, int, tuple[str, ...]]) -> tuple[str, int, bool, int, flo
     name, seed, overrides = job
     run = run_experiment(load_experiment(name, list(overrides)), seed)
     at_5000 = [r["best_fitness"] for r in run.metrics if r["reproduction"] <= 5000][-1]
-    return name, seed, run.solved, run.loop.reproductions, at_5000
+    return name, seed, run.solved, run.reproductions, at_5000
 
 
 def main() -> None:
