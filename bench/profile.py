@@ -1,16 +1,16 @@
 """Where the time of one XOR3 replacement, or of one game tick at 10,000 agents, goes.
 
-Run as `PYTHONPATH=src python bench/profile.py xor3|xor3-compiled|game [--steps N]`.
+Run as `python bench/profile.py xor3|game [--steps N]`.
 
-`xor3` and `game` run the Python path: each part of the loop is wrapped in a timer (a few
-hundred ns each, so parts are slightly inflated and the total a little above `make bench`'s
-figure) and the table lists milliseconds or microseconds per step and calls per step, largest
-first. Parts nest: `replace` contains the speciation and genome operations.
+`xor3` times the compiled core, which has no timers inside: first whole replacements with
+their scoring (`Run.advance` over `--steps`), then each part of a replacement called on its own
+by a small compiled loop over the live population (the run is used up by it): µs a call, and
+µs a replacement where a part runs less than once a replacement (re-speciation). The parts are
+the core's own functions, so their sum is close to the whole, less the loop's bookkeeping
+(ticks, the best genome, metrics) and plus what a part's loop changes (a breed's child row).
 
-`xor3-compiled` times the compiled loop, which has no timers inside: the whole replacement with
-its scoring over `--steps` replacements, then each part called on its own, many times in a
-compiled loop, on a copy of the same live population (so the run's state is untouched): per
-call, and per replacement where a part runs less than once per replacement.
+`game` runs the session's Python edge with a timer around each part (a few hundred ns each)
+and lists milliseconds per tick and calls per tick, largest first.
 """
 
 from __future__ import annotations
@@ -21,34 +21,33 @@ from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
 
-from rtneat.evolution import rtneat as loop_module
-from rtneat.evolution import species as species_module
-from rtneat.evolution.protocol import NeatOps
-from rtneat.experiments.problems import TruthTableProblem
+import numpy as np
+
+from rtneat.evolution.core import (
+    breed,
+    choose_parents,
+    has_room,
+    parent_species,
+    worst_eligible,
+)
+from rtneat.evolution.speciation import assign, remove, respeciate
 from rtneat.experiments.registry import load_experiment
-from rtneat.experiments.runner import Run
+from rtneat.experiments.runner import Run, warm_up_core
 from rtneat.game.world import World
-from rtneat.jit import warm_up
+from rtneat.jit import jit, warm_up
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks import game as game_module
+from rtneat.tasks.steady_state import score
 
-LOOP_PARTS = [
-    (loop_module.RtNeat, "replace"),
-    (loop_module.RtNeat, "adjusted_fitness"),
-    (loop_module.RtNeat, "_choose_parent_species"),
-    (loop_module.RtNeat, "_choose_parents"),
-    (NeatOps, "crossover"),
-    (NeatOps, "mutate"),
-    (species_module.Speciation, "assign"),
-    (species_module.Speciation, "respeciate"),
-]
-XOR_PARTS = [(TruthTableProblem, "evaluate"), (Run, "_record")]
 GAME_PARTS = [
     (PopulationNetwork, "activate"),
     (PopulationNetwork, "set_genome"),
     (World, "observe"),
     (World, "step"),
-    (loop_module.RtNeat, "tick"),
+    (game_module, "tick_ages"),
+    (game_module, "replace"),
+    (game_module.EvolvingGame, "_swap_brain"),
+    (game_module.EvolvingGame, "_apply_schedule"),
 ]
 
 
@@ -59,7 +58,7 @@ class Timers:
 
     def wrap(self, owner: Any, name: str) -> None:
         fn: Callable[..., Any] = getattr(owner, name)
-        label = f"{owner.__name__}.{name}"
+        label = f"{owner.__name__.rsplit('.', 1)[-1]}.{name}"
         clock, seconds, calls = time.perf_counter, self.seconds, self.calls
 
         def timed(*args: Any, **kwargs: Any) -> Any:
@@ -83,141 +82,164 @@ class Timers:
             print(f"  {label:40s} {per_step:9.2f} {unit}  {self.calls[label] / steps:6.2f} calls")
 
 
-def compiled_xor3(steps: int) -> None:
-    """The compiled loop's replacement, whole and by part (see the module's docstring)."""
-    import numba
-    import numpy as np
+# -- the core's parts, each in a compiled loop of n calls `(core, task, n, extra) -> calls
+# done`; a loop stops early when the next call might not fit the stores (the caller grows the
+# core). `extra` is an int64 array: the parents to breed, or where a result is summed so that
+# the compiler cannot drop a call.
 
-    from rtneat.evolution import compiled as ec
-    from rtneat.genome import row_kernels as rk
-    from rtneat.mutation.neat import mutate_row, registry_to_typed
-    from rtneat.tasks import compiled as tc
 
+@jit
+def time_worst_eligible(core: Any, task: Any, n: int, sink: Any) -> int:
+    for _ in range(n):
+        sink[0] += worst_eligible(core.agents, core.species, core.params)
+    return n
+
+
+@jit
+def time_parent_species(core: Any, task: Any, n: int, sink: Any) -> int:
+    for _ in range(n):
+        sink[0] += parent_species(core.species, core.agents.fitness, core.rng)
+    return n
+
+
+@jit
+def time_parents(core: Any, task: Any, n: int, sink: Any) -> int:
+    count = core.species.count[0]
+    for i in range(n):
+        sid = core.species.ids[i % count]
+        sink[0] += choose_parents(sid, core.species, core.agents.fitness, core.params, core.rng)[0]
+    return n
+
+
+@jit
+def parent_table(core: Any, rows: int) -> Any:
+    """`rows` parent choices as replacements make them (eq. 12, then the parents): one or
+    two slots a row, -1 where there is no second."""
+    table = np.full((rows, 2), -1, dtype=np.int64)
+    for i in range(rows):
+        sid = parent_species(core.species, core.agents.fitness, core.rng)
+        parents = choose_parents(sid, core.species, core.agents.fitness, core.params, core.rng)
+        table[i, : parents.shape[0]] = parents
+    return table
+
+
+@jit
+def time_breed(core: Any, task: Any, n: int, table: Any) -> int:
+    """Crossover or copy, mutation and the sorted view, into row |P| (the best genome's)."""
+    child = core.agents.fitness.shape[0]
+    for i in range(n):
+        if not has_room(core, 0):
+            return i
+        row = table[i % table.shape[0]]
+        breed(core, row[:1] if row[1] < 0 else row, child)
+    return n
+
+
+@jit
+def time_assign(core: Any, task: Any, n: int, sink: Any) -> int:
+    """A slot leaves its species and is speciated again (eq. 9 against representatives)."""
+    size = core.agents.fitness.shape[0]
+    for i in range(n):
+        if not has_room(core, 0):
+            return i
+        slot = i % size
+        remove(slot, core.species)
+        assign(core.pop, slot, core.species, core.params, core.dense, 0)
+    return n
+
+
+@jit
+def time_respeciate(core: Any, task: Any, n: int, sink: Any) -> int:
+    for i in range(n):
+        if not has_room(core, 0):
+            return i
+        respeciate(core.pop, core.species, core.params, core.dense, core.rng)
+    return n
+
+
+@jit
+def time_score(core: Any, task: Any, n: int, sink: Any) -> int:
+    size = core.agents.fitness.shape[0]
+    for i in range(n):
+        if not score(core, i % size, task):
+            return i
+    return n
+
+
+def seconds_a_call(run: Run, part: Callable[..., int], calls: int, extra: Any) -> float:
+    """Best of three timings of `calls` calls of `part` on the run's core (after one call that
+    compiles or loads it), growing the core whenever the part stops for room."""
+    task = run.problem.task
+
+    def batch(n: int) -> float:
+        done, took = 0, 0.0
+        while done < n:
+            start = time.perf_counter()
+            done += part(run.core, task, n - done, extra)
+            took += time.perf_counter() - start
+            if done < n:
+                run.core = run.problem.grow(run.core)
+        return took / n
+
+    batch(1)
+    return min(batch(calls) for _ in range(3))
+
+
+def profile_xor3(steps: int) -> None:
+    """The core's replacement, whole and by part (see the module's docstring)."""
     run = Run(load_experiment("xor3", ["run.stop_fitness=2"]), 1, None)
     run.advance(1_000)
-    assert run.compiled is not None, "the compiled loop is not ready"
-    table = run.problem.table
     start = time.perf_counter()
     run.advance(1_000 + steps)
     whole = (time.perf_counter() - start) / steps
-    live = run.compiled.state()
-    connections, splits, counters = registry_to_typed(run.problem.registry)
-    copies = {k: v.copy() for k, v in live._asdict().items() if isinstance(v, np.ndarray)}
-    copies.update(
-        pop=tuple(a.copy() for a in live.pop),
-        reps=tuple(a.copy() for a in live.reps),
-        model=tuple(a.copy() for a in live.model),
-        connections=connections,
-        splits=splits,
-        counters=counters,
-        rng=np.random.default_rng(1),
-    )
-    s = live._replace(**copies)
-    size, species = len(s.fitness), int(s.ints[ec.SPECIES])
-
-    @numba.njit
-    def score(s: Any, n: int, inputs: Any, outputs: Any) -> float:
-        total = 0.0
-        for i in range(n):
-            total += tc.row_fitness(s.pop, i % size, inputs, outputs)
-        return total
-
-    @numba.njit
-    def crossover(s: Any, n: int, inputs: Any, outputs: Any) -> None:
-        for i in range(n):
-            rk.crossover_row(s.pop, i % size, (i + 1) % size, size, 0.7)
-
-    @numba.njit
-    def mutate(s: Any, n: int, inputs: Any, outputs: Any) -> None:
-        for i in range(n):
-            rk.copy_row(s.pop, i % size, s.pop, size)
-            mutate_row(*s.pop[:11], size, s.connections, s.splits, s.counters, s.rng, s.mutation)
-
-    @numba.njit
-    def assign(
-        s: Any, n: int, inputs: Any, outputs: Any
-    ) -> int:  # the child against each representative until one is close
-        hits = 0
-        for i in range(n):
-            for k in range(s.ints[ec.SPECIES]):
-                if ec._within(s.pop, i % size, s.reps, k, s.dense, s.floats, s.params):
-                    hits += 1
-                    break
-        return hits
-
-    @numba.njit
-    def parent_species(s: Any, n: int, inputs: Any, outputs: Any) -> int:
-        total = 0
-        for _ in range(n):
-            total += ec._parent_species(s.species_ids, s.species_pos, s.species_of, s.fitness,
-                                        s.ints, s.rng)  # fmt: skip
-        return total
-
-    @numba.njit
-    def parents(s: Any, n: int, inputs: Any, outputs: Any) -> int:
-        total = 0
-        for i in range(n):
-            total += ec._parents(s.species_of[i % size], s.species_of, s.fitness, s.params,
-                                 s.rng)[0]  # fmt: skip
-        return total
-
-    @numba.njit
-    def respeciate(
-        s: Any, n: int, inputs: Any, outputs: Any
-    ) -> None:  # from the same state each time
-        species_of, ints = s.species_of.copy(), s.ints.copy()
-        for _ in range(n):
-            ec.respeciate(s.pop, s.reps, s.species_ids, s.species_pos, s.species_of, s.ints,
-                          s.floats, s.params, s.dense, s.rng)  # fmt: skip
-            s.species_of[:] = species_of
-            s.ints[:] = ints
-
-    every = run.loop.respeciate_every
-    parts = [
-        ("score the child (row_fitness)", score, 1.0),
-        ("crossover (crossover_row)", crossover, 0.75),
-        ("mutate (mutate_row)", mutate, 1.0),
-        (f"speciate the child (eq. 9 against {species} representatives)", assign, 1.0),
-        ("choose the parent species (eq. 12)", parent_species, 1.0),
-        ("choose the parents", parents, 1.0),
-        (f"re-speciate (every {every} replacements)", respeciate, 1.0 / every),
+    species = int(run.core.species.count[0])
+    every = run.config.speciation.respeciate_every
+    sink = np.zeros(1, dtype=np.int64)
+    parts: list[tuple[str, Callable[..., int], float, Any]] = [
+        ("worst eligible (step 2, eq. 10)", time_worst_eligible, 1.0, sink),
+        ("parent species (eq. 12)", time_parent_species, 1.0, sink),
+        ("parents (top survival_threshold)", time_parents, 1.0, sink),
+        ("breed (crossover or copy, mutate)", time_breed, 1.0, parent_table(run.core, 256)),
+        (f"remove + assign (eq. 9, {species} species)", time_assign, 1.0, sink),
+        ("score the child (eq. 13)", time_score, 1.0, sink),
+        (f"re-speciate (every {every} replacements)", time_respeciate, 1.0 / every, sink),
     ]
-    print(f"one replacement with its scoring: {whole * 1e6:.2f} µs (compiled loop, whole runs)")
-    for label, part, per_step in parts:
-        part(s, 1, table.inputs, table.outputs)
-        calls = 2_000
-        start = time.perf_counter()
-        part(s, calls, table.inputs, table.outputs)
-        each = (time.perf_counter() - start) / calls
-        print(f"  {label:58s} {each * 1e6:7.2f} µs a call, {each * per_step * 1e6:6.2f} µs a step")
+    print(f"one replacement with its scoring: {whole * 1e6:.2f} µs (whole, `Run.advance`)")
+    total = 0.0
+    for label, part, per_step, extra in parts:
+        calls = 200 if part is time_respeciate else 2_000
+        each = seconds_a_call(run, part, calls, extra)
+        total += each * per_step
+        print(f"  {label:44s} {each * 1e6:8.2f} µs a call {each * per_step * 1e6:8.2f} µs a step")
+    print(f"  {'sum of the parts':44s} {'':19s} {total * 1e6:8.2f} µs a step")
+
+
+def profile_game(steps: int) -> None:
+    timers = Timers()
+    for owner, name in GAME_PARTS:
+        timers.wrap(owner, name)
+    config = load_experiment("game-circle-100", [])
+    session = game_module.EvolvingGame(config, seed=1, num_agents=10_000)
+    for _ in range(180):
+        session.step()
+    timers.reset()
+    start = time.perf_counter()
+    for _ in range(steps):
+        session.step()
+    timers.report(steps, time.perf_counter() - start, "ms", 1e3)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=["xor3", "xor3-compiled", "game"])
+    parser.add_argument("what", choices=["xor3", "game"])
     parser.add_argument("--steps", type=int, default=None, help="replacements or ticks timed")
     args = parser.parse_args()
     warm_up(wait=True)
-    if args.what == "xor3-compiled":
-        compiled_xor3(args.steps or 5_000)
-        return
-    timers = Timers()
-    for owner, name in LOOP_PARTS + (XOR_PARTS if args.what == "xor3" else GAME_PARTS):
-        timers.wrap(owner, name)
     if args.what == "xor3":
-        run = Run(load_experiment("xor3", ["run.stop_fitness=2"]), 1, None)
-        step, warm, steps, unit, scale = run.step, 1_000, args.steps or 5_000, "µs", 1e6
+        warm_up_core(load_experiment("xor3"))
+        profile_xor3(args.steps or 5_000)
     else:
-        config = load_experiment("game-circle-100", [])
-        session = game_module.EvolvingGame(config, seed=1, num_agents=10_000)
-        step, warm, steps, unit, scale = session.step, 180, args.steps or 600, "ms", 1e3
-    for _ in range(warm):
-        step()
-    timers.reset()
-    start = time.perf_counter()
-    for _ in range(steps):
-        step()
-    timers.report(steps, time.perf_counter() - start, unit, scale)
+        profile_game(args.steps or 600)
 
 
 if __name__ == "__main__":
