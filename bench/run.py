@@ -375,7 +375,7 @@ def print_table(rows: list[Row], notes: list[str]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer repeats (under a minute)")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats (a few minutes)")
     args = parser.parse_args(argv)
     ctx = Context(quick=args.quick)
     sys.path.insert(0, str(Path(__file__).parent))

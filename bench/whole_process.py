@@ -343,7 +343,11 @@ def print_table(rows: list[Row], notes: list[str]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="one round each (about 3 minutes)")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="one round each (minutes: the cold run compiles the core)",
+    )
     args = parser.parse_args(argv)
     sys.path.insert(0, str(HERE))
     started = time.perf_counter()
