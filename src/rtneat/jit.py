@@ -159,7 +159,7 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
                 return adapters[cls]
 
             typing.__signature__ = plain  # type: ignore[attr-defined]
-            overload(stub, inline="always")(typing)
+            overload(stub)(typing)
         stub.register = register  # type: ignore[attr-defined]
         return stub
 
