@@ -31,6 +31,9 @@ def vector_core(positions, *, min_lifetime: float = 0, threshold: float = 5.0, s
     overrides = [
         f"population.size={len(positions)}",
         f"population.min_lifetime={min_lifetime}",
+        # These cores are driven by hand, a few replacements each: a budget of |P| lets m
+        # exceed |P| (the config refuses that for whole runs, which would idle).
+        f"run.reproductions={len(positions)}",
         "population.target_species=3",
         f"speciation.threshold={threshold}",
         "speciation.respeciate_every=0",

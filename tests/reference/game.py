@@ -26,14 +26,7 @@ GIF or opening a window never changes a run: the same seed gives the same metric
 
 from __future__ import annotations
 
-import csv
-import dataclasses
-import io
-import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
-from pathlib import Path
-from typing import Any, Protocol
 
 import numpy as np
 
@@ -44,13 +37,12 @@ from reference.rtneat import Replacement, ReplacementHook, RtNeat
 from reference.schedules import make_schedule
 from rtneat.config import Config
 from rtneat.errors import ConfigError
-from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
-from rtneat.io.jsonio import write_json
 from rtneat.jit import jit_enabled
 from rtneat.network.population import PopulationNetwork
+from rtneat.tasks.game import GameStreams, min_lifetime_ticks, require_game
 
 HookFactory = Callable[[Config, InnovationRegistry], Sequence[ReplacementHook]]
 
@@ -63,35 +55,6 @@ METRICS_FIELDS = (
     "species",
 )
 CONVERGED_FRACTION = 0.9  # "≥ 90 % of the agents inside": the report's convergence criterion
-
-
-def min_lifetime_ticks(config: Config) -> int:
-    """m of eq. 11 in ticks: `population.min_lifetime` simulated seconds × the tick rate (§5.2)."""
-    return round(config.population.min_lifetime * config.game.tick_rate)
-
-
-def require_game(config: Config) -> None:
-    """A clear error when a non-game experiment is given to the game."""
-    if config.task.type != "game":
-        raise ConfigError(
-            f"task.type: {config.task.type!r} is not a game experiment "
-            f'(a game config sets task.type = "game"; run this one with `rtneat run`)'
-        )
-
-
-@dataclass(frozen=True)
-class GameStreams:
-    """Independent random streams of one game run (DESIGN: evolution, world, rendering apart)."""
-
-    init: np.random.Generator
-    evolution: np.random.Generator
-    schedule: np.random.Generator
-    world: np.random.Generator
-
-    @classmethod
-    def from_seed(cls, seed: int) -> GameStreams:
-        init, evolution, schedule, world = np.random.SeedSequence(seed).spawn(4)
-        return cls(*(np.random.default_rng(s) for s in (init, evolution, schedule, world)))
 
 
 class GameGenomes:
@@ -235,163 +198,3 @@ class EvolvingGame:
     def move_objective(self, x: float, y: float) -> None:
         """Put the objective's centre at `(x, y)` (the viewer's click; the NERO idea, SPEC §8)."""
         self._world.objective.move_to(x, y)
-
-
-# -- headless runs ----------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class GameSummary:
-    """What `summary.json` holds for one headless game run."""
-
-    experiment: str
-    seed: int
-    agents: int
-    ticks: int
-    simulated_s: float
-    reproductions: int
-    fraction_inside: float
-    first_tick_90: int | None
-    ticks_per_s: float | None
-    species: int
-    best_fitness: float
-    mean_fitness: float
-
-
-def metrics_row(game: EvolvingGame) -> dict[str, Any]:
-    stats = game.stats()
-    return {
-        "tick": stats.tick,
-        "reproductions": stats.reproductions,
-        "mean_fitness": stats.mean_fitness,
-        "best_fitness": stats.best_fitness,
-        "fraction_inside": stats.fraction_inside,
-        "species": stats.species,
-    }
-
-
-def metrics_csv(rows: Sequence[dict[str, Any]]) -> str:
-    """Metrics as CSV text; floats by repr so equal runs give byte-identical files."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(METRICS_FIELDS)
-    for row in rows:
-        writer.writerow([repr(v) if isinstance(v, float) else str(v) for v in row.values()])
-    return buffer.getvalue()
-
-
-class TickReporter(Protocol):
-    """What a headless run reports progress to (the CLI's progress bar)."""
-
-    def start(self, total: int) -> None: ...
-
-    def update(self, tick: int, fraction_inside: float) -> None: ...
-
-    def finish(self) -> None: ...
-
-
-class SilentTickReporter:
-    def start(self, total: int) -> None:
-        pass
-
-    def update(self, tick: int, fraction_inside: float) -> None:
-        pass
-
-    def finish(self) -> None:
-        pass
-
-
-@dataclass
-class HeadlessRun:
-    """A game advanced without a screen, recording a metrics row every simulated second."""
-
-    game: EvolvingGame
-    stop_at_90: bool = False
-    gif: GifRecorder | None = None
-
-    def __post_init__(self) -> None:
-        self.rows: list[dict[str, Any]] = [metrics_row(self.game)]
-        self.first_tick_90: int | None = None
-        self.wall_s = 0.0
-
-    def advance(self, ticks: int, reporter: TickReporter | None = None) -> None:
-        """Run `ticks` ticks (fewer with `stop_at_90`, once ≥ 90 % of agents are inside)."""
-        reporter = reporter or SilentTickReporter()
-        game, world = self.game, self.game.world
-        every = world.tick_rate
-        reporter.start(ticks)
-        started = time.perf_counter()
-        try:
-            for _ in range(ticks):
-                game.step()
-                if self.first_tick_90 is None and world.fraction_inside() >= CONVERGED_FRACTION:
-                    self.first_tick_90 = world.tick
-                if world.tick % every == 0:
-                    self.rows.append(metrics_row(game))
-                    reporter.update(world.tick, self.rows[-1]["fraction_inside"])
-                if self.gif is not None:
-                    self.gif.capture(world, hud=self.hud())
-                if self.stop_at_90 and self.first_tick_90 is not None:
-                    break
-        finally:
-            self.wall_s += time.perf_counter() - started
-            reporter.finish()
-
-    def hud(self) -> str:
-        loop = self.game.loop
-        return hud_text(self.game.world, loop.reproductions, len(loop.speciation.species))
-
-    def summary(self) -> GameSummary:
-        stats = self.game.stats()
-        return GameSummary(
-            experiment=self.game.config.experiment.name,
-            seed=self.game.seed,
-            agents=self.game.num_agents,
-            ticks=stats.tick,
-            simulated_s=stats.simulated_time,
-            reproductions=stats.reproductions,
-            fraction_inside=stats.fraction_inside,
-            first_tick_90=self.first_tick_90,
-            ticks_per_s=round(stats.tick / self.wall_s, 1) if self.wall_s > 0 else None,
-            species=stats.species,
-            best_fitness=stats.best_fitness,
-            mean_fitness=stats.mean_fitness,
-        )
-
-    def write_outputs(self, out_dir: Path) -> GameSummary:
-        """`config.toml`, `metrics.csv`, `summary.json` and `final.png` (the last frame)."""
-        out_dir.mkdir(parents=True, exist_ok=True)
-        config = self.game.config
-        if self.game.num_agents != config.population.size:
-            config = config.replace(
-                population=dataclasses.replace(config.population, size=self.game.num_agents)
-            )
-        (out_dir / "config.toml").write_text(config.to_toml())
-        (out_dir / "metrics.csv").write_text(metrics_csv(self.rows))
-        render_frame(self.game.world, hud=self.hud()).save(out_dir / "final.png")
-        summary = self.summary()
-        write_json(out_dir / "summary.json", asdict(summary))
-        return summary
-
-
-def run_headless(
-    config: Config,
-    *,
-    seed: int,
-    ticks: int,
-    out_dir: Path | None = None,
-    num_agents: int | None = None,
-    reporter: TickReporter | None = None,
-    gif: GifRecorder | None = None,
-    stop_at_90: bool = False,
-) -> HeadlessRun:
-    """Run a game experiment for `ticks` ticks without a screen; write its files to `out_dir`."""
-    if ticks < 0:
-        raise ConfigError(f"--ticks: {ticks} must be ≥ 0")
-    run = HeadlessRun(EvolvingGame(config, seed=seed, num_agents=num_agents), stop_at_90, gif)
-    run.advance(ticks, reporter)
-    if gif is not None:
-        gif.save()
-    if out_dir is not None:
-        run.write_outputs(out_dir)
-    return run

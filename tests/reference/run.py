@@ -10,17 +10,11 @@ the same config and seed give byte-identical files; a resumed run continues bit 
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-import signal
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -30,87 +24,14 @@ from reference.schedules import Schedule, make_schedule
 from rtneat import __version__
 from rtneat.config import Config, config_from_dict
 from rtneat.errors import CheckpointError, ConfigError
-from rtneat.io.jsonio import load_checkpoint, save_checkpoint, write_json
-
-METRICS_FIELDS = (
-    "reproduction",
-    "best_fitness",
-    "mean_fitness",
-    "species",
-    "threshold",
-    "best_nodes",
-    "best_connections",
+from rtneat.experiments.runner import (
+    Reporter,
+    SilentReporter,
+    Summary,
+    interrupt_between_steps,
+    seed_streams,
 )
-RUN_FILES = (
-    "config.toml",
-    "metrics.csv",
-    "best.json",
-    "checkpoint.json",
-    "fitness.png",
-    "summary.json",
-)
-
-
-@dataclass(frozen=True)
-class Summary:
-    experiment: str
-    seed: int
-    solved: bool
-    reproductions: int
-    best_fitness: float
-    wall_s: float
-
-
-class Reporter(Protocol):
-    def start(self, total: int, done: int) -> None: ...
-
-    def update(self, done: int, best_fitness: float) -> None: ...
-
-    def finish(self) -> None: ...
-
-
-class SilentReporter:
-    def start(self, total: int, done: int) -> None:
-        pass
-
-    def update(self, done: int, best_fitness: float) -> None:
-        pass
-
-    def finish(self) -> None:
-        pass
-
-
-def seed_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
-    """Independent streams for the initial population, evolution and schedules (SeedSequence)."""
-    init, evolution, schedule = np.random.SeedSequence(seed).spawn(3)
-    return (
-        np.random.default_rng(init),
-        np.random.default_rng(evolution),
-        np.random.default_rng(schedule),
-    )
-
-
-def format_value(value: Any) -> str:
-    """Exact and stable text for a metric: floats by repr (round-trip), the rest by str."""
-    return repr(value) if isinstance(value, float) else str(value)
-
-
-@contextmanager
-def interrupt_between_steps() -> Iterator[Callable[[], bool]]:
-    """Defer SIGINT: the loop polls the returned callable and stops at a consistent state.
-
-    A checkpoint written after Ctrl-C then holds a whole number of replacements, so a resumed
-    run continues exactly. Outside the main thread (no signal handlers there) it never fires.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda: False
-        return
-    pending: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
-    try:
-        yield lambda: bool(pending)
-    finally:
-        signal.signal(signal.SIGINT, previous)
+from rtneat.io.jsonio import load_checkpoint
 
 
 class Run:
@@ -283,64 +204,6 @@ class Run:
                 run.metrics.pop()
         return run
 
-    def write_config(self) -> None:
-        assert self.out_dir is not None
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        (self.out_dir / "config.toml").write_text(self.config.to_toml())
-
-    def write_checkpoint(self) -> None:
-        assert self.out_dir is not None
-        save_checkpoint(self.out_dir / "checkpoint.json", self.checkpoint_state())
-        self._write_metrics()
-
-    def _write_metrics(self) -> None:
-        assert self.out_dir is not None
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(METRICS_FIELDS)
-        for row in self.metrics:
-            writer.writerow([format_value(row[f]) for f in METRICS_FIELDS])
-        tmp = self.out_dir / ".metrics.csv.tmp"
-        tmp.write_text(buffer.getvalue())
-        tmp.replace(self.out_dir / "metrics.csv")
-
-    def write_outputs(self) -> Summary:
-        """Checkpoint, metrics, best genome, plot and summary: everything a finished run leaves."""
-        from rtneat.analysis.plots import plot_fitness
-
-        assert self.out_dir is not None
-        self.write_checkpoint()
-        write_json(self.out_dir / "best.json", self.problem.encode(self.best_genome))
-        plot_fitness(self.metrics, self.out_dir / "fitness.png", self.config.experiment.name)
-        summary = self.summary()
-        write_json(self.out_dir / "summary.json", asdict(summary))
-        return summary
-
 
 def _next_multiple(value: int, every: int) -> int:
     return (value // every + 1) * every
-
-
-def run_experiment(
-    config: Config,
-    seed: int,
-    out_dir: Path | None = None,
-    reporter: Reporter | None = None,
-    hooks: list[ReplacementHook] | None = None,
-) -> Run:
-    """Run one experiment to its budget or stop fitness; writes files when `out_dir` is given."""
-    run = Run(config, seed, out_dir)
-    run.hooks.extend(hooks or [])
-    if out_dir is not None:
-        run.write_config()
-        run.write_checkpoint()
-    try:
-        run.advance(
-            config.run.reproductions,
-            reporter,
-            on_checkpoint=run.write_checkpoint if out_dir is not None else None,
-        )
-    finally:
-        if out_dir is not None:
-            run.write_outputs()
-    return run
