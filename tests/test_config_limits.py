@@ -133,5 +133,3 @@ def test_deep_or_non_utf8_toml_is_one_config_error(tmp_path, text):
         path.write_text(text)
     with pytest.raises(ConfigError, match="bad.toml: not"):
         load_experiment(str(path))
-
-
