@@ -17,6 +17,7 @@ import numpy as np
 
 from rtneat.analysis import stats
 from rtneat.errors import RtneatError
+from rtneat.io.jsonio import atomic_path, write_text
 from rtneat.sweeps.results import RESULTS_FILE, RunRecord, open_existing
 
 REPORT_FILE = "report.md"
@@ -287,7 +288,8 @@ def plot_fitness_bands(groups: list[Group], path: Path, baseline: str | None = N
     for ax in axes[:, 0]:
         ax.set_ylabel("best fitness (median, IQR)")
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_path(path) as temporary:  # readers never see half a PNG
+        fig.savefig(temporary)
     plt.close(fig)
 
 
@@ -307,7 +309,8 @@ def plot_reproductions(groups: list[Group], path: Path) -> None:
     ax.grid(axis="y", alpha=0.3)
     plt.setp(ax.get_xticklabels(), rotation=30, ha="right")
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_path(path) as temporary:  # readers never see half a PNG
+        fig.savefig(temporary)
     plt.close(fig)
 
 
@@ -323,5 +326,5 @@ def write_report(results_dir: Path, baseline: str | None = None) -> Path:
     plot_fitness_bands(groups, results_dir / FITNESS_PLOT, chosen)
     plot_reproductions(groups, results_dir / REPRODUCTIONS_PLOT)
     target = results_dir / REPORT_FILE
-    target.write_text(render(groups, rows, chosen, Path(RESULTS_FILE)))
+    write_text(target, render(groups, rows, chosen, Path(RESULTS_FILE)))
     return target
