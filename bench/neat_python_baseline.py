@@ -98,6 +98,24 @@ def parity(num_inputs: int) -> tuple[list[list[float]], list[list[float]]]:
 TABLES = {"xor3": lambda: one_hot(3), "parity4": lambda: parity(4)}
 
 
+def neat_config(text: str, seed: int) -> Any:
+    """A neat-python 2.0 config from the INI `text` (written to a temp file), seeded."""
+    import neat
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "neat.ini"
+        path.write_text(text)
+        config = neat.Config(
+            neat.DefaultGenome,
+            neat.DefaultReproduction,
+            neat.DefaultSpeciesSet,
+            neat.DefaultStagnation,
+            str(path),
+        )
+    config.seed = seed
+    return config
+
+
 def run_generations(generations: int, seed: int, table: str = "xor3") -> float:
     """Seconds of `Population.run` for `generations` generations (config load not included)."""
     import neat
@@ -113,17 +131,7 @@ def run_generations(generations: int, seed: int, table: str = "xor3") -> float:
                 total += math.exp(-((want - net.activate(x)[0]) ** 2))
             genome.fitness = total / len(rows)
 
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "neat.ini"
-        path.write_text(NEAT_CONFIG.format(population=POPULATION, inputs=len(inputs[0])))
-        config = neat.Config(
-            neat.DefaultGenome,
-            neat.DefaultReproduction,
-            neat.DefaultSpeciesSet,
-            neat.DefaultStagnation,
-            str(path),
-        )
-    config.seed = seed
+    config = neat_config(NEAT_CONFIG.format(population=POPULATION, inputs=len(inputs[0])), seed)
     population = neat.Population(config)
     start = time.perf_counter()
     population.run(eval_genomes, generations)

@@ -36,6 +36,7 @@ MAX_DEV = 1e6
 MAX_WORLD = 10_000.0
 MAX_TICK_RATE = 10_000
 MAX_NAME = 100
+MAX_EPISODES = 10_000  # a Gymnasium evaluation's episodes run side by side, one env object each
 _DEV_WHY = " (a larger σ or step overflows float64 in distances and sums)"
 _WORLD_WHY = " pixels (a larger frame is more than the renderer can allocate)"
 
@@ -81,8 +82,8 @@ def _positive_fraction(value: Any) -> str | None:
 
 def _setting(default: Any, check: Check | None = None, doc: str = "") -> Any:
     metadata = {"check": check, "doc": doc}
-    if isinstance(default, list):
-        return field(default_factory=lambda: list(default), metadata=metadata)
+    if isinstance(default, list | dict):
+        return field(default_factory=lambda: type(default)(default), metadata=metadata)
     return field(default=default, metadata=metadata)
 
 
@@ -111,7 +112,8 @@ class PopulationConfig:
     min_lifetime: float = _setting(
         12.0,
         _between(0, MAX_COUNT),
-        "m: reproductions (truth tables, vectors) or simulated seconds (game)",
+        "m: reproductions (truth tables, vectors, gymnasium steady), simulated seconds (game) "
+        "or env steps (gymnasium realtime)",
     )
     ineligible_fraction: float = _setting(0.25, _positive_fraction, "I of eq. 11")
     initial_connections: Literal["none", "full"] = _setting("full")
@@ -244,8 +246,10 @@ class NetworkConfig:
 
 @dataclass(frozen=True)
 class TaskConfig:
-    type: Literal["truth_table", "vector_agents", "game"] = _setting(
-        "truth_table", None, "game: the real-time world of [game], run by `rtneat game`"
+    type: Literal["truth_table", "vector_agents", "game", "gymnasium"] = _setting(
+        "truth_table",
+        None,
+        "game: the real-time world of [game], run by `rtneat game`; gymnasium: a Gymnasium env",
     )
     inputs: list[list[float]] = _setting([], None, "truth table: input rows")
     outputs: list[list[float]] = _setting([], None, "truth table: expected output rows")
@@ -268,6 +272,31 @@ class TaskConfig:
         0.05,
         _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
         "vector agents: mutation step σ at fitness 1",
+    )
+    env_id: str = _setting("", None, 'gymnasium: a registered environment id, e.g. "CartPole-v1"')
+    env_kwargs: dict[str, Any] = _setting(
+        {}, None, "gymnasium: keyword arguments of gymnasium.make"
+    )
+    mode: Literal["steady", "realtime"] = _setting(
+        "steady",
+        None,
+        "gymnasium: steady (each child scored on `episodes` episodes at birth) or realtime "
+        "(every brain plays on in its own sub-env; eq. 11 in env steps)",
+    )
+    episodes: int = _setting(
+        1,
+        _between(1, MAX_EPISODES, why=" (episodes are played side by side, one env each)"),
+        "gymnasium: steady: seeded episodes per evaluation, their mean return is the fitness; "
+        "realtime: episodes a brain finishes before it may be judged solved",
+    )
+    eval_episodes: int = _setting(
+        100,
+        _between(1, MAX_EPISODES, why=" (episodes are played side by side, one env each)"),
+        "gymnasium: fresh seeded episodes that judge the best genome (solved: mean return >= "
+        "solve_return)",
+    )
+    solve_return: float | Literal["env"] = _setting(
+        "env", None, 'gymnasium: the mean return that solves; "env": the env\'s reward_threshold'
     )
 
 
@@ -383,6 +412,17 @@ def _coerce(path: str, value: Any, hint: Any) -> Any:
         if not isinstance(value, str):
             raise ConfigError(f"{path}: {_describe(value)} is not a string")
         return value
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{path}: {_describe(value)} is not a table (key = value, ...)")
+        try:
+            json.dumps(value, allow_nan=False)  # checkpoints and summaries are JSON
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"{path}: {value} holds a value JSON cannot keep (allowed: strings, finite "
+                "numbers, booleans, arrays and tables)"
+            ) from None
+        return dict(value)
     if origin is list:
         (item_hint,) = get_args(hint)
         if not isinstance(value, list):
@@ -456,6 +496,8 @@ def validate(config: Config) -> None:
             widths = {len(r) for r in rows}
             if len(widths) != 1 or 0 in widths:
                 raise ConfigError(f"task.{key}: rows must all have the same non-zero length")
+    if task.type == "gymnasium":
+        _validate_gymnasium(task)
     _validate_schedule(config)
     if config.speciation.threshold < config.speciation.threshold_floor:
         raise ConfigError(
@@ -467,6 +509,20 @@ def validate(config: Config) -> None:
     if task.type == "game":
         validate_world(config.game)
     check_memory(config, config.population.size)
+
+
+def _validate_gymnasium(task: TaskConfig) -> None:
+    """The keys of a Gymnasium task that need no env to check (the env's spaces are checked when
+    the run makes it, before any work)."""
+    if not task.env_id.strip():
+        raise ConfigError(
+            'task.env_id: a gymnasium task needs a registered environment id, e.g. "CartPole-v1"'
+        )
+    if len(task.env_id) > MAX_NAME or any(ord(c) < 32 for c in task.env_id):
+        raise ConfigError(
+            f"task.env_id: {task.env_id[:MAX_NAME]!r}... is not an environment id (at most "
+            f"{MAX_NAME} printable characters)"
+        )
 
 
 def check_name(name: str) -> None:
@@ -498,6 +554,8 @@ def check_min_lifetime(config: Config, budget: int) -> None:
     """
     pop = config.population
     m = pop.min_lifetime
+    if config.task.type == "gymnasium" and config.task.mode == "realtime":
+        return  # m counts env steps, and every env step is a tick: the run never idles
     if config.task.type == "game":
         rate = config.game.tick_rate
         if m * rate > MAX_COUNT:
@@ -593,7 +651,7 @@ def _validate_schedule(config: Config) -> None:
     schedule = config.schedule
     if schedule.kind == "none":
         return
-    if config.task.type not in ("truth_table", "game"):  # both evolve NEAT networks
+    if config.task.type not in ("truth_table", "game", "gymnasium"):  # NEAT networks
         raise ConfigError(
             f"schedule.kind: {schedule.kind!r} mutates NEAT networks, but task.type is "
             f'{config.task.type!r} (use "none")'

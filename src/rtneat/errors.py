@@ -23,3 +23,11 @@ class FitnessError(RtneatError):
 
 class OutputError(RtneatError):
     """An output path cannot be written: taken by another run, locked, or not a usable path."""
+
+
+class UnknownEnvError(ConfigError):
+    """`task.env_id` names no registered Gymnasium environment (or one that cannot be made)."""
+
+
+class EnvSpaceError(ConfigError):
+    """A Gymnasium environment's observation or action space does not fit a network."""
