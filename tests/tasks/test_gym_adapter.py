@@ -205,3 +205,63 @@ def test_a_network_that_pushes_one_way_drops_the_pole_quickly():
     batch = EnvBatch("CartPole-v1", {}, 5, actions)
     returns, steps = play_episodes(batch, lambda rows: np.tile([1.0, 0.0], (5, 1)), range(5))
     assert np.all(returns < 30) and steps == int(returns.sum())
+
+
+# -- real time: every brain in its own sub-env ----------------------------------------------
+
+
+def realtime_world(size: int, length: int, episodes: int = 1, solve: float = 2.0):
+    from rtneat.config import config_from_dict
+    from rtneat.tasks.gym import RealtimeEpisodes
+
+    config = config_from_dict(
+        {
+            "task": {
+                "type": "gymnasium",
+                "env_id": "rtneat-test/Spaces-v0",
+                "env_kwargs": {"length": length},
+                "mode": "realtime",
+                "episodes": episodes,
+                "solve_return": solve,
+            }
+        }
+    )
+    return RealtimeEpisodes(config, size, np.random.default_rng(0))
+
+
+def test_a_brains_fitness_is_the_mean_of_its_finished_episodes_or_its_return_so_far():
+    """Episodes of 3 steps; slot i's brain always picks action i % 2, which rewards i % 2."""
+    world = realtime_world(4, 3)
+    pick = np.array([[1.0, 0.0], [0.0, 1.0]] * 2)
+    for _ in range(2):
+        world.step(lambda rows: pick)
+    assert world.fitness().tolist() == [0.0, 2.0, 0.0, 2.0]  # the return so far
+    world.step(lambda rows: pick)
+    assert world.finished.tolist() == [1, 1, 1, 1] and world.current.tolist() == [0.0] * 4
+    assert world.fitness().tolist() == [0.0, 3.0, 0.0, 3.0]
+    assert world.env_steps == 12 and world.batch.live.all()  # every sub-env plays on
+
+
+def test_restarting_one_slot_restarts_only_its_sub_env_and_record():
+    world = realtime_world(3, 5)
+    pick = np.tile([0.0, 1.0], (3, 1))
+    for _ in range(2):
+        world.step(lambda rows: pick)
+    world.restart(1)
+    assert world.current.tolist() == [2.0, 0.0, 2.0]
+    assert world.batch.envs[0].unwrapped.t == 2 and world.batch.envs[1].unwrapped.t == 0
+    for _ in range(3):
+        candidates = world.step(lambda rows: pick)
+    assert world.finished.tolist() == [1, 0, 1]  # slot 1 is two steps behind the others
+    assert world.current.tolist() == [0.0, 3.0, 0.0]
+    assert candidates.tolist() == [0, 2]  # a return of 5 reaches the solve return 2
+
+
+def test_a_candidate_is_named_once_until_its_slot_restarts():
+    world = realtime_world(2, 2, episodes=2, solve=2.0)
+    pick = np.tile([0.0, 1.0], (2, 1))
+    found = [world.step(lambda rows: pick).tolist() for _ in range(6)]
+    assert found == [[], [], [], [0, 1], [], []]  # after two finished episodes, once
+    world.restart(0)
+    found = [world.step(lambda rows: pick).tolist() for _ in range(4)]
+    assert found == [[], [], [], [0]]

@@ -111,9 +111,10 @@ class ActionMap:
 
     def act(self, outputs: NDArray[np.floating]) -> NDArray[Any]:
         """Actions of `n` agents from their `(n, outputs)` network outputs."""
-        y = np.asarray(outputs, dtype=np.float64)
         if self.discrete:
-            return self.start + np.argmax(y, axis=1)
+            chosen = np.argmax(outputs, axis=1)
+            return chosen + self.start if self.start else chosen
+        y = np.asarray(outputs, dtype=np.float64)
         if self.span is None:
             mapped = np.clip(y, self.low, self.high)
         else:
@@ -211,20 +212,18 @@ class EnvBatch:
         self.observations[index] = np.ravel(observation)
         self.live[index] = True
 
-    def step(
-        self, outputs: NDArray[np.floating], rewards: NDArray[np.float64]
-    ) -> NDArray[np.bool_]:
+    def step(self, outputs: NDArray[np.floating], rewards: NDArray[np.float64]) -> list[int]:
         """One step of every live sub-env with the actions of `outputs` (one row each); each
         reward is added to `rewards`. The sub-envs whose episode ended at this step."""
         actions = self.actions.act(outputs)
-        ended = np.zeros(self.size, dtype=np.bool_)
+        ended = []
         live, envs, observations = self.live, self.envs, self.observations
-        for i in np.flatnonzero(live):
+        for i in np.flatnonzero(live).tolist():
             observation, reward, terminated, truncated, _ = envs[i].step(actions[i])
             rewards[i] += float(reward)
             if terminated or truncated:
                 live[i] = False
-                ended[i] = True
+                ended.append(i)
             else:
                 observations[i] = np.ravel(observation)
         return ended
@@ -244,10 +243,10 @@ def play_episodes(
         batch.reset(i, int(seeds[i]))
     batch.live[n:] = False
     returns = np.zeros(batch.size)
-    steps = 0
-    while batch.live.any():
-        steps += int(np.count_nonzero(batch.live))
-        batch.step(act(batch.observations), returns)
+    steps, live = 0, n
+    while live:
+        steps += live
+        live -= len(batch.step(act(batch.observations), returns))
     return returns[:n], steps
 
 
@@ -424,6 +423,8 @@ class RealtimeEpisodes:
         self.current = np.zeros(size)  # return of the episode in progress
         self.finished = np.zeros(size, dtype=np.int64)  # episodes finished by this brain
         self.total = np.zeros(size)  # sum of their returns
+        self.verified = np.zeros(size, dtype=np.bool_)  # a candidate is verified once
+        self.last_ended = np.zeros(0, dtype=np.int64)  # the slots whose episode ended last step
         self.env_steps = 0
         self.restart_all()
 
@@ -442,6 +443,7 @@ class RealtimeEpisodes:
         self.current[slot] = 0.0
         self.finished[slot] = 0
         self.total[slot] = 0.0
+        self.verified[slot] = False
         self.batch.reset(slot, int(draw_seeds(self.rng, 1)[0]))
 
     def step(self, activate: Activate) -> NDArray[np.int64]:
@@ -449,17 +451,19 @@ class RealtimeEpisodes:
         sub-env starts the next one. The slots that just became candidates."""
         outputs = activate(self.batch.observations)
         self.env_steps += self.size
-        ended = self.batch.step(outputs, self.current)
-        slots = np.flatnonzero(ended)
+        slots = np.array(self.batch.step(outputs, self.current), dtype=np.int64)
         for slot in slots:
             self.finished[slot] += 1
             self.total[slot] += self.current[slot]
             self.current[slot] = 0.0
             self.batch.reset(slot, int(draw_seeds(self.rng, 1)[0]))
+        self.last_ended = slots
         if self.threshold is None or slots.size == 0:
             return slots[:0]
         done = self.finished[slots]
         good = (done >= self.episodes) & (self.total[slots] / done >= self.threshold)
+        good &= ~self.verified[slots]
+        self.verified[slots[good]] = True
         return slots[good]
 
     def fitness(self) -> NDArray[np.float64]:
@@ -475,6 +479,7 @@ class RealtimeEpisodes:
             "rng": self.rng.bit_generator.state,
             "finished": self.finished.tolist(),
             "total": self.total.tolist(),
+            "verified": self.verified.tolist(),
             "env_steps": self.env_steps,
         }
 
@@ -486,5 +491,6 @@ class RealtimeEpisodes:
         self.rng.bit_generator.state = data["rng"]
         self.finished[:] = finished
         self.total[:] = total
+        self.verified[:] = np.array(data["verified"], dtype=np.bool_)
         self.env_steps = int(data["env_steps"])
         self.restart_all()

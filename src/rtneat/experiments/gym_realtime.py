@@ -1,0 +1,279 @@
+"""A Gymnasium task in real time (`task.mode = "realtime"`): one run, one directory, like `Run`.
+
+Every brain of an `rtneat.Population` lives in its own sub-env (`tasks.gym.RealtimeEpisodes`); a
+tick is one env step of all of them, with one batched `activate`. After each step the brains'
+fitness (the mean return of the episodes they finished) is written and `Population.tick()` makes
+eq. 11's replacements, counted in env steps: a replaced brain's sub-env restarts, nothing else
+stops. A brain that has finished `task.episodes` episodes at the solve return is verified on
+`task.eval_episodes` fresh seeded episodes; the first that passes solves the run and is its best
+genome. Until then the best genome is the brain with the best mean return over at least
+`task.episodes` finished episodes, and an unsolved run's best is verified at its end.
+
+The run directory is `Run`'s (config.toml, metrics.csv, best.json, checkpoint.json, fitness.png,
+summary.json). A checkpoint holds the population bit for bit, the brains' episode records and
+the streams; an episode in progress is not kept (an env's internal state is not portable), so a
+resumed run starts a fresh episode in every sub-env: it continues the same evolution, not the
+very same trajectories.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rtneat import __version__
+from rtneat.config import Config, config_from_dict, validate
+from rtneat.errors import CheckpointError, ConfigError
+from rtneat.experiments.runner import (
+    METRICS_FIELDS,
+    Reporter,
+    SilentReporter,
+    Summary,
+    format_value,
+    interrupt_between_steps,
+)
+from rtneat.genome.genome import Genome
+from rtneat.io.checkpoint import check_checkpoint
+from rtneat.io.jsonio import (
+    atomic_path,
+    genome_from_dict,
+    genome_to_dict,
+    load_checkpoint,
+    save_checkpoint,
+    write_json,
+    write_text,
+)
+from rtneat.network.rownet import Network
+from rtneat.tasks.gym import RealtimeEpisodes, Verification, check_env, draw_seeds, solve_return
+from rtneat.tasks.python import transform_fitness
+from rtneat.tasks.realtime import Population
+from rtneat.tasks.steady_state import metrics_rows, new_metrics_log, record
+
+
+def realtime_gym(config: Config) -> bool:
+    return config.task.type == "gymnasium" and config.task.mode == "realtime"
+
+
+class RealtimeGymRun:
+    """A real-time Gymnasium run in progress, with the interface of `Run` that the command
+    line and the Python API use (`advance`, `write_outputs`, `from_checkpoint`, ...)."""
+
+    def __init__(self, config: Config, seed: int, out_dir: Path | None, **_: Any) -> None:
+        validate(config)
+        self.config, self.seed, self.out_dir = config, seed, out_dir
+        task = config.task
+        actions, env_threshold = check_env(task.env_id, task.env_kwargs, config.network.activation)
+        self.threshold = solve_return(task.solve_return, env_threshold)
+        self.population = Population(
+            config, seed=seed, inputs=actions.inputs, outputs=actions.outputs
+        )
+        self.world = RealtimeEpisodes(config, self.population.size, self.population.streams.world)
+        verify, final = np.random.SeedSequence(seed).spawn(6)[4:]
+        self.verify_rng = np.random.default_rng(verify)
+        self.final_seeds = final
+        self.verification = Verification(
+            task.env_id, task.env_kwargs, task.eval_episodes, actions, self.threshold
+        )
+        self.best: Genome = self.population.genome(0)
+        self.best_return = -math.inf  # natural: the mean return of the best genome's episodes
+        self.eval_mean_return: float | None = None
+        self._solved = False
+        self.consistent = True
+        self.metrics: list[dict[str, Any]] = []
+        self.wall_s = 0.0
+        self.problem = self  # `Run`'s callers read `run.problem.summary_fields()`
+        self._record()
+
+    # -- evolution -------------------------------------------------------------------------
+    @property
+    def reproductions(self) -> int:
+        return self.population.reproductions
+
+    @property
+    def best_fitness(self) -> float:
+        """The best genome's raw fitness (its mean return, through the fitness transform)."""
+        if self.best_return == -math.inf:
+            return 0.0
+        return transform_fitness(self.config.task, self.best_return)
+
+    @property
+    def best_genome(self) -> dict[str, Any]:
+        return genome_to_dict(self.best)
+
+    @property
+    def solved(self) -> bool:
+        return self._solved
+
+    def advance(self, budget: int, reporter: Reporter | None = None,
+                on_checkpoint: Callable[[], None] | None = None) -> None:  # fmt: skip
+        """Step every sub-env until `budget` replacements or a verified solver."""
+        reporter = reporter or SilentReporter()
+        every = self.config.run.checkpoint_every
+        reporter.start(budget, self.reproductions)
+        started = time.perf_counter()
+        with interrupt_between_steps() as interrupted:
+            try:
+                while self.reproductions < budget and not self._solved:
+                    if interrupted():
+                        raise KeyboardInterrupt
+                    before = self.reproductions
+                    self._tick()
+                    if self.reproductions == before:
+                        continue
+                    reporter.update(self.reproductions, self.best_fitness)
+                    if every and self._crossed(before, every) and on_checkpoint:
+                        self.wall_s += time.perf_counter() - started
+                        started = time.perf_counter()
+                        on_checkpoint()
+            finally:
+                self.wall_s += time.perf_counter() - started
+                reporter.update(self.reproductions, self.best_fitness)
+                reporter.finish()
+        if self.metrics[-1]["reproduction"] != self.reproductions:
+            self._record()
+
+    def _crossed(self, before: int, every: int) -> bool:
+        """Whether the replacements of the last tick passed a multiple of `every`."""
+        return self.reproductions // every > before // every
+
+    def _tick(self) -> None:
+        world, population = self.world, self.population
+        before = self.reproductions
+        candidates = world.step(population.activate)
+        for slot in world.last_ended.tolist():
+            if world.finished[slot] >= world.episodes:
+                mean = world.total[slot] / world.finished[slot]
+                if mean > self.best_return:
+                    self.best_return, self.best = float(mean), population.genome(slot)
+        for slot in candidates.tolist():
+            genome = population.genome(slot)
+            seeds = draw_seeds(self.verify_rng, self.verification.episodes)
+            verified = self.verification.mean_return(Network.from_genome(genome), seeds)
+            self.eval_mean_return = verified
+            if self.verification.passes(verified):
+                self._solved = True
+                self.best, self.best_return = genome, verified
+                break
+        population.fitness[:] = world.fitness()
+        for change in population.tick():
+            world.restart(change.slot)
+        every = self.config.run.metrics_every
+        if self._crossed(before, every) or self._solved:
+            self._record()
+
+    def _record(self) -> None:
+        log = new_metrics_log(1)
+        record(self.population.core, log)
+        self.metrics.extend(metrics_rows(log))
+
+    def save_interrupted(self) -> None:
+        self.write_outputs()
+
+    def summary(self) -> Summary:
+        return Summary(
+            experiment=self.config.experiment.name,
+            seed=self.seed,
+            solved=self._solved,
+            reproductions=self.reproductions,
+            best_fitness=self.best_fitness,
+            wall_s=round(self.wall_s, 3),
+        )
+
+    def summary_fields(self) -> dict[str, Any]:
+        """summary.json's Gymnasium fields; an unsolved run's best genome is verified on the
+        fixed final seeds (writing the summary twice gives the same figures)."""
+        mean, eval_steps = self.eval_mean_return, self.verification.env_steps
+        if not self._solved:
+            final = np.random.default_rng(self.final_seeds)
+            seeds = draw_seeds(final, self.verification.episodes)
+            mean = self.verification.mean_return(Network.from_genome(self.best), seeds)
+        return {
+            "eval_mean_return": mean,
+            "eval_episodes": self.verification.episodes,
+            "env_steps": self.world.env_steps,
+            "eval_env_steps": eval_steps,
+            "solve_return": self.threshold,
+            "mode": "realtime",
+        }
+
+    # -- files -----------------------------------------------------------------------------
+    def checkpoint_state(self) -> dict[str, Any]:
+        return {
+            "rtneat_version": __version__,
+            "config": self.config.to_dict(),
+            "seed": self.seed,
+            "population": self.population.state(),
+            "world": self.world.state(),
+            "verify_rng": self.verify_rng.bit_generator.state,
+            "eval_env_steps": self.verification.env_steps,
+            "verifications": self.verification.count,
+            "eval_mean_return": self.eval_mean_return,
+            "solved": self._solved,
+            "best_fitness": self.best_fitness,
+            "best_return": None if self.best_return == -math.inf else self.best_return,
+            "best_genome": self.best_genome,
+            "metrics": self.metrics,
+            "wall_s": self.wall_s,
+        }
+
+    @classmethod
+    def from_checkpoint(cls, path: Path) -> RealtimeGymRun:
+        data = load_checkpoint(path)
+        check_checkpoint(path, data, METRICS_FIELDS)
+        try:
+            config = config_from_dict(data["config"])
+            run = cls(config, int(data["seed"]), path.parent)
+            run.population = Population.from_state(data["population"], where=path)
+            run.world.load_state(data["world"])
+            run.verify_rng.bit_generator.state = data["verify_rng"]
+            run.verification.env_steps = int(data["eval_env_steps"])
+            run.verification.count = int(data["verifications"])
+            value = data["eval_mean_return"]
+            run.eval_mean_return = None if value is None else float(value)
+            run._solved = bool(data["solved"])
+            best = data["best_return"]
+            run.best_return = -math.inf if best is None else float(best)
+            run.best = genome_from_dict(data["best_genome"])
+            run.metrics = list(data["metrics"])
+            run.wall_s = float(data["wall_s"])
+        except ConfigError as exc:
+            raise CheckpointError(f"{path}: the config inside is not valid ({exc})") from None
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            raise CheckpointError(
+                f"{path}: checkpoint is incomplete or corrupt ({exc!r})"
+            ) from None
+        return run
+
+    def write_config(self) -> None:
+        assert self.out_dir is not None
+        write_text(self.out_dir / "config.toml", self.config.to_toml())
+
+    def write_checkpoint(self) -> None:
+        assert self.out_dir is not None
+        save_checkpoint(self.out_dir / "checkpoint.json", self.checkpoint_state())
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(METRICS_FIELDS)
+        for row in self.metrics:
+            writer.writerow([format_value(row[f]) for f in METRICS_FIELDS])
+        write_text(self.out_dir / "metrics.csv", buffer.getvalue())
+
+    def write_outputs(self) -> Summary:
+        from rtneat.analysis.plots import plot_fitness
+
+        assert self.out_dir is not None
+        self.write_checkpoint()
+        write_json(self.out_dir / "best.json", self.best_genome)
+        with atomic_path(self.out_dir / "fitness.png") as png:
+            plot_fitness(self.metrics, png, self.config.experiment.name)
+        summary = self.summary()
+        write_json(self.out_dir / "summary.json", asdict(summary) | self.summary_fields())
+        return summary
