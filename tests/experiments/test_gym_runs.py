@@ -1,0 +1,172 @@
+"""Gymnasium tasks as whole runs: CartPole solved by a short seeded run (checked by what the best
+genome does, never by time), resume bit for bit, real time by eq. 11 in env steps, a Box action
+with negative returns through the fitness transform, and bad envs refused before any work."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import rtneat
+from rtneat.cli import app
+from rtneat.errors import EnvSpaceError, FitnessError, UnknownEnvError
+from rtneat.experiments.gym_realtime import RealtimeGymRun
+from rtneat.experiments.problems import task_seeds
+from rtneat.experiments.runner import Run
+from rtneat.tasks.gym import EnvBatch, check_env, draw_seeds, play_episodes
+
+CARTPOLE_SHORT = {"run.reproductions": 2000, "run.checkpoint_every": 100}
+
+
+def cartpole_mean_return(genome: rtneat.Genome, seed: int, episodes: int = 100) -> float:
+    """The genome's mean return on CartPole-v1 episodes seeded apart from any run's."""
+    actions, _ = check_env("CartPole-v1", {}, "sigmoid")
+    batch = EnvBatch("CartPole-v1", {}, episodes, actions)
+    seeds = draw_seeds(np.random.default_rng([seed, 99]), episodes)
+    returns, _ = play_episodes(batch, genome.network().activate, seeds)
+    return float(returns.mean())
+
+
+def test_cartpole_is_solved_by_a_short_seeded_run_and_its_best_genome_balances(tmp_path):
+    config = rtneat.load_config("gym-cartpole", CARTPOLE_SHORT)
+    result = rtneat.run(config, seed=3, out=tmp_path / "run")
+    assert result.solved
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["solved"] and summary["eval_episodes"] == 100
+    assert summary["eval_mean_return"] >= 475.0 and summary["env_steps"] > 0
+    assert result.best_fitness == summary["eval_mean_return"]  # a verified genome's fitness
+    # Judged by behaviour: on episodes no run has seen, the best genome still balances.
+    best = rtneat.Genome.load(tmp_path / "run" / "best.json")
+    assert cartpole_mean_return(best, seed=12345) >= 475.0
+
+
+def test_an_unsolved_run_verifies_its_best_genome_on_the_final_seeds():
+    config = rtneat.load_config(
+        "gym-cartpole",
+        {"run.reproductions": 3, "population.size": 4, "task.solve_return": 1e9},
+    )
+    result = rtneat.run(config, seed=5)
+    assert not result.solved
+    final = np.random.default_rng(task_seeds(5).spawn(3)[2])
+    actions, _ = check_env("CartPole-v1", {}, "sigmoid")
+    batch = EnvBatch("CartPole-v1", {}, 100, actions)
+    returns, _ = play_episodes(batch, result.best.network().activate, draw_seeds(final, 100))
+    assert result.summary["eval_mean_return"] == float(returns.mean())
+    assert result.summary["eval_episodes"] == 100
+    assert result.summary["env_steps"] >= 7  # four initial genomes and three children played
+
+
+def test_a_resumed_gym_run_equals_a_straight_one(tmp_path, run_state):
+    config = rtneat.load_config(
+        "gym-cartpole",
+        {"run.reproductions": 240, "run.checkpoint_every": 80, "population.size": 30,
+         "task.episodes": 2, "task.solve_return": 1e9},
+    )  # fmt: skip
+    straight = Run(config, 7, None)
+    straight.advance(240)
+    first = Run(config, 7, tmp_path)
+    first.advance(80)
+    first.write_checkpoint()
+    resumed = Run.from_checkpoint(tmp_path / "checkpoint.json")
+    resumed.advance(240)
+    assert resumed.reproductions == straight.reproductions == 240
+    assert run_state(resumed) == run_state(straight)
+    task = resumed.problem.steady_task
+    assert task.env_steps == straight.problem.steady_task.env_steps
+
+
+def elapsed(world) -> list[int]:
+    return [env.get_wrapper_attr("_elapsed_steps") for env in world.batch.envs]
+
+
+def test_realtime_replaces_by_eq_11_in_env_steps_and_restarts_only_replaced_sub_envs():
+    """|P| = 10, m = 20 env steps, I = 0.5: n = 20 / (10 · 0.5) = 4 steps between replacements,
+    the first once the initial brains are 20 steps old."""
+    config = rtneat.load_config(
+        "gym-cartpole-realtime",
+        {"population.size": 10, "population.min_lifetime": 20.0,
+         "population.ineligible_fraction": 0.5, "task.solve_return": 1e9},
+    )  # fmt: skip
+    run = RealtimeGymRun(config, 2, None)
+    world = run.world
+    replaced_steps = []
+    for step in range(1, 121):
+        before, steps_before = run.reproductions, elapsed(world)
+        run._tick()
+        restarted = set(world.last_ended.tolist())
+        if run.reproductions > before:
+            replaced_steps.append(step)
+            slot = int(np.flatnonzero(world.finished + world.current == 0)[0])
+            restarted.add(slot)
+            assert world.current[slot] == 0.0 and world.finished[slot] == 0
+        after = elapsed(world)
+        for i in range(10):
+            assert after[i] == (0 if i in restarted else steps_before[i] + 1), (step, i)
+    assert replaced_steps == list(range(20, 121, 4))
+    assert run.reproductions == len(replaced_steps) == 26
+    assert world.env_steps == 120 * 10  # every sub-env stepped at every tick
+
+
+def test_realtime_cartpole_run_writes_the_gym_summary(tmp_path):
+    config = rtneat.load_config("gym-cartpole-realtime", {"run.reproductions": 40})
+    result = rtneat.run(config, seed=1, out=tmp_path / "rt")
+    summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
+    assert summary["reproductions"] == result.reproductions >= 40 or result.solved
+    assert summary["mode"] == "realtime" and summary["env_steps"] > 0
+    assert (tmp_path / "rt" / "best.json").is_file()
+
+
+def test_a_box_action_env_with_negative_returns_runs_through_the_softplus_transform():
+    config = rtneat.load_config(
+        "gym-lunarlander-continuous",
+        {"run.reproductions": 6, "population.size": 6, "task.episodes": 1},
+    )
+    result = rtneat.run(config, seed=1)
+    assert result.reproductions == 6
+    assert all(row["best_fitness"] > 0 for row in result.metrics)
+
+
+def test_negative_returns_without_a_transform_are_an_error_naming_the_slot():
+    config = rtneat.load_config(
+        "gym-lunarlander-continuous",
+        {"run.reproductions": 6, "population.size": 6, "task.fitness_transform": "none"},
+    )
+    with pytest.raises(FitnessError, match=r"slot \d+: fitness -[\d.]+ is negative"):
+        rtneat.run(config, seed=1)
+
+
+# -- bad input: one line and exit 2 from the CLI, a typed exception from Python ---------------
+
+
+def test_an_unknown_env_id_is_a_typed_error_from_python():
+    config = rtneat.load_config("gym-cartpole", {"task.env_id": "NoSuchEnv-v0"})
+    with pytest.raises(UnknownEnvError, match="task.env_id: 'NoSuchEnv-v0' is not a registered"):
+        rtneat.run(config)
+
+
+def test_an_env_whose_spaces_do_not_fit_is_a_typed_error_from_python():
+    config = rtneat.load_config("gym-cartpole", {"task.env_id": "FrozenLake-v1"})
+    with pytest.raises(EnvSpaceError, match=r"FrozenLake-v1 observes Discrete\(16\)"):
+        rtneat.run(config)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "message"),
+    [
+        ("NoSuchEnv-v0", "task.env_id: 'NoSuchEnv-v0' is not a registered Gymnasium environment"),
+        ("FrozenLake-v1", "task.env_id: FrozenLake-v1 observes Discrete(16)"),
+        ("Blackjack-v1", "task.env_id: Blackjack-v1 observes Tuple("),
+    ],
+)
+def test_the_cli_refuses_a_bad_env_in_one_line_before_any_work(tmp_path, env_id, message):
+    out = tmp_path / "run"
+    result = CliRunner().invoke(
+        app, ["run", "gym-cartpole", "--out", str(out), "--set", f"task.env_id={env_id}"]
+    )
+    assert result.exit_code == 2
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in result.output
+    assert not out.exists()
