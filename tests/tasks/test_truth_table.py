@@ -14,11 +14,11 @@ from rtneat.genome import initial_genome, new_registry
 from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome, Mode, first_hidden_id
 from rtneat.network.phenotype import compile_genome, node_order
+from rtneat.network.rownet import back_edges
 from rtneat.tasks.truth_table import (
     CYCLIC,
     WRONG_SHAPE,
     TruthTable,
-    back_edges,
     parity_one_hot,
     row_fitness,
 )

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from rtneat.config import GameConfig
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome import initial_genome, new_registry
-from rtneat.network import Network, compile_genome
+from rtneat.network import Phenotype, compile_genome
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ def world_stats(world: World, reproductions: int = 0, species: int = 0) -> Sessi
 
 
 def evaluate_shared(
-    networks: Sequence[Network], brain_of: NDArray[np.intp], observations: NDArray[np.float64]
+    networks: Sequence[Phenotype], brain_of: NDArray[np.intp], observations: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Actions `[N, 2]` when agent `i` runs `networks[brain_of[i]]`: one batch per network used."""
     actions = np.zeros((len(observations), ACTION_SIZE))
@@ -90,7 +90,7 @@ def evaluate_shared(
 
 
 def evaluate_per_agent(
-    networks: Sequence[Network], observations: NDArray[np.float64]
+    networks: Sequence[Phenotype], observations: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Actions `[N, 2]` with one network per agent, a Python loop (small N; the batched
     whole-population evaluator of SPEC §8 replaces it)."""
@@ -99,7 +99,7 @@ def evaluate_per_agent(
 
 def random_game_networks(
     count: int, rng: np.random.Generator, weight_dev: float = 1.5
-) -> list[Network]:
+) -> list[Phenotype]:
     """`count` fully connected 2-input (+ bias), 2-output random networks for the game.
 
     Outputs use the identity activation: the world applies the tanh itself (thesis §2.1, §5.2),

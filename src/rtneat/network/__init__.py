@@ -1,6 +1,7 @@
 """Genomes compiled into arrays; batched evaluation."""
 
-from rtneat.network.phenotype import Network, compile_genome
+from rtneat.network.phenotype import Phenotype, compile_genome
 from rtneat.network.population import PopulationNetwork
+from rtneat.network.rownet import Network
 
-__all__ = ["Network", "PopulationNetwork", "compile_genome"]
+__all__ = ["Network", "Phenotype", "PopulationNetwork", "compile_genome"]

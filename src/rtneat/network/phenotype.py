@@ -27,7 +27,7 @@ class NodeEval:
 
 
 @dataclass(frozen=True)
-class Network:
+class Phenotype:
     """The phenotype: slot 0..k-1 hold the inputs, slot k the bias, then the other nodes."""
 
     num_inputs: int
@@ -98,7 +98,7 @@ def node_order(genome: Genome) -> tuple[list[int], set[int]]:
     return order, back
 
 
-def compile_genome(genome: Genome) -> Network:
+def compile_genome(genome: Genome) -> Phenotype:
     """Compile once per birth: slot layout, evaluation order and per-node weight vectors."""
     inputs = genome.input_ids
     bias = next(n.id for n in genome.nodes.values() if n.type == NodeType.BIAS)
@@ -131,4 +131,4 @@ def compile_genome(genome: Genome) -> Network:
             )
         )
     outputs = np.array([slot[n] for n in genome.output_ids], dtype=np.intp)
-    return Network(len(inputs), outputs, tuple(steps), len(slot), genome.mode == "recurrent")
+    return Phenotype(len(inputs), outputs, tuple(steps), len(slot), genome.mode == "recurrent")

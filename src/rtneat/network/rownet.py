@@ -1,0 +1,363 @@
+"""A genome's network straight from its store row, in compiled code: `rtneat.Network`.
+
+`row_net(store, row, recurrent)` lays out the genome in `row` as a `RowNet` (Kahn's evaluation
+order, each node's enabled incoming genes in gene order), and `net_values` evaluates it on a
+batch of input rows in one fixed order of floating-point operations: inputs take their row's
+values (the j-th input node in node order reads column j), bias 1.0, and every other node is
+`act(response · total)`, `total` summed from 0.0 over its forward genes in gene order (each
+term one product, no fused multiply-add), then in recurrent mode over its back edges, which
+read the previous step. The truth-table fitness (eq. 13) and the user's `Network` both use it,
+so a Python fitness sees exactly the numbers the built-in scorer computes.
+
+`Network` is the Python face: what a user's fitness receives and `Genome.network()` returns.
+It crosses from compiled code to Python as two flat arrays (`pack`), one integer and one float,
+because each array argument costs about a microsecond there and a NamedTuple of a dozen costs
+twenty; `unpack` gives compiled code its named view back.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rtneat.genome.store import BIAS, INPUT, OUTPUT, GenomeStore, new_store, put_genome
+from rtneat.jit import Compiled, jit
+from rtneat.network.kernels import activate, bounded
+
+if TYPE_CHECKING:
+    from rtneat.genome.genome import Genome
+
+
+class RowNet(NamedTuple):
+    """A network over its local nodes 0..count-1 (the row's node order)."""
+
+    order: np.ndarray  # the nodes other than inputs and bias, in evaluation order
+    in_start: np.ndarray  # node n's forward genes are src/weight[in_start[n]:in_start[n + 1]]
+    src: np.ndarray
+    weight: np.ndarray
+    back_start: np.ndarray  # recurrent: back edges, read from the previous step, likewise
+    back_src: np.ndarray
+    back_weight: np.ndarray
+    activation: np.ndarray  # per node: activation code and response
+    response: np.ndarray
+    input_nodes: np.ndarray  # the input, output and bias nodes, each in node order
+    output_nodes: np.ndarray
+    bias_nodes: np.ndarray
+    cyclic: bool  # a feed-forward genome whose enabled genes close a cycle (no order exists)
+
+
+@jit
+def back_edges(store: GenomeStore, row: int) -> np.ndarray:
+    """Which genes of a recurrent genome are back edges (`network.phenotype.node_order`'s):
+    enabled ones, taken in innovation order, whose out node already leads to their in node over
+    the enabled genes kept before them (a self-loop included). One flag per gene."""
+    count = store.conn_count[row]
+    src, dst, enabled = store.src[row], store.dst[row], store.enabled[row]
+    back = np.zeros(count, dtype=np.bool_)
+    kept = np.empty(count, dtype=np.int64)  # the forward genes so far
+    stack = np.empty(count + 1, dtype=np.int64)
+    seen = np.zeros(count, dtype=np.bool_)  # per kept gene: its out node is already stacked
+    kept_count = 0
+    for g in np.argsort(store.inn[row, :count]):
+        if not enabled[g]:
+            continue
+        start, target = dst[g], src[g]
+        found = start == target
+        stack[0] = start
+        top = 1
+        seen[:kept_count] = False
+        while top > 0 and not found:
+            top -= 1
+            node = stack[top]
+            for k in range(kept_count):
+                e = kept[k]
+                if src[e] == node and not seen[k]:
+                    if dst[e] == target:
+                        found = True
+                        break
+                    seen[k] = True
+                    stack[top] = dst[e]
+                    top += 1
+        if found:
+            back[g] = True
+        else:
+            kept[kept_count] = g
+            kept_count += 1
+    return back
+
+
+@jit
+def _csr(count: int, dst: np.ndarray, edges: int) -> Any:
+    """Start of each node's edges (by target, `count + 1` entries) and the edges in that order,
+    stable: a node's edges keep their order."""
+    start = np.zeros(count + 1, dtype=np.int64)
+    for e in range(edges):
+        start[dst[e] + 1] += 1
+    for n in range(count):
+        start[n + 1] += start[n]
+    fill = start[:count].copy()
+    placed = np.empty(edges, dtype=np.int64)
+    for e in range(edges):
+        placed[fill[dst[e]]] = e
+        fill[dst[e]] += 1
+    return start, placed
+
+
+@jit
+def row_net(store: GenomeStore, row: int, recurrent: bool) -> RowNet:
+    """The network of the genome in `row`: enabled genes only; in recurrent mode the back
+    edges (`back_edges`) apart, so the forward part always has an order."""
+    total_genes, count = store.conn_count[row], store.node_count[row]
+    back = back_edges(store, row) if recurrent else np.zeros(total_genes, dtype=np.bool_)
+    ids = store.node_id[row, :count]
+    kinds = store.node_type[row, :count]
+    by_id = np.argsort(ids)
+    sorted_ids = ids[by_id]
+    src = np.empty(total_genes, dtype=np.int64)
+    dst = np.empty(total_genes, dtype=np.int64)
+    weight = np.empty(total_genes, dtype=np.float64)
+    bsrc = np.empty(total_genes, dtype=np.int64)
+    bdst = np.empty(total_genes, dtype=np.int64)
+    bweight = np.empty(total_genes, dtype=np.float64)
+    edges, backs = 0, 0
+    for g in range(total_genes):
+        if not store.enabled[row, g]:
+            continue
+        a = by_id[np.searchsorted(sorted_ids, store.src[row, g])]
+        b = by_id[np.searchsorted(sorted_ids, store.dst[row, g])]
+        if back[g]:
+            bsrc[backs], bdst[backs], bweight[backs] = a, b, store.weight[row, g]
+            backs += 1
+        else:
+            src[edges], dst[edges], weight[edges] = a, b, store.weight[row, g]
+            edges += 1
+    in_start, incoming = _csr(count, dst, edges)
+    back_start, back_in = _csr(count, bdst, backs)
+    # Kahn's order over the forward genes, sources first in node order.
+    out_start, outgoing = _csr(count, src, edges)
+    pending = in_start[1:] - in_start[:count]
+    ready = np.empty(count, dtype=np.int64)
+    head, tail = 0, 0
+    for n in range(count):
+        if pending[n] == 0:
+            ready[tail] = n
+            tail += 1
+    while head < tail:
+        n = ready[head]
+        head += 1
+        for i in range(out_start[n], out_start[n + 1]):
+            m = dst[outgoing[i]]
+            pending[m] -= 1
+            if pending[m] == 0:
+                ready[tail] = m
+                tail += 1
+    sources = 0
+    for n in range(count):
+        if kinds[n] == INPUT or kinds[n] == BIAS:
+            sources += 1
+    order = np.empty(tail - sources if tail >= sources else 0, dtype=np.int64)
+    k = 0
+    for i in range(tail):
+        n = ready[i]
+        if kinds[n] != INPUT and kinds[n] != BIAS and k < order.shape[0]:
+            order[k] = n
+            k += 1
+    return RowNet(
+        order[:k],
+        in_start,
+        src[incoming],
+        weight[incoming],
+        back_start,
+        bsrc[back_in],
+        bweight[back_in],
+        store.node_act[row, :count].copy(),
+        store.node_resp[row, :count].copy(),
+        np.flatnonzero(kinds == INPUT),
+        np.flatnonzero(kinds == OUTPUT),
+        np.flatnonzero(kinds == BIAS),
+        tail != count,
+    )
+
+
+@jit
+def net_values(net: RowNet, inputs: np.ndarray, previous: np.ndarray, stateful: bool) -> Any:
+    """Every node's value for each input row, `[rows, count]` (the module's order of
+    operations). `stateful` (recurrent mode): back edges read `previous[rows, count]` and
+    every value is kept within ±RECURRENT_BOUND; otherwise back edges are left out, as if they
+    read zeros (a term `w · 0.0` never changes a sum begun at +0.0)."""
+    rows = inputs.shape[0]
+    count = net.activation.shape[0]
+    values = np.zeros((rows, count), dtype=np.float64)
+    for r in range(rows):
+        for j in range(net.input_nodes.shape[0]):
+            values[r, net.input_nodes[j]] = inputs[r, j]
+        for n in net.bias_nodes:
+            values[r, n] = 1.0
+    for n in net.order:
+        code, response = net.activation[n], net.response[n]
+        for r in range(rows):
+            total = 0.0
+            for i in range(net.in_start[n], net.in_start[n + 1]):
+                total += net.weight[i] * values[r, net.src[i]]
+            if stateful:
+                for i in range(net.back_start[n], net.back_start[n + 1]):
+                    total += net.back_weight[i] * previous[r, net.back_src[i]]
+                values[r, n] = bounded(activate(code, response * total))
+            else:
+                values[r, n] = activate(code, response * total)
+    return values
+
+
+# -- crossing into Python: two flat arrays ------------------------------------------------
+
+_SIZES = 9  # the leading entries of `ints`: the count of each array below, in this order
+
+
+@jit
+def pack(net: RowNet) -> Any:
+    """`net` as (ints, floats): counts, then order, in_start, src, back_start, back_src,
+    activation, input, output and bias nodes; weights, back weights and responses."""
+    int_parts = (
+        net.order,
+        net.in_start,
+        net.src,
+        net.back_start,
+        net.back_src,
+        net.activation,
+        net.input_nodes,
+        net.output_nodes,
+        net.bias_nodes,
+    )
+    total = _SIZES + 1
+    for part in int_parts:
+        total += part.shape[0]
+    ints = np.empty(total, dtype=np.int64)
+    at = _SIZES + 1
+    k = 0
+    for part in int_parts:
+        ints[k] = part.shape[0]
+        ints[at : at + part.shape[0]] = part
+        at += part.shape[0]
+        k += 1
+    ints[_SIZES] = 1 if net.cyclic else 0
+    floats = np.concatenate((net.weight, net.back_weight, net.response))
+    return ints, floats
+
+
+@jit
+def unpack(ints: np.ndarray, floats: np.ndarray) -> RowNet:
+    """The `RowNet` that `pack` flattened (views, no copies)."""
+    starts = np.empty(_SIZES + 1, dtype=np.int64)
+    starts[0] = _SIZES + 1
+    for k in range(_SIZES):
+        starts[k + 1] = starts[k] + ints[k]
+    edges, backs = ints[2], ints[4]
+    count = ints[5]
+    return RowNet(
+        ints[starts[0] : starts[1]],
+        ints[starts[1] : starts[2]],
+        ints[starts[2] : starts[3]],
+        floats[:edges],
+        ints[starts[3] : starts[4]],
+        ints[starts[4] : starts[5]],
+        floats[edges : edges + backs],
+        ints[starts[5] : starts[6]],
+        floats[edges + backs : edges + backs + count],
+        ints[starts[6] : starts[7]],
+        ints[starts[7] : starts[8]],
+        ints[starts[8] : starts[9]],
+        ints[_SIZES] != 0,
+    )
+
+
+@jit
+def row_code(store: GenomeStore, row: int, recurrent: bool) -> Any:
+    """`pack(row_net(...))`: the row's network as two flat arrays."""
+    return pack(row_net(store, row, recurrent))
+
+
+@jit
+def activate_code(ints: np.ndarray, floats: np.ndarray, inputs: np.ndarray,
+                  previous: np.ndarray, stateful: bool) -> Any:  # fmt: skip
+    """(outputs[rows, m], values[rows, count]) of the packed network on `inputs[rows, k]`."""
+    net = unpack(ints, floats)
+    values = net_values(net, inputs, previous, stateful)
+    outputs = np.empty((inputs.shape[0], net.output_nodes.shape[0]), dtype=np.float64)
+    for r in range(inputs.shape[0]):
+        for j in range(net.output_nodes.shape[0]):
+            outputs[r, j] = values[r, net.output_nodes[j]]
+    return outputs, values
+
+
+_activate = Compiled(activate_code)  # one signature for every network: typed once
+_row_code = Compiled(row_code)
+
+
+class Network:
+    """A genome's network: `activate(rows)` maps `(n, inputs)` to `(n, outputs)` (float64).
+
+    Feed-forward networks are stateless. A recurrent network keeps each row's node values
+    from one call to the next (row i continues row i; back edges read the previous call, and
+    values stay within ±2**20 as in the population evaluator); `reset()` zeros that state, and
+    a call with a different number of rows starts from zeros. The numbers are those of the
+    truth-table scorer: one fixed order of operations, libm's `exp`.
+    """
+
+    __slots__ = ("_ints", "_floats", "inputs", "outputs", "recurrent", "_state")
+
+    def __init__(self, ints: NDArray[np.int64], floats: NDArray[np.float64], recurrent: bool):
+        self._ints, self._floats = ints, floats
+        self.inputs = int(ints[6])
+        self.outputs = int(ints[7])
+        self.recurrent = recurrent
+        self._state = np.zeros((0, 0))
+
+    @classmethod
+    def from_genome(cls, genome: Genome) -> Network:
+        recurrent = genome.mode == "recurrent"
+        genes, nodes = max(1, len(genome.connections)), max(1, len(genome.nodes))
+        store = put_genome(new_store(1, genes, nodes), 0, genome)
+        ints, floats = _row_code(store, 0, recurrent)
+        if code_cyclic(ints):
+            raise ValueError("a feed-forward genome whose enabled genes form a cycle")
+        return cls(ints, floats, recurrent)
+
+    @classmethod
+    def from_row(cls, store: GenomeStore, row: int, recurrent: bool) -> Network:
+        ints, floats = _row_code(store, row, recurrent)
+        return cls(ints, floats, recurrent)
+
+    def activate(self, rows: ArrayLike) -> NDArray[np.float64]:
+        """Outputs for each input row: `(n, inputs)` → `(n, outputs)`; one row `(inputs,)` →
+        `(outputs,)`."""
+        x = np.ascontiguousarray(rows, dtype=np.float64)
+        single = x.ndim == 1
+        if single:
+            x = x.reshape(1, -1)
+        if x.ndim != 2 or x.shape[1] != self.inputs:
+            raise ValueError(
+                f"expected input rows of shape (n, {self.inputs}), got {np.shape(rows)}"
+            )
+        previous = self._state
+        if self.recurrent and previous.shape[0] != x.shape[0]:
+            previous = np.zeros((x.shape[0], int(self._ints[5])))
+        outputs, values = _activate(self._ints, self._floats, x, previous, self.recurrent)
+        if self.recurrent:
+            self._state = values
+        return outputs[0] if single else outputs
+
+    def reset(self) -> None:
+        """Zero a recurrent network's state (every row starts a new episode)."""
+        self._state = np.zeros((0, 0))
+
+    def __repr__(self) -> str:
+        kind = "recurrent" if self.recurrent else "feed-forward"
+        return f"Network({kind}, {self.inputs} inputs, {self.outputs} outputs)"
+
+
+@jit(inline=True)
+def code_cyclic(ints: np.ndarray) -> bool:
+    """Whether the packed network is a feed-forward genome with a cycle (it has no order)."""
+    return ints[_SIZES] != 0

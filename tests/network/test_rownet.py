@@ -1,0 +1,71 @@
+"""`rtneat.Network` (network/rownet.py): a genome's network as a Python fitness sees it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from helpers import MODES, population
+from rtneat.genome.genome import Mode
+from rtneat.network import Network, PopulationNetwork, compile_genome
+from rtneat.tasks.truth_table import TruthTable, parity_one_hot
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 40), mode=st.sampled_from(MODES))
+def test_a_network_computes_what_the_phenotype_computes(seed: int, mode: Mode) -> None:
+    genomes, _ = population(seed, mode, mixed=True)
+    rows = np.random.default_rng(seed).uniform(-2, 2, size=(5, 3))
+    for genome in genomes:
+        want = compile_genome(genome).evaluate(rows)
+        np.testing.assert_allclose(genome.network().activate(rows), want, rtol=1e-12, atol=1e-12)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 40), mode=st.sampled_from(MODES))
+def test_eq13_from_a_networks_outputs_is_the_truth_table_scorers_bit_for_bit(seed, mode) -> None:
+    """A Python fitness sees the numbers the compiled scorer sees: eq. 13 summed in its order
+    over `Network.activate`'s outputs equals `row_fitness` exactly."""
+    rows, expected = parity_one_hot(3)
+    table = TruthTable.from_rows(rows, [[e[0], 1 - e[0]] for e in expected])
+    genomes, _ = population(seed, mode)
+    for genome in genomes:
+        outputs = genome.network().activate(table.inputs)
+        total = 0.0
+        for r in range(outputs.shape[0]):
+            for j in range(outputs.shape[1]):
+                d = table.outputs[r, j] - outputs[r, j]
+                total += math.exp(-(d * d))
+        assert total / outputs.size == table.genome_fitness(genome)
+
+
+def test_a_recurrent_network_steps_as_the_population_evaluator_does() -> None:
+    """Row i carries its own state from call to call, as agent i of a `PopulationNetwork`."""
+    genomes, _ = population(3, "recurrent", mixed=True)
+    network = genomes[2].network()
+    batch = PopulationNetwork.from_genomes([genomes[2]] * 4, backend="numpy")
+    rng = np.random.default_rng(0)
+    for _ in range(6):
+        x = rng.uniform(-1, 1, size=(4, 3))
+        np.testing.assert_allclose(network.activate(x), batch.activate(x), atol=1e-12)
+    network.reset()
+    batch.reset_all()
+    x = rng.uniform(-1, 1, size=(4, 3))
+    np.testing.assert_allclose(network.activate(x), batch.activate(x), atol=1e-12)
+
+
+def test_one_row_in_gives_one_row_out_and_a_wrong_width_is_refused() -> None:
+    genome = population(1)[0][0]
+    network = genome.network()
+    assert (network.inputs, network.outputs) == (3, 2)
+    np.testing.assert_array_equal(
+        network.activate([0.5, 0.0, 1.0]), network.activate([[0.5, 0, 1]])[0]
+    )
+    with pytest.raises(ValueError, match=r"shape \(n, 3\)"):
+        network.activate(np.zeros((2, 4)))
+    assert isinstance(network, Network)
+    assert "3 inputs, 2 outputs" in repr(network)
