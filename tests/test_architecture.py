@@ -18,9 +18,14 @@ LAYERS = [
 # game/ (world, objectives, render, session) sits below tasks/, whose game session evolves in it;
 # game/viewer.py, the Arcade window over any session, is a leaf only the CLI opens.
 
-# The one import against the flow: a finished run draws its fitness plot. It stays inside
+# Imports against the flow, each inside a function: a finished run draws its fitness plot in
 # `write_outputs`, so importing the runner (a sweep's workers, `rtneat resume`) loads no matplotlib.
-LAZY_UPWARD = {("experiments/runner.py", "analysis")}
+LAZY_UPWARD = {
+    ("experiments/runner.py", "analysis"),
+    # `rtneat.Genome`'s conveniences: load/save (io) and network() import when called.
+    ("genome/genome.py", "io"),
+    ("genome/genome.py", "network"),
+}
 WINDOW_ONLY = {"arcade", "pyglet"}  # the `viewer` extra and what it brings
 
 

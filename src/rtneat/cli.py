@@ -19,22 +19,13 @@ import os
 import shutil
 import threading
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional, ParamSpec
+from typing import TYPE_CHECKING, Annotated, NoReturn, Optional, ParamSpec
 
 import typer
-from rich.console import Console
 from rich.markup import escape
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TaskID,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 
 from rtneat.errors import RtneatError
+from rtneat.experiments.progress import Bar, ProgressReporter, console
 
 P = ParamSpec("P")
 
@@ -47,8 +38,6 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Real-time NEAT (rtNEAT) neuroevolution: run, resume, inspect and compare experiments.",
 )
-console = Console(stderr=True)
-
 MAX_DRAWN_GENES = 2_000  # a drawing takes seconds up to here; beyond, no one can read it anyway
 
 SetOption = Annotated[
@@ -123,53 +112,6 @@ def check_seed(seed: int, option: str = "--seed") -> None:
         fail(f"{option}: {seed} must be an integer in [0, 2**62]")
 
 
-class _Bar:
-    """One transient rich progress bar on stderr: label, bar, done/total, a status, times."""
-
-    def __init__(self) -> None:
-        self.progress: Progress | None = None
-        self.task: TaskID | None = None
-
-    def _open(self, label: str, total: int, completed: int, status: str, **fields: Any) -> None:
-        self.progress = Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn(status),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=console,
-            transient=True,
-        )
-        self.progress.start()
-        self.task = self.progress.add_task(label, total=total, completed=completed, **fields)
-
-    def _set(self, **changes: Any) -> None:
-        if self.progress is not None and self.task is not None:
-            self.progress.update(self.task, **changes)
-
-    def finish(self) -> None:
-        if self.progress is not None:
-            self.progress.stop()
-            self.progress = None
-
-
-class ProgressReporter(_Bar):
-    """Progress over reproductions, with the best fitness so far."""
-
-    def __init__(self, label: str, quiet: bool) -> None:
-        super().__init__()
-        self.label = label
-        self.quiet = quiet
-
-    def start(self, total: int, done: int) -> None:
-        if not self.quiet:
-            self._open(self.label, total, done, "best {task.fields[best]:.4f}", best=0.0)
-
-    def update(self, done: int, best_fitness: float) -> None:
-        self._set(completed=done, best=best_fitness)
-
-
 def _summary_line(summary, out_dir: Path) -> str:
     state = "solved" if summary.solved else "not solved"
     return (
@@ -207,14 +149,17 @@ def run(
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
 ) -> None:
     """Run an experiment to its budget or stop fitness and write its results."""
+    from rtneat.experiments.problems import check_task
     from rtneat.experiments.registry import load_experiment
     from rtneat.experiments.runner import RUN_FILES, EarlierRunKept, run_experiment
     from rtneat.io.rundir import check_output_dir
+    from rtneat.tasks.python import FitnessInterrupted
 
     check_seed(seed)
     config = load_experiment(experiment, set_ or [])
     if config.task.type == "game":
         fail(f"{experiment} is a real-time game experiment; run it with `rtneat game {experiment}`")
+    check_task(config)
     target = out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}"
     check_output_dir(target, "--out")
     existing = [f for f in RUN_FILES if (target / f).exists()]
@@ -235,6 +180,12 @@ def run(
         )
     except EarlierRunKept:
         note(f"interrupted before the new run's first checkpoint: {target} keeps the earlier run")
+        raise typer.Exit(130) from None
+    except FitnessInterrupted:
+        note(
+            f"interrupted inside the fitness function: {target} keeps its last checkpoint; "
+            f"continue: rtneat resume {target}"
+        )
         raise typer.Exit(130) from None
     except KeyboardInterrupt:
         note(f"interrupted: what was done is saved in {target}; continue: rtneat resume {target}")
@@ -278,8 +229,13 @@ def resume(
                 budget, ProgressReporter(label, quiet), on_checkpoint=run_.write_checkpoint
             )
         except KeyboardInterrupt:
-            run_.write_outputs()
-            note(f"interrupted: saved in {run_dir}; continue: rtneat resume {run_dir}")
+            run_.save_interrupted()
+            kept = (
+                "saved"
+                if run_.consistent
+                else "inside the fitness function; kept the last checkpoint"
+            )
+            note(f"interrupted: {kept} in {run_dir}; continue: rtneat resume {run_dir}")
             raise typer.Exit(130) from None
         summary = run_.write_outputs()
     typer.echo(_summary_line(summary, run_dir))
@@ -336,7 +292,7 @@ def show(
     typer.echo(str(target))
 
 
-class SweepProgressBar(_Bar):
+class SweepProgressBar(Bar):
     """Progress over a sweep's runs: done / total, and how many solved."""
 
     def __init__(self, quiet: bool) -> None:
@@ -433,7 +389,7 @@ def report(
     typer.echo(str(path))
 
 
-class GameProgress(_Bar):
+class GameProgress(Bar):
     """Progress over simulation ticks, with the share of agents inside."""
 
     def __init__(self, label: str) -> None:

@@ -242,13 +242,46 @@ class NetworkConfig:
     )
 
 
+# Task types whose networks the NEAT operators and schedules evolve, and those whose fitness
+# comes from Python (the user's function; the transform below applies to these only).
+NETWORK_TASKS = frozenset({"truth_table", "game", "python"})
+PYTHON_FITNESS_TASKS = frozenset({"python"})
+MAX_TASK_WIDTH = 10_000  # inputs or outputs of a python task (a network's cells stay < 2**16)
+
+
+def _finite_magnitude(value: Any) -> str | None:
+    return None if -1e12 <= value <= 1e12 else "must be within ±1e12"
+
+
 @dataclass(frozen=True)
 class TaskConfig:
-    type: Literal["truth_table", "vector_agents", "game"] = _setting(
-        "truth_table", None, "game: the real-time world of [game], run by `rtneat game`"
+    """What writes fitness. A python task's fitness is `fitness(network) -> float` and must be
+    a finite number ≥ 0 (eq. 12 is proportional selection); `fitness_transform` turns a natural
+    score that can be negative into one, documented, never clamped."""
+
+    type: Literal["truth_table", "vector_agents", "game", "python"] = _setting(
+        "truth_table",
+        None,
+        "game: the real-time world of [game], run by `rtneat game`; python: task.fitness",
     )
-    inputs: list[list[float]] = _setting([], None, "truth table: input rows")
-    outputs: list[list[float]] = _setting([], None, "truth table: expected output rows")
+    inputs: list[list[float]] | int = _setting(
+        [], None, "truth table: input rows; python: the number of inputs"
+    )
+    outputs: list[list[float]] | int = _setting(
+        [], None, "truth table: expected output rows; python: the number of outputs"
+    )
+    fitness: str = _setting(
+        "", None, 'python: "package.module:function", called as function(network) -> float'
+    )
+    fitness_transform: Literal["none", "offset", "softplus"] = _setting(
+        "none",
+        None,
+        "python: raw = score; score + fitness_offset; or s·ln(1 + exp(score / s)), s = fitness_scale",
+    )
+    fitness_offset: float = _setting(0.0, _finite_magnitude, "added to the score (offset)")
+    fitness_scale: float = _setting(
+        1.0, _between(0, 1e12, open_low=True), "s of the softplus transform"
+    )
     radius: float = _setting(
         10.0,
         _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
@@ -269,6 +302,11 @@ class TaskConfig:
         _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
         "vector agents: mutation step σ at fitness 1",
     )
+
+
+# Keys added after docs/results were written: left out of `Config.digest` while at their
+# defaults, so the digests recorded there (and in earlier results.sqlite files) stay valid.
+LATER_KEYS = {"task": ("fitness", "fitness_transform", "fitness_offset", "fitness_scale")}
 
 
 _length = _between(
@@ -331,6 +369,11 @@ class Config:
         """A short hash of the fully resolved config (the experiment's description excluded)."""
         data = self.to_dict()
         data["experiment"].pop("description", None)
+        defaults = Config().to_dict()
+        for section, keys in LATER_KEYS.items():
+            for key in keys:
+                if data[section].get(key) == defaults[section][key]:
+                    del data[section][key]
         text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -351,6 +394,8 @@ def _describe(value: Any) -> str:
 def _type_name(hint: Any) -> str:
     if get_origin(hint) is Literal:
         return " or ".join(repr(c) for c in get_args(hint))
+    if get_origin(hint) is list:
+        return "a list"
     return {int: "an integer", float: "a number", str: "a string", bool: "a boolean"}.get(
         hint, str(hint)
     )
@@ -446,16 +491,38 @@ def validate(config: Config) -> None:
     """Checks that span several keys."""
     task = config.task
     if task.type == "truth_table":
-        if not task.inputs:
+        tables = {"inputs": task.inputs, "outputs": task.outputs}
+        for key, rows in tables.items():
+            if not isinstance(rows, list):
+                raise ConfigError(
+                    f"task.{key}: {rows} is a count; a truth table takes rows (a list of lists)"
+                )
+        inputs, outputs = task.inputs, task.outputs
+        assert isinstance(inputs, list) and isinstance(outputs, list)  # just checked
+        if not inputs:
             raise ConfigError("task.inputs: a truth table needs at least one input row")
-        if len(task.outputs) != len(task.inputs):
+        if len(outputs) != len(inputs):
             raise ConfigError(
-                f"task.outputs: {len(task.outputs)} rows, but task.inputs has {len(task.inputs)}"
+                f"task.outputs: {len(outputs)} rows, but task.inputs has {len(inputs)}"
             )
-        for key, rows in (("inputs", task.inputs), ("outputs", task.outputs)):
+        for key, rows in (("inputs", inputs), ("outputs", outputs)):
             widths = {len(r) for r in rows}
             if len(widths) != 1 or 0 in widths:
                 raise ConfigError(f"task.{key}: rows must all have the same non-zero length")
+    if task.type == "python":
+        for key, count in (("inputs", task.inputs), ("outputs", task.outputs)):
+            if isinstance(count, list) or not 1 <= count <= MAX_TASK_WIDTH:
+                raise ConfigError(
+                    f"task.{key}: {_describe(count)} is not a count; a python task takes the "
+                    f"number of its network's {key}, an integer in [1, {MAX_TASK_WIDTH}]"
+                )
+        check_fitness_name(task.fitness)
+    elif task.fitness:
+        raise ConfigError(
+            f'task.fitness: {task.fitness!r} is used only by task.type = "python" '
+            f"(task.type is {task.type!r})"
+        )
+    _validate_transform(task)
     _validate_schedule(config)
     if config.speciation.threshold < config.speciation.threshold_floor:
         raise ConfigError(
@@ -463,10 +530,46 @@ def validate(config: Config) -> None:
             f"speciation.threshold_floor ({config.speciation.threshold_floor})"
         )
     check_name(config.experiment.name)
-    check_min_lifetime(config, config.run.reproductions)
+    # A python task may drive a real-time Population, where m only counts ticks: its steady
+    # runs check m against |P| when they start (`experiments.runner.Run`).
+    check_min_lifetime(
+        config, config.run.reproductions, steady=task.type not in PYTHON_FITNESS_TASKS
+    )
     if task.type == "game":
         validate_world(config.game)
     check_memory(config, config.population.size)
+
+
+def check_fitness_name(name: str) -> None:
+    """`task.fitness` names a function as `package.module:function` (empty: given in Python)."""
+    module, _, function = name.partition(":")
+    dotted = all(part.isidentifier() for part in module.split(".")) and all(
+        part.isidentifier() for part in function.split(".")
+    )
+    if name and not (module and function and dotted):
+        raise ConfigError(
+            f'task.fitness: {name!r} is not "package.module:function" (a module Python can '
+            "import, a colon, then the function's name in it)"
+        )
+
+
+def _validate_transform(task: TaskConfig) -> None:
+    """The transform is for fitness that comes from Python; its settings are never ignored."""
+    if task.fitness_transform != "none" and task.type not in PYTHON_FITNESS_TASKS:
+        raise ConfigError(
+            f"task.fitness_transform: {task.fitness_transform!r} applies to fitness from Python "
+            f"(task.type {', '.join(sorted(PYTHON_FITNESS_TASKS))}); task.type is {task.type!r}, "
+            'use "none"'
+        )
+    for key, value, default, transform in (
+        ("fitness_offset", task.fitness_offset, 0.0, "offset"),
+        ("fitness_scale", task.fitness_scale, 1.0, "softplus"),
+    ):
+        if value != default and task.fitness_transform != transform:
+            raise ConfigError(
+                f"task.{key}: {value} is used only with task.fitness_transform = {transform!r} "
+                f"(it is {task.fitness_transform!r})"
+            )
 
 
 def check_name(name: str) -> None:
@@ -485,7 +588,7 @@ def check_name(name: str) -> None:
         )
 
 
-def check_min_lifetime(config: Config, budget: int) -> None:
+def check_min_lifetime(config: Config, budget: int, *, steady: bool = True) -> None:
     """Refuse a minimum lifetime m no agent could reach before the run would idle.
 
     Truth tables and vector agents do one replacement a tick. The initial agents start at age
@@ -498,6 +601,8 @@ def check_min_lifetime(config: Config, budget: int) -> None:
     """
     pop = config.population
     m = pop.min_lifetime
+    if not steady and config.task.type != "game":
+        return
     if config.task.type == "game":
         rate = config.game.tick_rate
         if m * rate > MAX_COUNT:
@@ -527,6 +632,18 @@ def validate_world(game: GameConfig) -> None:
             raise ConfigError(f"game.{key}: {value} is outside the world [0, {limit}]")
 
 
+def task_shape(task: TaskConfig) -> tuple[int, int]:
+    """(inputs, outputs) of the task's networks: counts of a python task, widths of a truth
+    table's rows (1 where a table has no rows yet)."""
+
+    def width(value: list[list[float]] | int) -> int:
+        if isinstance(value, int):
+            return value
+        return len(value[0]) if value and value[0] else 1
+
+    return width(task.inputs), width(task.outputs)
+
+
 def estimated_bytes(config: Config, agents: int) -> int:
     """A generous estimate of the memory `agents` agents take (genomes as Python objects,
     species representatives, the packed arrays, and for the game the world and the brains)."""
@@ -536,8 +653,7 @@ def estimated_bytes(config: Config, agents: int) -> int:
     if task.type == "game":
         inputs, outputs = 2, 2
     else:
-        inputs = len(task.inputs[0]) if task.inputs else 1
-        outputs = len(task.outputs[0]) if task.outputs else 1
+        inputs, outputs = task_shape(task)
     genes = inputs + 1 + outputs + (inputs + 1) * outputs
     per_agent = BYTES_PER_AGENT + genes * BYTES_PER_GENE
     if task.type == "game":
@@ -593,7 +709,7 @@ def _validate_schedule(config: Config) -> None:
     schedule = config.schedule
     if schedule.kind == "none":
         return
-    if config.task.type not in ("truth_table", "game"):  # both evolve NEAT networks
+    if config.task.type not in NETWORK_TASKS:
         raise ConfigError(
             f"schedule.kind: {schedule.kind!r} mutates NEAT networks, but task.type is "
             f'{config.task.type!r} (use "none")'
@@ -634,6 +750,20 @@ def merge_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return merged
 
 
+def merge_values(data: dict[str, Any], values: Mapping[str, Any]) -> dict[str, Any]:
+    """`values` ({"section.key": value}, Python values) over `data`, as `--set` does."""
+    merged = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+    for path, value in values.items():
+        section, dot, key = str(path).partition(".")
+        if not dot or not section or not key:
+            raise ConfigError(f"{path!r}: an override is named section.key, e.g. run.reproductions")
+        target = merged.setdefault(section, {})
+        if not isinstance(target, dict):
+            raise ConfigError(f"{section}: {_describe(target)} is not a table of settings")
+        target[key] = value
+    return merged
+
+
 def read_toml(path: Path) -> dict[str, Any]:
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
@@ -647,6 +777,10 @@ def read_toml(path: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
 
 
-def load_config(path: Path, overrides: list[str] | None = None) -> Config:
-    """Read a TOML experiment file, apply `--set` overrides and validate everything once."""
-    return config_from_dict(merge_overrides(read_toml(path), overrides or []))
+def load_config(
+    path: Path, overrides: list[str] | None = None, values: Mapping[str, Any] | None = None
+) -> Config:
+    """Read a TOML experiment file, apply `--set` overrides (text) and `values` (Python values
+    by "section.key") and validate everything once."""
+    data = merge_overrides(read_toml(path), overrides or [])
+    return config_from_dict(merge_values(data, values or {}))

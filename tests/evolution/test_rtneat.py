@@ -9,6 +9,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+from rtneat.config import TaskConfig
 from rtneat.errors import FitnessError
 from rtneat.evolution.core import (
     SORT_BELOW,
@@ -21,7 +22,9 @@ from rtneat.evolution.core import (
 from rtneat.evolution.speciation import adjust_threshold, respeciate
 from rtneat.evolution.state import build_vector_core
 from rtneat.experiments.registry import load_experiment
-from rtneat.tasks.game import EvolvingGame, check_fitness, replacement_rate
+from rtneat.tasks.game import EvolvingGame
+from rtneat.tasks.python import check_scores
+from rtneat.tasks.realtime import replacement_rate
 
 
 def vector_core(positions, *, min_lifetime: float = 0, threshold: float = 5.0, seed: int = 0,
@@ -202,9 +205,9 @@ def test_respeciation_regroups_the_whole_population() -> None:
 @pytest.mark.parametrize("value", [-0.1, float("nan"), float("inf")])
 def test_a_negative_or_non_finite_fitness_is_refused_naming_the_agent(value) -> None:
     fitness = np.array([0.0, 0.5, value, 1.0])
-    with pytest.raises(FitnessError, match=r"agent 2: fitness"):
-        check_fitness(fitness)
-    check_fitness(np.array([0.0, 0.5, 1.0]))
+    with pytest.raises(FitnessError, match=r"slot 2: fitness"):
+        check_scores(TaskConfig(), fitness)
+    check_scores(TaskConfig(), np.array([0.0, 0.5, 1.0]))
 
 
 def test_vector_agents_evolve_toward_the_circle() -> None:

@@ -12,7 +12,8 @@ import pytest
 from reference.game import EvolvingGame as ReferenceGame
 from rtneat.experiments.registry import load_experiment
 from rtneat.io.jsonio import genome_to_dict
-from rtneat.tasks.game import EvolvingGame, min_lifetime_ticks, replacement_rate
+from rtneat.tasks.game import EvolvingGame, min_lifetime_ticks
+from rtneat.tasks.realtime import replacement_rate
 
 TICKS = 700  # nobody may be replaced before 180 ticks (3.0 s)
 

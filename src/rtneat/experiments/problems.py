@@ -2,16 +2,19 @@
 
 A `Problem` builds the population's core from the config (initial genomes drawn from the run's
 init stream), names the compiled task that scores a genome (`tasks.steady_state.score`), and
-converts its genomes to and from their JSON form for checkpoints and `best.json`.
+converts its genomes to and from their JSON form for checkpoints and `best.json`. A Python
+task (`tasks.python`: the user's function, or a task object such as an environment's) gives
+the problem its network shape, its own state for checkpoints and summary fields.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
 
-from rtneat.config import Config
+from rtneat.config import MAX_TASK_WIDTH, Config
 from rtneat.errors import ConfigError
 from rtneat.evolution.state import (
     build_core,
@@ -25,6 +28,7 @@ from rtneat.genome.genome import first_hidden_id, initial_genome, validate_genom
 from rtneat.genome.innovation import new_registry
 from rtneat.genome.store import get_genome, put_genome
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
+from rtneat.tasks.python import STEADY_TASKS, Evaluator, SteadyTask
 from rtneat.tasks.truth_table import Table, TruthTable
 from rtneat.tasks.vector_agents import Circle
 
@@ -47,15 +51,44 @@ class Problem(Protocol):
 
     def load_state(self, core: Any, data: dict[str, Any]) -> Any: ...
 
+    def watch(self, interrupted: Callable[[], bool]) -> None:
+        """Before compiled calls: a Ctrl-C seen while Python code scores stops the loop."""
 
-class TruthTableProblem:
-    """NEAT networks scored on a truth table (thesis §4.6, §5.1)."""
+    def raise_error(self) -> None:
+        """After the loop found a child it could not score: raise what the task recorded."""
+
+    def solved(self) -> bool:
+        """Whether the task itself says the run is solved (beside `run.stop_fitness`)."""
+
+    def summary_fields(self) -> dict[str, Any]:
+        """Fields the task adds to `summary.json`."""
+
+
+class CompiledTask:
+    """The hooks of a task scored in compiled code: nothing to watch, record or add."""
+
+    def watch(self, interrupted: Callable[[], bool]) -> None:
+        pass
+
+    def raise_error(self) -> None:
+        pass
+
+    def solved(self) -> bool:
+        return False
+
+    def summary_fields(self) -> dict[str, Any]:
+        return {}
+
+
+class NetworkProblem(CompiledTask):
+    """NEAT networks with `num_inputs` inputs and `num_outputs` outputs, scored by `task`."""
+
+    task: Any
+    num_inputs: int
+    num_outputs: int
 
     def __init__(self, config: Config) -> None:
         self.config = config
-        truth = TruthTable.from_rows(config.task.inputs, config.task.outputs)
-        self.task = Table(truth.inputs, truth.outputs)
-        self.num_inputs, self.num_outputs = truth.num_inputs, truth.num_outputs
         self.mode = config.network.mode
 
     def build(self, init: np.random.Generator, evolution: np.random.Generator,
@@ -99,7 +132,56 @@ class TruthTableProblem:
         return with_registry(core, data["registry"])
 
 
-class VectorAgentProblem:
+class TruthTableProblem(NetworkProblem):
+    """NEAT networks scored on a truth table (thesis §4.6, §5.1)."""
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        truth = TruthTable.from_rows(config.task.inputs, config.task.outputs)  # type: ignore[arg-type]
+        self.task = Table(truth.inputs, truth.outputs)
+        self.num_inputs, self.num_outputs = truth.num_inputs, truth.num_outputs
+
+
+class PythonProblem(NetworkProblem):
+    """NEAT networks scored by a task in Python (`tasks.python`): each child's network is
+    evaluated by calling back from the compiled loop."""
+
+    def __init__(self, config: Config, task: SteadyTask) -> None:
+        super().__init__(config)
+        self.steady_task = task
+        self.num_inputs, self.num_outputs = int(task.inputs), int(task.outputs)
+        for key, count in (("inputs", self.num_inputs), ("outputs", self.num_outputs)):
+            if not 1 <= count <= MAX_TASK_WIDTH:
+                raise ConfigError(
+                    f"task.{key}: the task's networks would have {count} {key}; allowed: 1 to "
+                    f"{MAX_TASK_WIDTH}"
+                )
+        self.evaluator = Evaluator(task, config.task, config.network.mode == "recurrent")
+        self.evaluator.close_with(self)
+        self.task = self.evaluator.compiled
+
+    def state(self, core: Any) -> dict[str, Any]:
+        return {"registry": registry_state(core), "task": self.steady_task.state()}
+
+    def load_state(self, core: Any, data: dict[str, Any]) -> Any:
+        self.steady_task.load_state(data.get("task", {}))
+        return with_registry(core, data["registry"])
+
+    def watch(self, interrupted: Callable[[], bool]) -> None:
+        self.evaluator.interrupted = interrupted
+        self.task.halt[0] = False
+
+    def raise_error(self) -> None:
+        self.evaluator.raise_error()
+
+    def solved(self) -> bool:
+        return bool(self.steady_task.solved())
+
+    def summary_fields(self) -> dict[str, Any]:
+        return dict(self.steady_task.summary())
+
+
+class VectorAgentProblem(CompiledTask):
     """Points evolved toward a circle's edge with adaptive jumps (thesis §4.1, fig. 16)."""
 
     def __init__(self, config: Config) -> None:
@@ -140,7 +222,25 @@ class VectorAgentProblem:
         return core
 
 
-def make_problem(config: Config) -> Problem:
+def task_seeds(seed: int) -> np.random.SeedSequence:
+    """A Python task's own stream: the run's fourth (the first three are `seed_streams`')."""
+    return np.random.SeedSequence(seed).spawn(4)[3]
+
+
+def check_task(config: Config) -> None:
+    """Build the config's Python task once and drop it, so a fitness that cannot be imported
+    (or an environment that cannot be made) is refused before any work."""
+    if config.task.type in STEADY_TASKS:
+        STEADY_TASKS[config.task.type](config, task_seeds(0))
+
+
+def make_problem(config: Config, seed: int = 0, task: SteadyTask | None = None) -> Problem:
+    """The problem of `config`'s task; `task` (a Python task object) replaces what the config
+    names, for `rtneat.evolve`."""
+    if task is not None:
+        return PythonProblem(config, task)
+    if config.task.type in STEADY_TASKS:
+        return PythonProblem(config, STEADY_TASKS[config.task.type](config, task_seeds(seed)))
     if config.task.type == "vector_agents":
         return VectorAgentProblem(config)
     return TruthTableProblem(config)

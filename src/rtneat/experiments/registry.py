@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from rtneat.config import Config, load_config, read_toml
 from rtneat.errors import ConfigError
@@ -40,10 +42,13 @@ def resolve(name_or_file: str) -> Path:
     return known[name_or_file]
 
 
-def load_experiment(name_or_file: str, overrides: list[str] | None = None) -> Config:
-    """Load a shipped experiment or a user's file; its name defaults to the file's stem."""
+def load_experiment(
+    name_or_file: str, overrides: list[str] | None = None, values: Mapping[str, Any] | None = None
+) -> Config:
+    """Load a shipped experiment or a user's file; its name defaults to the file's stem.
+    `overrides` are `--set` texts, `values` Python values by "section.key"."""
     path = resolve(name_or_file)
-    config = load_config(path, overrides)
+    config = load_config(path, overrides, values)
     if config.experiment.name == "custom":
         config = config.replace(
             experiment=type(config.experiment)(path.stem, config.experiment.description)

@@ -23,7 +23,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from rtneat import __version__
-from rtneat.config import Config, config_from_dict
+from rtneat.config import (
+    PYTHON_FITNESS_TASKS,
+    Config,
+    TaskConfig,
+    check_min_lifetime,
+    config_from_dict,
+    validate,
+)
 from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
 from rtneat.evolution.state import (
     check_core,
@@ -39,6 +46,7 @@ from rtneat.io.checkpoint import check_checkpoint
 from rtneat.io.jsonio import atomic_path, load_checkpoint, save_checkpoint, write_json, write_text
 from rtneat.io.rundir import RunDirectory
 from rtneat.jit import Compiled, debug_checks
+from rtneat.tasks.python import FunctionTask, SteadyTask
 from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
@@ -137,17 +145,35 @@ class Run:
     the last; `Genome` objects appear only in checkpoints, `best.json` and the best genome.
     """
 
-    def __init__(self, config: Config, seed: int, out_dir: Path | None) -> None:
+    def __init__(
+        self,
+        config: Config,
+        seed: int,
+        out_dir: Path | None,
+        *,
+        task: SteadyTask | None = None,
+        fresh: bool = True,
+    ) -> None:
+        """A run of `config` from `seed`; `task` scores it in Python in place of the config's
+        task (`rtneat.evolve`). `fresh=False` skips scoring the initial population: a
+        checkpoint's state replaces it (resume)."""
+        validate(config)  # a Config built in Python has not been through the loader
+        check_min_lifetime(config, config.run.reproductions)
         self.config = config
         self.seed = seed
         self.out_dir = out_dir
-        self.problem: Problem = make_problem(config)
+        self.problem: Problem = make_problem(config, seed, task)
         init_rng, evo_rng, self.schedule_rng = seed_streams(seed)
         self.core: Any = self.problem.build(init_rng, evo_rng, self.schedule_rng)
         self._best = np.array([-1.0])
-        bad = score_all(self.core, self.problem.task, self._best)
-        if bad >= 0:
-            raise InvalidGenomeError(f"agent {bad}: its genome cannot be scored")
+        # False once an exception inside a Python fitness left a replacement unfinished: the
+        # last checkpoint written is then the state to resume from.
+        self.consistent = True
+        if fresh:
+            bad = score_all(self.core, self.problem.task, self._best)
+            if bad >= 0:
+                self.problem.raise_error()
+                raise InvalidGenomeError(f"agent {bad}: its genome cannot be scored")
         # Scored at birth, the initial agents are fully judged: eligible for removal at once.
         self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
         self._evolve_call = Compiled(evolve)  # typed once: a call then costs µs, not ms
@@ -180,7 +206,7 @@ class Run:
 
     @property
     def solved(self) -> bool:
-        return self.best_fitness >= self.config.run.stop_fitness
+        return self.best_fitness >= self.config.run.stop_fitness or self.problem.solved()
 
     def advance(
         self,
@@ -198,6 +224,7 @@ class Run:
         reporter.start(budget, self.reproductions)
         started = time.perf_counter()
         with interrupt_between_steps() as interrupted:
+            self.problem.watch(interrupted)  # a Python fitness stops the loop on Ctrl-C
             try:
                 while self.reproductions < budget and not self.solved:
                     if interrupted():  # Ctrl-C lands between replacements, never inside one
@@ -240,15 +267,23 @@ class Run:
                 break
             self.core = self.problem.grow(self.core)
             self._evolve_call.retype()
-        self.metrics.extend(metrics_rows(log))
         if status == INVALID:
+            self.consistent = False  # a replacement is unfinished: never checkpoint this state
+            self.problem.raise_error()
             raise InvalidGenomeError("the core bred a genome it cannot score")
+        self.metrics.extend(metrics_rows(log))
 
     def _record(self) -> None:
         """A metrics row of the population as it is."""
         log = new_metrics_log(1)
         record(self.core, log)
         self.metrics.extend(metrics_rows(log))
+
+    def save_interrupted(self) -> None:
+        """After Ctrl-C: write everything, unless the interrupt landed inside a Python fitness
+        mid-replacement; the directory then keeps its last checkpoint, which resumes exactly."""
+        if self.consistent:
+            self.write_outputs()
 
     def summary(self) -> Summary:
         return Summary(
@@ -282,7 +317,7 @@ class Run:
         check_checkpoint(path, data, METRICS_FIELDS)
         try:
             config = config_from_dict(data["config"])
-            run = cls(config, int(data["seed"]), path.parent)
+            run = cls(config, int(data["seed"]), path.parent, fresh=False)
             problem = run.problem
             core = problem.load_state(run.core, data["problem"])
             core = load_core(core, data["population"], problem.put)
@@ -339,7 +374,7 @@ class Run:
         with atomic_path(self.out_dir / "fitness.png") as png:
             plot_fitness(self.metrics, png, self.config.experiment.name)
         summary = self.summary()
-        write_json(self.out_dir / "summary.json", asdict(summary))
+        write_json(self.out_dir / "summary.json", asdict(summary) | self.problem.summary_fields())
         return summary
 
 
@@ -349,12 +384,21 @@ def _next_multiple(value: int, every: int) -> int:
 
 def warm_up_core(config: Config) -> None:
     """Compile (or load from numba's cache) everything a run of `config` calls, on a run of four
-    agents: the same types, so the real run then starts at full speed."""
+    agents: the same types, so the real run then starts at full speed. A task scored in Python
+    is stood in for by a constant function (the compiled code is the same for every such task),
+    so warming up never calls the user's code."""
     small = config.replace(
         population=dataclasses.replace(config.population, size=4, target_species=1),
-        run=dataclasses.replace(config.run, checkpoint_every=0),
+        run=dataclasses.replace(config.run, checkpoint_every=0, reproductions=3),
     )
-    Run(small, 0, None).advance(3)
+    stand_in = None
+    if config.task.type in PYTHON_FITNESS_TASKS:
+        small = small.replace(
+            task=TaskConfig(type="python", inputs=1, outputs=1),
+            population=dataclasses.replace(small.population, min_lifetime=1.0),
+        )
+        stand_in = FunctionTask(lambda network: 0.5, 1, 1)
+    Run(small, 0, None, task=stand_in).advance(3)
 
 
 class EarlierRunKept(KeyboardInterrupt):
@@ -368,6 +412,7 @@ def run_experiment(
     reporter: Reporter | None = None,
     *,
     overwrite: bool = False,
+    task: SteadyTask | None = None,
 ) -> Run:
     """Run one experiment to its budget or stop fitness; writes files when `out_dir` is given.
 
@@ -376,7 +421,7 @@ def run_experiment(
     so a run that fails or is interrupted before then leaves the earlier one as it was. A run
     that fails never writes the summary: no failed directory looks like a finished run.
     """
-    run = Run(config, seed, out_dir)
+    run = Run(config, seed, out_dir, task=task)
     if out_dir is None:
         run.advance(config.run.reproductions, reporter)
         return run
@@ -395,7 +440,7 @@ def run_experiment(
         except KeyboardInterrupt:
             if directory.staging is not None:
                 raise EarlierRunKept from None
-            run.write_outputs()  # what was done is saved and resumable
+            run.save_interrupted()  # what was done is saved and resumable
             raise
         except BaseException:
             if directory.staging is None and directory.created:

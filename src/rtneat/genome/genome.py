@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Literal, Protocol
+from pathlib import Path
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
 
 from rtneat.errors import InvalidGenomeError
 from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
+
+if TYPE_CHECKING:
+    from rtneat.network.rownet import Network
 
 
 class Marks(Protocol):
@@ -42,6 +46,28 @@ class Genome:
         self.connections = connections
         self.mode = mode
         self.fitness = fitness
+
+    # The edge form's conveniences for users (`rtneat.Genome`): JSON files and the network
+    # live in later layers (io, network), imported when called.
+
+    @classmethod
+    def load(cls, path: str | Path) -> Genome:
+        """A genome from its JSON file (`best.json`); CheckpointError if it is not one."""
+        from rtneat.io.jsonio import load_genome
+
+        return load_genome(Path(path))
+
+    def save(self, path: str | Path) -> None:
+        """Write the genome as JSON (the format of `best.json`), atomically."""
+        from rtneat.io.jsonio import save_genome
+
+        save_genome(Path(path), self)
+
+    def network(self) -> Network:
+        """The genome's network: `network().activate(rows)`, `(n, inputs)` → `(n, outputs)`."""
+        from rtneat.network.rownet import Network
+
+        return Network.from_genome(self)
 
     def copy(self) -> Genome:
         """A copy that shares the immutable genes; mutating the copy never touches the original."""

@@ -23,6 +23,7 @@ from typing import Any, Protocol
 from rtneat import __version__
 from rtneat.config import MAX_COUNT, config_from_dict
 from rtneat.errors import ConfigError, RtneatError
+from rtneat.experiments.problems import check_task
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import run_experiment
 from rtneat.sweeps.results import RESULTS_FILE, ResultsDB, RunKey
@@ -71,8 +72,9 @@ def plan_sweep(
         if config.task.type == "game":
             raise ConfigError(
                 f"{name}: task.type 'game' runs in real time with `rtneat game`; a sweep runs "
-                "truth tables and vector agents"
+                "truth tables, vector agents and python tasks"
             )
+        check_task(config)
         as_dict, digest = config.to_dict(), config.digest()
         for seed in range(first_seed, first_seed + seeds):
             task = SweepTask(config.experiment.name, seed, digest, as_dict)

@@ -5,11 +5,11 @@ simulation tick:
 
 1. every agent's brain is evaluated on `world.observe()` in ONE batched call
    (`PopulationNetwork.activate`, SPEC §8), and `world.step(actions)` moves the bodies;
-2. the world's lifetime fitness (mean of eq. 14 over each agent's life) is written into the rtNEAT
-   core's `fitness`, and eq. 11's replacements run (`evolution.core.replace`, several per tick when
-   n < 1): the removed agent's slot gets the child's brain from its row (`set_row`, O(genome)) and
-   `world.respawn_brain(slot)` restarts its age and fitness while the body stays where it is
-   (§2.9 step 6, §4.3 "NEATAgent");
+2. the world's lifetime fitness (mean of eq. 14 over each agent's life) is written into the
+   real-time `Population`'s `fitness` (`tasks.realtime`), and its `tick()` runs eq. 11's
+   replacements (several per tick when n < 1): the removed agent's slot gets the child's brain
+   from its row (`set_row`, O(genome)) and `world.respawn_brain(slot)` restarts its age and
+   fitness while the body stays where it is (§2.9 step 6, §4.3 "NEATAgent");
 3. after each replacement the schedule hooks (SPEC §5) mutate rank ranges; each slot they change
    gets its new brain and, like a brain swap, restarts its age and lifetime fitness with the body
    in place. Unprotected (`protect_young = false`), agents are mutated again before their new
@@ -28,20 +28,16 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from fractions import Fraction
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
 from rtneat.config import Config
-from rtneat.errors import ConfigError, FitnessError
-from rtneat.evolution.core import replace_due, schedule, tick_ages
-from rtneat.evolution.state import build_core, grow, pass_count
+from rtneat.errors import ConfigError
 from rtneat.game.render import GifRecorder, hud_text, render_frame
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
@@ -49,8 +45,9 @@ from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.innovation import Registry, new_registry
 from rtneat.genome.store import get_genome
 from rtneat.io.jsonio import atomic_path, write_json, write_text
-from rtneat.jit import Compiled, jit_enabled
+from rtneat.jit import jit_enabled
 from rtneat.network.population import PopulationNetwork
+from rtneat.tasks.realtime import Population, Streams, min_lifetime_ticks
 
 METRICS_FIELDS = (
     "tick",
@@ -63,11 +60,6 @@ METRICS_FIELDS = (
 CONVERGED_FRACTION = 0.9  # "≥ 90 % of the agents inside": the report's convergence criterion
 
 
-def min_lifetime_ticks(config: Config) -> int:
-    """m of eq. 11 in ticks: `population.min_lifetime` simulated seconds × the tick rate (§5.2)."""
-    return round(config.population.min_lifetime * config.game.tick_rate)
-
-
 def require_game(config: Config) -> None:
     """A clear error when a non-game experiment is given to the game."""
     if config.task.type != "game":
@@ -77,19 +69,7 @@ def require_game(config: Config) -> None:
         )
 
 
-@dataclass(frozen=True)
-class GameStreams:
-    """Independent random streams of one game run (DESIGN: evolution, world, rendering apart)."""
-
-    init: np.random.Generator
-    evolution: np.random.Generator
-    schedule: np.random.Generator
-    world: np.random.Generator
-
-    @classmethod
-    def from_seed(cls, seed: int) -> GameStreams:
-        init, evolution, schedule, world = np.random.SeedSequence(seed).spawn(4)
-        return cls(*(np.random.default_rng(s) for s in (init, evolution, schedule, world)))
+GameStreams = Streams  # the game's four streams: initial genomes, evolution, schedules, world
 
 
 def initial_genomes(config: Config, size: int, registry: Registry,
@@ -117,14 +97,6 @@ def initial_genomes(config: Config, size: int, registry: Registry,
     ]
 
 
-def replacement_rate(size: int, ineligible_fraction: float, min_lifetime: int) -> Fraction:
-    """Replacements per tick, |P|·I/m (the inverse of eq. 11's n = m/(|P|·I)), exact: n may be
-    fractional, and summing floats drifts."""
-    if min_lifetime <= 0:
-        return Fraction(1)
-    return Fraction(size) * Fraction(ineligible_fraction) / Fraction(min_lifetime)
-
-
 def brain_dtype() -> np.dtype:
     """The game's brains: float32 on the compiled kernel (plain float32 arithmetic and
     `sigmoid32`, measured faster: bench/run.py), float64 on the numpy backend of RTNEAT_NO_JIT
@@ -134,7 +106,9 @@ def brain_dtype() -> np.dtype:
 
 
 class EvolvingGame:
-    """A `GameSession`: rtNEAT evolving every agent's brain while the world runs (§4.3, §5.2)."""
+    """A `GameSession`: rtNEAT evolving every agent's brain while the world runs (§4.3, §5.2).
+
+    The evolution is a real-time `Population` (`tasks.realtime`); this class is its world."""
 
     def __init__(
         self,
@@ -164,107 +138,63 @@ class EvolvingGame:
 
         The objective stays where it is (a user may have moved it with the mouse).
         """
-        streams = GameStreams.from_seed(self.seed)
+        streams = Streams.from_seed(self.seed)
         registry = new_registry(first_hidden_id(OBSERVATION_SIZE, ACTION_SIZE))
         initial = initial_genomes(self.config, self.num_agents, registry, streams.init)
-        self.core = build_core(
+        self.population = Population.from_genomes(
             self.config,
+            self.seed,
             initial,
             registry,
-            streams.evolution,
-            streams.schedule,
+            streams,
             min_lifetime=self.min_lifetime,
+            dtype=brain_dtype(),
         )
-        self._passes = pass_count(self.core)
-        self._rate = replacement_rate(
-            self.num_agents, self.config.population.ineligible_fraction, self.min_lifetime
-        )
-        self._mode = self.config.network.mode
-        self.brains = PopulationNetwork.from_genomes(initial, dtype=brain_dtype())
         self._world.reset(seed=streams.world)
-        self.schedule_mutations = 0
-        # Compiled calls typed once: through numba's dispatcher each would re-derive the
-        # `Core`'s type (milliseconds); a tick makes three of them.
-        self._tick_ages = Compiled(tick_ages)
-        self._replace_due = Compiled(replace_due)
-        self._schedule = Compiled(schedule)
+
+    @property
+    def core(self) -> Any:
+        return self.population.core
+
+    @property
+    def brains(self) -> PopulationNetwork:
+        return self.population.brains
+
+    @property
+    def schedule_mutations(self) -> int:
+        return self.population.schedule_mutations
 
     @property
     def reproductions(self) -> int:
-        return int(self.core.agents.reproductions[0])
+        return self.population.reproductions
 
     @property
     def species(self) -> int:
-        return int(self.core.species.count[0])
+        return self.population.species
 
     def genome(self, slot: int) -> Genome:
-        return get_genome(self.core.pop, slot, self._mode)
+        """The genome in `slot` as the core's store holds it (its fitness: the last time it
+        was a parent's, as the reference game's)."""
+        return get_genome(self.core.pop, slot, self.config.network.mode)
 
     def step(self) -> list[int]:
         """One tick: brains (one batched call), world, fitness, then eq. 11's replacements
-        (several per tick when n < 1) and, after each, the schedule; the slots replaced."""
-        world = self._world
-        world.step(self.brains.activate(world.observe()))
-        replaced = self._replace(self._judge())
-        self._swap_brains(replaced)
-        return replaced
+        (several per tick when n < 1) and, after each, the schedule; the slots replaced.
+
+        Every brain that changed restarts its life with its body in place, as a brain swap
+        does (§2.9 step 6, §4.3 "NEATAgent"): its lifetime fitness was earned by the old brain.
+        Unprotected (`protect_young = false`), agents are mutated again before their new brain
+        has lived 3.0 s: they "twitch" and never get judged (§6.2.2)."""
+        world, population = self._world, self.population
+        world.step(population.activate(world.observe()))
+        population.fitness[:] = world.lifetime_fitness()
+        changes = population.tick()
+        for change in changes:
+            world.respawn_brain(change.slot)
+        return [change.slot for change in changes if change.reason == "replaced"]
 
     def stats(self) -> SessionStats:
         return world_stats(self._world, self.reproductions, self.species)
-
-    # -- evolution in the world -------------------------------------------------------------
-
-    def _judge(self) -> int:
-        """The world's lifetime fitness into the core, ages a tick on; how many replacements
-        eq. 11 makes due this tick."""
-        agents = self.core.agents
-        agents.fitness[:] = self._world.lifetime_fitness()
-        check_fitness(agents.fitness)
-        self._tick_ages(self.core)
-        tick = int(agents.ticks[0])
-        return math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
-
-    def _replace(self, due: int) -> list[int]:
-        """`due` replacements of eq. 11 (the store grown first when a child might not fit);
-        the slots given a child."""
-        slots = np.full(due, -1, dtype=np.int64)
-        done = 0
-        while done < due:  # one compiled call, unless a store must grow between replacements
-            done += self._replace_due(self.core, due - done, self._passes, slots[done:])
-            if done < due:
-                self.core = grow(self.core)
-                for call in (self._tick_ages, self._replace_due, self._schedule):
-                    call.retype()
-        return [int(slot) for slot in slots if slot >= 0]
-
-    def _swap_brains(self, replaced: list[int]) -> None:
-        """Each child's brain into its slot, then after each the schedule."""
-        for slot in replaced:
-            self._swap_brain(slot)
-            self._apply_schedule()
-
-    def _swap_brain(self, slot: int) -> None:
-        """rtNEAT step 6 (§2.9, §4.3): the child's network in the freed slot; the body stays.
-
-        The core breeds slot i's genome into row i of its store, so the brain comes from there."""
-        self.brains.set_row(slot, self.core.pop, slot)
-        self._world.respawn_brain(slot)
-
-    def _apply_schedule(self) -> None:
-        """Schedule mutations after a replacement (SPEC §5): each changed brain is re-set and its
-        life restarts, body in place, exactly as a brain swap (§2.9 step 6).
-
-        Its lifetime fitness was earned by the old brain, so the new one is judged afresh, and its
-        age restarts so that `protect_young` and the minimum lifetime protect it as a newborn:
-        the lesson of §6.2.2 ("the minimum lifespan is crucial in protecting newborn agents").
-        """
-        if not self._passes:
-            return
-        changed = dict.fromkeys(self._schedule(self.core).tolist())
-        for slot in changed:
-            self._swap_brain(slot)
-            self.core.agents.age[slot] = 0  # the loop's ages stay the world's
-        self.schedule_mutations += len(changed)
 
     def move_objective(self, x: float, y: float) -> None:
         """Put the objective's centre at `(x, y)` (the viewer's click; the NERO idea, SPEC §8)."""
@@ -438,11 +368,3 @@ def _write(run: HeadlessRun, out_dir: Path | None, gif: GifRecorder | None) -> N
         gif.save()
     if out_dir is not None:
         run.write_outputs(out_dir)
-
-
-def check_fitness(fitness: np.ndarray) -> None:
-    """A clear error naming the first agent whose fitness is not a finite number ≥ 0."""
-    bad = ~(np.isfinite(fitness) & (fitness >= 0.0))
-    if bad.any():
-        slot = int(np.flatnonzero(bad)[0])
-        raise FitnessError(f"agent {slot}: fitness {fitness[slot]!r} is not a finite number ≥ 0")

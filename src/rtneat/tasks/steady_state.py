@@ -4,6 +4,7 @@
 the task's type: a truth table, the vector agents' circle...) as soon as it is born, then the
 schedule's passes mutate and the mutated agents are scored again; the best genome so far is
 kept in row |P| of the store, and a metrics row is appended every `metrics_every` births.
+A task may ask the loop to stop between two replacements (`halted`): the Python tasks do.
 """
 
 from __future__ import annotations
@@ -33,6 +34,13 @@ INVALID = 3  # a child could not be scored (wrong shape or cyclic: a bug upstrea
 def score(core: Any, slot: int, task: Any) -> bool:  # type: ignore[empty-body]
     """The task's fitness of the slot's genome, written to the agent's fitness (and the
     store's); False if the genome cannot be scored."""
+
+
+@generic()
+def halted(task: Any) -> bool:  # type: ignore[empty-body]
+    """Whether the task asks the loop to stop after the replacement in progress (a Python
+    task that is solved, or a Ctrl-C it saw during the evaluation); never for the built-in
+    tasks."""
 
 
 class MetricsLog(NamedTuple):
@@ -100,7 +108,7 @@ def evolve(core: Any, task: Any, best: np.ndarray, until: int, stop: float,
     """Replace and score until `until` reproductions or a best fitness ≥ `stop` (or a reason
     to stop early, see the codes)."""
     size = core.agents.fitness.shape[0]
-    while core.agents.reproductions[0] < until and not best[0] >= stop:
+    while core.agents.reproductions[0] < until and not best[0] >= stop and not halted(task):
         if not has_room(core, passes):
             return NEED_ROOM
         slot = reproduce(core)

@@ -7,7 +7,7 @@ from typing import NamedTuple
 
 from rtneat.evolution.vector_agents import VectorCore
 from rtneat.jit import jit
-from rtneat.tasks.steady_state import score
+from rtneat.tasks.steady_state import halted, score
 
 
 class Circle(NamedTuple):
@@ -30,3 +30,9 @@ def _score_circle(core: VectorCore, slot: int, circle: Circle) -> bool:
     core.agents.fitness[slot] = value
     core.pop.fitness[slot] = value
     return True
+
+
+@halted.register(Circle)
+@jit(inline=True)
+def _circle_never_halts(task: Circle) -> bool:
+    return False

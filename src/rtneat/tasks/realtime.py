@@ -1,0 +1,335 @@
+"""Real-time rtNEAT (thesis §2.9, eq. 11): a population whose world decides when fitness is known.
+
+`Population` is what a caller's world drives, one tick at a time (the game's `EvolvingGame` is
+one such world):
+
+1. `activate(observations)` evaluates every agent's brain in ONE batched call
+   (`PopulationNetwork`, `(size, inputs)` → `(size, outputs)`), and the world acts on it;
+2. the world writes each agent's fitness into `fitness` (its natural score; the config's
+   `task.fitness_transform` and the rules of `tasks.python` apply);
+3. `tick()` ages every agent a tick and makes eq. 11's replacements due at this tick: one every
+   n = m/(|P|·I) ticks, several per tick when n < 1, each removing the worst agent among those at
+   least m ticks old. After each, the config's schedule mutates its rank ranges. `tick()` returns
+   one `Replacement` per brain that changed, in order: the child's slot, then the slots its
+   schedule pass mutated. Those brains are already swapped in, and their ages and fitness
+   restart at 0 (a mutated brain is judged afresh, protected as a newborn: thesis §6.2.2); the
+   world only restarts what it keeps about that agent (an episode, a lifetime mean).
+
+Randomness: `SeedSequence(seed)` spawns independent streams for the initial genomes, evolution,
+the schedules and the world (`Streams`): the world's stream is the caller's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
+
+from rtneat import __version__
+from rtneat.config import Config, config_from_dict, task_shape
+from rtneat.errors import CheckpointError, ConfigError
+from rtneat.evolution.core import replace_due, schedule, tick_ages
+from rtneat.evolution.state import (
+    build_core,
+    core_to_dict,
+    grow,
+    load_core,
+    model_state,
+    pass_count,
+    registry_state,
+    with_model,
+    with_registry,
+)
+from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
+from rtneat.genome.innovation import Registry, new_registry
+from rtneat.genome.store import get_genome, put_genome
+from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint, save_checkpoint
+from rtneat.jit import Compiled
+from rtneat.network.population import PopulationNetwork
+from rtneat.tasks.python import check_scores
+
+CHECKPOINT_KIND = "population"
+
+
+@dataclass(frozen=True)
+class Streams:
+    """Independent random streams of one real-time run (DESIGN: evolution, world, rendering
+    apart): the initial genomes, evolution, the schedules, and the world's."""
+
+    init: np.random.Generator
+    evolution: np.random.Generator
+    schedule: np.random.Generator
+    world: np.random.Generator
+
+    @classmethod
+    def from_seed(cls, seed: int) -> Streams:
+        init, evolution, schedule, world = np.random.SeedSequence(seed).spawn(4)
+        return cls(*(np.random.default_rng(s) for s in (init, evolution, schedule, world)))
+
+
+@dataclass(frozen=True)
+class Replacement:
+    """A brain that changed at a tick: a child born into `slot` ("replaced"), or the agent in
+    `slot` mutated by the schedule ("schedule"). The caller restarts that agent's episode."""
+
+    slot: int
+    reason: Literal["replaced", "schedule"]
+
+
+def min_lifetime_ticks(config: Config) -> int:
+    """m of eq. 11 in ticks: `population.min_lifetime` ticks; in the game, simulated seconds ×
+    the tick rate (§5.2)."""
+    rate = config.game.tick_rate if config.task.type == "game" else 1
+    return round(config.population.min_lifetime * rate)
+
+
+def replacement_rate(size: int, ineligible_fraction: float, min_lifetime: int) -> Fraction:
+    """Replacements per tick, |P|·I/m (the inverse of eq. 11's n = m/(|P|·I)), exact: n may be
+    fractional, and summing floats drifts."""
+    if min_lifetime <= 0:
+        return Fraction(1)
+    return Fraction(size) * Fraction(ineligible_fraction) / Fraction(min_lifetime)
+
+
+class Population:
+    """rtNEAT in real time over NEAT networks; see the module docstring for one tick.
+
+    `inputs` and `outputs` default to the config's task (a python task's counts, a truth
+    table's widths); `dtype` is the brains' float type.
+    """
+
+    def __init__(
+        self,
+        config: Config,
+        *,
+        seed: int = 0,
+        inputs: int | None = None,
+        outputs: int | None = None,
+        dtype: DTypeLike = np.float64,
+    ) -> None:
+        if config.task.type not in ("python", "truth_table"):
+            raise ConfigError(
+                f"task.type: {config.task.type!r}; rtneat.Population evolves networks for your "
+                'own world: use task.type = "python" with task.inputs and task.outputs (the '
+                "game runs with `rtneat game`)"
+            )
+        shape = task_shape(config.task)
+        k, m = inputs or shape[0], outputs or shape[1]
+        streams = Streams.from_seed(seed)
+        registry = new_registry(first_hidden_id(k, m))
+        pop, net = config.population, config.network
+        genomes = [
+            initial_genome(
+                k,
+                m,
+                registry,
+                streams.init,
+                connected=pop.initial_connections == "full",
+                weight_dev=pop.initial_weight_dev,
+                activation=net.activation,
+                response=net.response,
+                mode=net.mode,
+            )
+            for _ in range(pop.size)
+        ]
+        self._setup(config, seed, genomes, registry, streams, min_lifetime_ticks(config), dtype)
+
+    @classmethod
+    def from_genomes(cls, config: Config, seed: int, genomes: list[Genome], registry: Registry,
+                     streams: Streams, *, min_lifetime: int, dtype: DTypeLike) -> Population:  # fmt: skip
+        """A population of `genomes` (a world's own initial brains, as the game's)."""
+        population = cls.__new__(cls)
+        population._setup(config, seed, genomes, registry, streams, min_lifetime, dtype)
+        return population
+
+    def _setup(self, config: Config, seed: int, genomes: list[Genome], registry: Registry,
+               streams: Streams, min_lifetime: int, dtype: DTypeLike) -> None:  # fmt: skip
+        if len(genomes) < 2:
+            raise ConfigError(f"population.size: {len(genomes)} agents; rtNEAT needs at least 2")
+        self.config = config
+        self.seed = seed
+        self.streams = streams
+        self.min_lifetime = min_lifetime
+        self.core: Any = build_core(
+            config, genomes, registry, streams.evolution, streams.schedule,
+            min_lifetime=min_lifetime,
+        )  # fmt: skip
+        self._passes = pass_count(self.core)
+        self._rate = replacement_rate(
+            len(genomes), config.population.ineligible_fraction, min_lifetime
+        )
+        self._mode = config.network.mode
+        self.brains = PopulationNetwork.from_genomes(genomes, dtype=dtype)
+        self.fitness: NDArray[np.float64] = np.zeros(len(genomes))
+        self.schedule_mutations = 0
+        # Compiled calls typed once: through numba's dispatcher each would re-derive the
+        # `Core`'s type (milliseconds); a tick makes three of them.
+        self._tick_ages = Compiled(tick_ages)
+        self._replace_due = Compiled(replace_due)
+        self._schedule = Compiled(schedule)
+
+    # -- what a world uses ------------------------------------------------------------------
+
+    @property
+    def size(self) -> int:
+        return int(self.fitness.shape[0])
+
+    @property
+    def inputs(self) -> int:
+        return self.brains.num_inputs
+
+    @property
+    def outputs(self) -> int:
+        return self.brains.num_outputs
+
+    @property
+    def reproductions(self) -> int:
+        return int(self.core.agents.reproductions[0])
+
+    @property
+    def ticks(self) -> int:
+        return int(self.core.agents.ticks[0])
+
+    @property
+    def species(self) -> int:
+        return int(self.core.species.count[0])
+
+    def activate(self, observations: ArrayLike) -> NDArray[np.floating]:
+        """Every agent's brain on its observation: `(size, inputs)` → `(size, outputs)`."""
+        return self.brains.activate(np.asarray(observations))
+
+    def tick(self) -> list[Replacement]:
+        """One tick: the fitness written so far judged, every agent a tick older, eq. 11's
+        replacements due now (and after each, the schedule); the brains that changed."""
+        agents = self.core.agents
+        agents.fitness[:] = check_scores(self.config.task, self.fitness)
+        self._tick_ages(self.core)
+        tick = int(agents.ticks[0])
+        due = math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
+        changes: list[Replacement] = []
+        for slot in self._replace(due):
+            self.brains.set_row(slot, self.core.pop, slot)
+            changes.append(Replacement(slot, "replaced"))
+            changes += self._apply_schedule()
+        for change in changes:
+            self.fitness[change.slot] = 0.0
+        return changes
+
+    def genome(self, slot: int) -> Genome:
+        """The genome of the agent in `slot` (a copy: changing it changes nothing here), its
+        `fitness` the raw fitness the last tick judged it by."""
+        if not 0 <= slot < self.size:
+            raise IndexError(f"slot {slot} is not in 0..{self.size - 1}")
+        genome = get_genome(self.core.pop, slot, self._mode)
+        genome.fitness = float(self.core.agents.fitness[slot])
+        return genome
+
+    def best(self) -> Genome:
+        """The genome of the agent with the highest raw fitness at the last tick (ties: the
+        lower slot)."""
+        return self.genome(int(np.argmax(self.core.agents.fitness)))
+
+    # -- the loop ---------------------------------------------------------------------------
+
+    def _replace(self, due: int) -> list[int]:
+        """`due` replacements of eq. 11 (the store grown first when a child might not fit);
+        the slots given a child."""
+        slots = np.full(due, -1, dtype=np.int64)
+        done = 0
+        while done < due:  # one compiled call, unless a store must grow between replacements
+            done += self._replace_due(self.core, due - done, self._passes, slots[done:])
+            if done < due:
+                self.core = grow(self.core)
+                for call in (self._tick_ages, self._replace_due, self._schedule):
+                    call.retype()
+        return [int(slot) for slot in slots if slot >= 0]
+
+    def _apply_schedule(self) -> list[Replacement]:
+        """Schedule mutations after a replacement (SPEC §5): each changed brain is re-set and
+        its age restarts, so `protect_young` and the minimum lifetime protect it as a newborn
+        (§6.2.2: "the minimum lifespan is crucial in protecting newborn agents")."""
+        if not self._passes:
+            return []
+        changed = dict.fromkeys(self._schedule(self.core).tolist())
+        for slot in changed:
+            self.brains.set_row(slot, self.core.pop, slot)
+            self.core.agents.age[slot] = 0
+        self.schedule_mutations += len(changed)
+        return [Replacement(slot, "schedule") for slot in changed]
+
+    # -- saving -----------------------------------------------------------------------------
+
+    def save(self, path: str | Path) -> None:
+        """Everything needed to continue bit for bit (`Population.load`), as a checkpoint."""
+        core = self.core
+        save_checkpoint(
+            Path(path),
+            {
+                "kind": CHECKPOINT_KIND,
+                "rtneat_version": __version__,
+                "config": self.config.to_dict(),
+                "seed": self.seed,
+                "inputs": self.inputs,
+                "outputs": self.outputs,
+                "dtype": str(self.brains.dtype),
+                "min_lifetime": self.min_lifetime,
+                "registry": registry_state(core),
+                "population": core_to_dict(core, self._encode),
+                "schedule_rng": core.schedule_rng.bit_generator.state,
+                "schedule": model_state(core),
+                "fitness": self.fitness.tolist(),
+                "schedule_mutations": self.schedule_mutations,
+            },
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> Population:
+        """A population saved by `save`, continuing exactly where it stopped."""
+        where = Path(path)
+        data = load_checkpoint(where)
+        if data.get("kind") != CHECKPOINT_KIND:
+            raise CheckpointError(
+                f"{where}: a run's checkpoint, not a saved Population (continue it with "
+                "`rtneat resume`)"
+            )
+        try:
+            config = config_from_dict(data["config"])
+            population = cls.from_genomes(
+                config,
+                int(data["seed"]),
+                [genome_from_dict(g) for g in data["population"]["genomes"]],
+                new_registry(first_hidden_id(int(data["inputs"]), int(data["outputs"]))),
+                Streams.from_seed(int(data["seed"])),
+                min_lifetime=int(data["min_lifetime"]),
+                dtype=np.dtype(data["dtype"]),
+            )
+            core = with_registry(population.core, data["registry"])
+            core = load_core(core, data["population"], population._put)
+            core = with_model(core, data["schedule"])
+            core.schedule_rng.bit_generator.state = data["schedule_rng"]
+            population.core = core
+            fitness = np.array(data["fitness"], dtype=np.float64)
+            if fitness.shape != population.fitness.shape:
+                raise ValueError(f"{fitness.shape[0]} fitness values for {population.size} agents")
+            population.fitness[:] = fitness
+            population.schedule_mutations = int(data["schedule_mutations"])
+        except ConfigError as exc:
+            raise CheckpointError(f"{where}: the config inside is not valid ({exc})") from None
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            raise CheckpointError(f"{where}: incomplete or corrupt ({exc!r})") from None
+        except CheckpointError:
+            raise
+        except Exception as exc:  # an invalid genome inside, for instance
+            raise CheckpointError(f"{where}: holds invalid data ({exc})") from None
+        return population
+
+    def _encode(self, store: Any, row: int) -> dict[str, Any]:
+        return genome_to_dict(get_genome(store, row, self._mode))
+
+    def _put(self, store: Any, row: int, data: dict[str, Any]) -> Any:
+        return put_genome(store, row, genome_from_dict(data))

@@ -1,0 +1,152 @@
+"""`rtneat.Population`: real-time rtNEAT for a world of one's own (tasks/realtime.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import rtneat
+from rtneat.errors import CheckpointError, ConfigError, FitnessError
+from rtneat.io.jsonio import genome_to_dict
+from rtneat.tasks.realtime import Replacement, replacement_rate
+
+M = 10  # minimum lifetime, in ticks
+
+
+def config(**more: object) -> rtneat.Config:
+    return rtneat.load_config(
+        "xor3",
+        {
+            "task.type": "python",
+            "task.inputs": 2,
+            "task.outputs": 1,
+            "population.size": 20,
+            "population.min_lifetime": float(M),
+            **more,
+        },
+    )
+
+
+class World:
+    """Each agent's fitness is the mean of exp(−(action − 0.8)²) over its life; observations
+    depend on the tick only, so two runs fed the same brains see the same world."""
+
+    def __init__(self, size: int) -> None:
+        self.total = np.zeros(size)
+        self.age = np.zeros(size)
+        self.tick = 0
+
+    def observe(self) -> np.ndarray:
+        phase = self.tick + np.arange(self.total.shape[0])
+        return np.stack([np.sin(phase), np.cos(0.3 * phase)], axis=1)
+
+    def step(self, actions: np.ndarray) -> np.ndarray:
+        self.tick += 1
+        self.total += np.exp(-((actions[:, 0] - 0.8) ** 2))
+        self.age += 1
+        return self.total / self.age
+
+    def restart(self, slot: int) -> None:
+        self.total[slot] = self.age[slot] = 0.0
+
+
+def live(population: rtneat.Population, world: World, ticks: int) -> list[list[Replacement]]:
+    """`ticks` ticks of the world with `population`'s brains; the replacements of each."""
+    changes = []
+    for _ in range(ticks):
+        population.fitness[:] = world.step(population.activate(world.observe()))
+        tick = population.tick()
+        for change in tick:
+            world.restart(change.slot)
+        changes.append(tick)
+    return changes
+
+
+def test_replacements_follow_eq11_from_the_minimum_lifetime_on() -> None:
+    population = rtneat.Population(config(), seed=1)
+    assert (population.size, population.inputs, population.outputs) == (20, 2, 1)
+    rate = replacement_rate(20, 0.25, M)  # |P|·I/m = 0.5 a tick: one every n = 2 ticks
+    changes = live(population, World(20), 60)
+    for tick, replaced in enumerate(changes, start=1):
+        due = math.floor(tick * rate) - math.floor((tick - 1) * rate) if tick >= M else 0
+        assert len(replaced) == due, f"tick {tick}"
+        assert all(r.reason == "replaced" for r in replaced)
+    assert population.reproductions == math.floor(60 * rate) - math.floor((M - 1) * rate)
+    for change in changes[-1]:
+        assert population.core.agents.age[change.slot] == 0
+        assert population.fitness[change.slot] == 0.0
+
+
+def test_the_schedule_runs_inside_tick_and_restarts_what_it_mutated() -> None:
+    """Each changed brain is swapped in, and its age and fitness restart: the caller only
+    restarts its world's part."""
+    settings = {"schedule.kind": "explore", "schedule.explore_fraction": 0.2}
+    population = rtneat.Population(config(**settings), seed=2)
+    world = World(20)
+    mutated = 0
+    for _ in range(80):
+        (changes,) = live(population, world, 1)
+        x = world.observe()
+        brains = population.activate(x)
+        for change in (c for c in changes if c.reason == "schedule"):
+            mutated += 1
+            assert population.core.agents.age[change.slot] == 0
+            assert population.fitness[change.slot] == 0.0
+            network = population.genome(change.slot).network()
+            np.testing.assert_allclose(brains[change.slot], network.activate(x[change.slot]),
+                                       atol=1e-12)  # fmt: skip
+    assert mutated > 0 and population.schedule_mutations == mutated
+
+
+def test_a_saved_population_continues_bit_for_bit(tmp_path) -> None:
+    straight = rtneat.Population(config(**{"schedule.kind": "explore"}), seed=3)
+    world = World(20)
+    expected = live(straight, world, 90)
+
+    first = rtneat.Population(config(**{"schedule.kind": "explore"}), seed=3)
+    other = World(20)
+    got = live(first, other, 40)
+    first.save(tmp_path / "population.json")
+    resumed = rtneat.Population.load(tmp_path / "population.json")
+    got += live(resumed, other, 50)
+
+    assert got == expected
+    np.testing.assert_array_equal(resumed.core.agents.fitness, straight.core.agents.fitness)
+    np.testing.assert_array_equal(resumed.core.agents.age, straight.core.agents.age)
+    for slot in range(20):
+        assert genome_to_dict(resumed.genome(slot)) == genome_to_dict(straight.genome(slot))
+    x = world.observe()
+    np.testing.assert_array_equal(resumed.activate(x), straight.activate(x))
+    assert genome_to_dict(resumed.best()) == genome_to_dict(straight.best())
+
+
+def test_bad_fitness_is_refused_naming_the_slot_and_a_transform_applies() -> None:
+    population = rtneat.Population(config(), seed=4)
+    population.fitness[:] = 0.5
+    population.fitness[7] = np.nan
+    with pytest.raises(FitnessError, match="slot 7: fitness nan is not a finite number"):
+        population.tick()
+    shifted = rtneat.Population(
+        config(**{"task.fitness_transform": "offset", "task.fitness_offset": 2.0}), seed=4
+    )
+    shifted.fitness[:] = -1.5
+    shifted.tick()
+    np.testing.assert_array_equal(shifted.core.agents.fitness, np.full(20, 0.5))
+
+
+def test_what_is_not_a_world_of_ones_own_is_refused(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="task.type: 'game'"):
+        rtneat.Population(rtneat.load_config("game-circle-100"))
+    with pytest.raises(ConfigError, match="task.type: 'vector_agents'"):
+        rtneat.Population(rtneat.load_config("vector-agents"))
+    population = rtneat.Population(config(), seed=0)
+    with pytest.raises(ValueError, match=r"shape \(20, 2\)"):
+        population.activate(np.zeros((20, 3)))
+    run = rtneat.run(
+        rtneat.load_config("xor2-empty", {"run.reproductions": 20}), out=tmp_path / "r"
+    )
+    assert run.out_dir is not None
+    with pytest.raises(CheckpointError, match="not a saved Population"):
+        rtneat.Population.load(tmp_path / "r" / "checkpoint.json")
