@@ -132,7 +132,12 @@ def test_a_box_action_env_with_negative_returns_runs_through_the_softplus_transf
 def test_negative_returns_without_a_transform_are_an_error_naming_the_slot():
     config = rtneat.load_config(
         "gym-lunarlander-continuous",
-        {"run.reproductions": 6, "population.size": 6, "task.fitness_transform": "none"},
+        {
+            "run.reproductions": 6,
+            "population.size": 6,
+            "task.fitness_transform": "none",
+            "task.fitness_scale": 1.0,
+        },  # fmt: skip
     )
     with pytest.raises(FitnessError, match=r"slot \d+: fitness -[\d.]+ is negative"):
         rtneat.run(config, seed=1)

@@ -18,12 +18,10 @@ very same trajectories.
 
 from __future__ import annotations
 
-import csv
-import io
+import dataclasses
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -35,34 +33,54 @@ from rtneat.errors import CheckpointError, ConfigError
 from rtneat.experiments.runner import (
     METRICS_FIELDS,
     Reporter,
+    RunFiles,
     SilentReporter,
     Summary,
-    format_value,
     interrupt_between_steps,
 )
 from rtneat.genome.genome import Genome
 from rtneat.io.checkpoint import check_checkpoint
-from rtneat.io.jsonio import (
-    atomic_path,
-    genome_from_dict,
-    genome_to_dict,
-    load_checkpoint,
-    save_checkpoint,
-    write_json,
-    write_text,
-)
+from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint
 from rtneat.network.rownet import Network
 from rtneat.tasks.gym import RealtimeEpisodes, Verification, check_env, draw_seeds, solve_return
 from rtneat.tasks.python import transform_fitness
 from rtneat.tasks.realtime import Population
 from rtneat.tasks.steady_state import metrics_rows, new_metrics_log, record
 
+# The population's fields beside `Run`'s layout (`Population.state`).
+REALTIME_KEYS = ("kind", "inputs", "outputs", "dtype", "min_lifetime", "fitness",
+                 "schedule_mutations")  # fmt: skip
 
-def realtime_gym(config: Config) -> bool:
-    return config.task.type == "gymnasium" and config.task.mode == "realtime"
+
+def realtime_checkpoint(path: Path) -> bool:
+    """Whether the run checkpoint at `path` is a real-time Gymnasium run's (its config says)."""
+    data = load_checkpoint(path)
+    task = data.get("config", {}).get("task", {}) if isinstance(data, dict) else {}
+    return isinstance(task, dict) and (task.get("type"), task.get("mode")) == (
+        "gymnasium",
+        "realtime",
+    )
 
 
-class RealtimeGymRun:
+def warm_up_realtime(config: Config) -> None:
+    """Compile (or load) what a real-time run calls: a tiny population ticked past its first
+    replacements, its fitness set from Python as the run sets it (no env is made)."""
+    from rtneat.config import TaskConfig
+
+    small = config.replace(
+        population=dataclasses.replace(
+            config.population, size=4, target_species=1, min_lifetime=1.0
+        ),
+        task=TaskConfig(type="python", inputs=1, outputs=1),
+    )
+    population = Population(small, seed=0)
+    for _ in range(4):
+        population.activate(np.zeros((4, 1)))
+        population.fitness[:] = 0.5
+        population.tick()
+
+
+class RealtimeGymRun(RunFiles):
     """A real-time Gymnasium run in progress, with the interface of `Run` that the command
     line and the Python API use (`advance`, `write_outputs`, `from_checkpoint`, ...)."""
 
@@ -89,7 +107,6 @@ class RealtimeGymRun:
         self.consistent = True
         self.metrics: list[dict[str, Any]] = []
         self.wall_s = 0.0
-        self.problem = self  # `Run`'s callers read `run.problem.summary_fields()`
         self._record()
 
     # -- evolution -------------------------------------------------------------------------
@@ -190,27 +207,36 @@ class RealtimeGymRun:
     def summary_fields(self) -> dict[str, Any]:
         """summary.json's Gymnasium fields; an unsolved run's best genome is verified on the
         fixed final seeds (writing the summary twice gives the same figures)."""
-        mean, eval_steps = self.eval_mean_return, self.verification.env_steps
+        mean = self.eval_mean_return
         if not self._solved:
             final = np.random.default_rng(self.final_seeds)
             seeds = draw_seeds(final, self.verification.episodes)
-            mean = self.verification.mean_return(Network.from_genome(self.best), seeds)
+            mean = self.verification.mean_return(
+                Network.from_genome(self.best), seeds, counted=False
+            )
         return {
             "eval_mean_return": mean,
             "eval_episodes": self.verification.episodes,
             "env_steps": self.world.env_steps,
-            "eval_env_steps": eval_steps,
+            "eval_env_steps": self.verification.env_steps,
             "solve_return": self.threshold,
             "mode": "realtime",
         }
 
     # -- files -----------------------------------------------------------------------------
     def checkpoint_state(self) -> dict[str, Any]:
+        """`Run`'s checkpoint layout (so the same checks read it), the population's own
+        fields under "realtime", and the world's episode records."""
+        state = self.population.state()
         return {
             "rtneat_version": __version__,
             "config": self.config.to_dict(),
             "seed": self.seed,
-            "population": self.population.state(),
+            "problem": {"registry": state.pop("registry")},
+            "population": state.pop("population"),
+            "schedule_rng": state.pop("schedule_rng"),
+            "schedule": state.pop("schedule"),
+            "realtime": {key: state[key] for key in REALTIME_KEYS},
             "world": self.world.state(),
             "verify_rng": self.verify_rng.bit_generator.state,
             "eval_env_steps": self.verification.env_steps,
@@ -231,7 +257,10 @@ class RealtimeGymRun:
         try:
             config = config_from_dict(data["config"])
             run = cls(config, int(data["seed"]), path.parent)
-            run.population = Population.from_state(data["population"], where=path)
+            state = {key: data[key] for key in ("config", "seed", "population", "schedule_rng",
+                                                "schedule")}  # fmt: skip
+            state |= data["realtime"] | {"registry": data["problem"]["registry"]}
+            run.population = Population.from_state(state, where=path)
             run.world.load_state(data["world"])
             run.verify_rng.bit_generator.state = data["verify_rng"]
             run.verification.env_steps = int(data["eval_env_steps"])
@@ -251,29 +280,3 @@ class RealtimeGymRun:
                 f"{path}: checkpoint is incomplete or corrupt ({exc!r})"
             ) from None
         return run
-
-    def write_config(self) -> None:
-        assert self.out_dir is not None
-        write_text(self.out_dir / "config.toml", self.config.to_toml())
-
-    def write_checkpoint(self) -> None:
-        assert self.out_dir is not None
-        save_checkpoint(self.out_dir / "checkpoint.json", self.checkpoint_state())
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(METRICS_FIELDS)
-        for row in self.metrics:
-            writer.writerow([format_value(row[f]) for f in METRICS_FIELDS])
-        write_text(self.out_dir / "metrics.csv", buffer.getvalue())
-
-    def write_outputs(self) -> Summary:
-        from rtneat.analysis.plots import plot_fitness
-
-        assert self.out_dir is not None
-        self.write_checkpoint()
-        write_json(self.out_dir / "best.json", self.best_genome)
-        with atomic_path(self.out_dir / "fitness.png") as png:
-            plot_fitness(self.metrics, png, self.config.experiment.name)
-        summary = self.summary()
-        write_json(self.out_dir / "summary.json", asdict(summary) | self.summary_fields())
-        return summary

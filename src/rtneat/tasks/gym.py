@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtneat.errors import EnvSpaceError, UnknownEnvError
+from rtneat.tasks.python import Task
 
 # The range of each output activation (`network.activations`), or None where it has none.
 OUTPUT_RANGES: dict[str, tuple[float, float] | None] = {
@@ -282,7 +283,11 @@ class Verification:
     count: int = 0
     seconds: float = 0.0
 
-    def mean_return(self, network: Scored, seeds: NDArray[np.int64]) -> float:
+    def mean_return(
+        self, network: Scored, seeds: NDArray[np.int64], *, counted: bool = True
+    ) -> float:
+        """The mean return of `network` over one episode per seed; `counted` adds the work to
+        this verification's totals (not the summary's final check, which may run twice)."""
         import time
 
         started = time.perf_counter()
@@ -290,9 +295,10 @@ class Verification:
             self.batch = EnvBatch(self.env_id, self.env_kwargs, self.episodes, self.actions)
         _reset(network)
         returns, steps = play_episodes(self.batch, network.activate, seeds)
-        self.env_steps += steps
-        self.count += 1
-        self.seconds += time.perf_counter() - started
+        if counted:
+            self.env_steps += steps
+            self.count += 1
+            self.seconds += time.perf_counter() - started
         return float(np.mean(returns))
 
     def passes(self, mean: float) -> bool:
@@ -305,7 +311,7 @@ def solve_return(config_value: float | str, env_threshold: float | None) -> floa
     return env_threshold if config_value == "env" else float(config_value)
 
 
-class GymTask:
+class GymTask(Task):
     """Steady state (`task.mode = "steady"`): a child's fitness is its mean return over
     `task.episodes` seeded episodes, played side by side in an `EnvBatch`.
 
@@ -320,14 +326,14 @@ class GymTask:
     which therefore never changes the run's streams.
     """
 
-    uses_stop_fitness = False
+    name = "gymnasium"
 
     def __init__(self, config: Any, seeds: np.random.SeedSequence) -> None:
         task = config.task
         self.actions, env_threshold = check_env(
             task.env_id, task.env_kwargs, config.network.activation
         )
-        self.inputs, self.outputs = self.actions.inputs, self.actions.outputs
+        super().__init__(self.actions.inputs, self.actions.outputs)
         self.episodes = task.episodes
         self.threshold = solve_return(task.solve_return, env_threshold)
         train, verify, final = seeds.spawn(3)
@@ -341,9 +347,18 @@ class GymTask:
         self.env_steps = 0
         self.eval_mean_return: float | None = None
         self._solved = False
+        self.recurrent = config.network.mode == "recurrent"
+        self.best_score = -math.inf  # the best genome so far: its score and network code
+        self.best_code: tuple[NDArray[np.int64], NDArray[np.float64]] | None = None
 
-    def evaluate(self, network: Scored) -> float:
+    def evaluate(self, network: Any) -> float:
         """The mean return over this child's episodes (or, for a candidate, its verification)."""
+        score = self._score(network)
+        if score > self.best_score:  # the run's best genome, by the loop's rule (strictly better)
+            self.best_score, self.best_code = score, network.code()
+        return score
+
+    def _score(self, network: Scored) -> float:
         _reset(network)
         returns, steps = play_episodes(
             self.batch, network.activate, draw_seeds(self.train_rng, self.episodes)
@@ -370,6 +385,8 @@ class GymTask:
             "verifications": self.verification.count,
             "eval_mean_return": self.eval_mean_return,
             "solved": self._solved,
+            "best_score": None if self.best_code is None else self.best_score,
+            "best_code": None if self.best_code is None else [c.tolist() for c in self.best_code],
         }
 
     def load_state(self, data: Mapping[str, Any]) -> None:
@@ -381,22 +398,29 @@ class GymTask:
         value = data["eval_mean_return"]
         self.eval_mean_return = None if value is None else float(value)
         self._solved = bool(data["solved"])
+        code = data["best_code"]
+        if code is not None:
+            self.best_score = float(data["best_score"])
+            self.best_code = (np.array(code[0], dtype=np.int64), np.array(code[1]))
 
-    def summary(self, best: Scored | None = None) -> dict[str, Any]:
+    def summary(self) -> dict[str, Any]:
         """summary.json's Gymnasium fields. An unsolved run's best genome is verified here, on
         the fixed final seeds (so writing a summary twice gives the same figures)."""
-        mean, eval_steps = self.eval_mean_return, self.verification.env_steps
-        if not self._solved and best is not None:
+        from rtneat.network.rownet import Network
+
+        mean = self.eval_mean_return
+        if not self._solved and self.best_code is not None:
+            best = Network(*self.best_code, self.recurrent)
             final = np.random.default_rng(self.final_seeds)
-            mean = self.verification.mean_return(
-                best, draw_seeds(final, self.verification.episodes)
-            )
+            seeds = draw_seeds(final, self.verification.episodes)
+            mean = self.verification.mean_return(best, seeds, counted=False)
         return {
             "eval_mean_return": mean,
             "eval_episodes": self.verification.episodes,
             "env_steps": self.env_steps,
-            "eval_env_steps": eval_steps,
+            "eval_env_steps": self.verification.env_steps,
             "solve_return": self.threshold,
+            "mode": "steady",
         }
 
 
