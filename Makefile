@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SEED ?= 1
 
-.PHONY: demo test fuzz bench lint clean results
+.PHONY: demo test fuzz bench bench-gym lint clean results
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -37,6 +37,9 @@ fuzz: $(VENV)/.installed-test
 
 bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/run.py $(ARGS)
+
+bench-gym: $(VENV)/.installed-bench  # CartPole-v1 over 10 seeds against neat-python 2.0
+	$(BIN)/python bench/gym_cartpole.py $(ARGS)
 
 bench-process: $(VENV)/.installed-bench  # whole `rtneat` processes against neat-python ones
 	$(BIN)/python bench/whole_process.py $(ARGS)

@@ -15,7 +15,7 @@ from rtneat.cli import app
 from rtneat.errors import EnvSpaceError, FitnessError, UnknownEnvError
 from rtneat.experiments.gym_realtime import RealtimeGymRun
 from rtneat.experiments.problems import task_seeds
-from rtneat.experiments.runner import Run
+from rtneat.experiments.runner import Run, load_run
 from rtneat.tasks.gym import EnvBatch, check_env, draw_seeds, play_episodes
 
 CARTPOLE_SHORT = {"run.reproductions": 2000, "run.checkpoint_every": 100}
@@ -175,3 +175,34 @@ def test_the_cli_refuses_a_bad_env_in_one_line_before_any_work(tmp_path, env_id,
     lines = [line for line in result.output.splitlines() if line.strip()]
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in result.output
     assert not out.exists()
+
+
+def without_parent_fitness(state: dict) -> dict:
+    """A population's state less each stored genome's `fitness` (its fitness when it was last a
+    parent, which the loop rewrites before any use; a loaded store does not keep it)."""
+    genomes = [
+        {k: v for k, v in g.items() if k != "fitness"} for g in state["population"]["genomes"]
+    ]
+    return state | {"population": state["population"] | {"genomes": genomes}}
+
+
+def test_a_realtime_checkpoint_keeps_the_population_bit_for_bit_and_restarts_episodes(tmp_path):
+    config = rtneat.load_config(
+        "gym-cartpole-realtime",
+        {"population.size": 10, "population.min_lifetime": 8.0, "task.solve_return": 1e9},
+    )
+    run = RealtimeGymRun(config, 4, tmp_path)
+    run.advance(20)
+    run.write_config()
+    run.write_checkpoint()
+    back = load_run(tmp_path / "checkpoint.json")
+    assert isinstance(back, RealtimeGymRun)
+    assert without_parent_fitness(back.population.state()) == without_parent_fitness(
+        run.population.state()
+    )
+    assert back.world.finished.tolist() == run.world.finished.tolist()
+    assert back.world.total.tolist() == run.world.total.tolist()
+    assert back.world.env_steps == run.world.env_steps and back.metrics == run.metrics
+    assert back.world.current.tolist() == [0.0] * 10  # the episodes in progress restart
+    back.advance(30)
+    assert back.reproductions == 30
