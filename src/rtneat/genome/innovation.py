@@ -14,7 +14,7 @@ import numpy as np
 from numba import types
 from numba.typed import Dict
 
-from rtneat.jit import jit
+from rtneat.jit import Compiled, jit
 
 # A node pair (a, b) as one int64 key, a * 2**32 + b (node ids are below 2**31).
 PAIR_BASE = 2**32
@@ -31,8 +31,12 @@ class Registry(NamedTuple):
     next_innovation: np.ndarray
 
     def connection(self, in_node: int, out_node: int) -> int:
-        """The pair's innovation (for `Genome` builders at the edge, as `initial_genome`)."""
-        return int(connection_innovation(self, in_node, out_node))
+        """The pair's innovation (for `Genome` builders at the edge, as `initial_genome`).
+
+        Called through one `Compiled` entry: every registry has the same numba type, and the
+        dispatcher's typing of its typed dicts costs about a millisecond a call (seconds for an
+        initial population of 150 fully connected genomes)."""
+        return int(_CONNECTION(self, in_node, out_node))
 
 
 def new_registry(next_node: int) -> Registry:
@@ -125,3 +129,6 @@ def fresh_node(registry: Registry) -> int:
     node = registry.next_node[0]
     registry.next_node[0] = node + 1
     return node
+
+
+_CONNECTION = Compiled(connection_innovation)

@@ -19,6 +19,7 @@ Gymnasium is imported only here and only when an env is made, so every other tas
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -113,7 +114,7 @@ class ActionMap:
     def act(self, outputs: NDArray[np.floating]) -> NDArray[Any]:
         """Actions of `n` agents from their `(n, outputs)` network outputs."""
         if self.discrete:
-            chosen = np.argmax(outputs, axis=1)
+            chosen = outputs.argmax(axis=1)
             return chosen + self.start if self.start else chosen
         y = np.asarray(outputs, dtype=np.float64)
         if self.span is None:
@@ -202,6 +203,8 @@ class EnvBatch:
         self.actions = actions
         self.observations = np.zeros((n, actions.inputs))
         self.live = np.zeros(n, dtype=np.bool_)
+        space = self.envs[0].observation_space if self.envs else None
+        self.flat = space is not None and len(space.shape) == 1  # rows need no reshaping
 
     @property
     def size(self) -> int:
@@ -217,6 +220,8 @@ class EnvBatch:
         """One step of every live sub-env with the actions of `outputs` (one row each); each
         reward is added to `rewards`. The sub-envs whose episode ended at this step."""
         actions = self.actions.act(outputs)
+        if self.actions.discrete:  # Python ints: `Discrete.contains` is slow on numpy ints
+            actions = actions.tolist()
         ended = []
         live, envs, observations = self.live, self.envs, self.observations
         for i in np.flatnonzero(live).tolist():
@@ -226,7 +231,7 @@ class EnvBatch:
                 live[i] = False
                 ended.append(i)
             else:
-                observations[i] = np.ravel(observation)
+                observations[i] = observation if self.flat else np.ravel(observation)
         return ended
 
     def close(self) -> None:
@@ -288,8 +293,6 @@ class Verification:
     ) -> float:
         """The mean return of `network` over one episode per seed; `counted` adds the work to
         this verification's totals (not the summary's final check, which may run twice)."""
-        import time
-
         started = time.perf_counter()
         if self.batch is None:
             self.batch = EnvBatch(self.env_id, self.env_kwargs, self.episodes, self.actions)
