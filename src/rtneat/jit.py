@@ -50,6 +50,27 @@ def cache_dir() -> Path:
 
 
 _CACHE_SET = False
+_BLAS_PROBE = "scipy.linalg.cython_blas"
+
+
+def numba_module() -> Any:
+    """numba, imported without its BLAS probe: the first time it compiles or loads anything,
+    numba imports `scipy.linalg` to see whether `np.dot` can work (0.4-1 s a process). The core
+    calls no BLAS routine, so the probe is told there is none (numba then refuses `np.dot` in
+    jitted code at compile time, never silently), and `scipy.linalg` imports normally after."""
+    import sys
+
+    if "numba.np.arraymath" in sys.modules or _BLAS_PROBE in sys.modules:
+        import numba
+
+        return numba
+    sys.modules[_BLAS_PROBE] = None  # type: ignore[assignment]  # import fails: no BLAS
+    try:
+        import numba
+        import numba.np.arraymath  # noqa: F401  # runs the probe now, under the guard
+    finally:
+        del sys.modules[_BLAS_PROBE]
+    return numba
 
 
 def _use_cache_dir() -> None:
@@ -57,7 +78,7 @@ def _use_cache_dir() -> None:
     if _CACHE_SET:
         return
     _CACHE_SET = True
-    import numba
+    numba = numba_module()
 
     if os.environ.get("NUMBA_CACHE_DIR"):
         return  # the user's choice
@@ -81,8 +102,7 @@ def jit(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
         return functools.partial(jit, inline=inline)
     if not jit_enabled():
         return fn
-    import numba
-
+    numba = numba_module()
     _use_cache_dir()
     return numba.njit(
         cache=True,

@@ -133,3 +133,16 @@ def test_a_sound_checkpoint_passes_and_its_digest_is_of_its_content(checkpoint):
     assert data[DIGEST] == content_digest(data)
     assert data["experiment"] == "xor2-connected"
     assert Run.from_checkpoint(checkpoint).reproductions == 120
+
+
+def test_a_checkpoint_file_is_its_sealed_state_encoded_once(checkpoint):
+    from rtneat.io.checkpoint import sealed_text
+    from rtneat.io.checkpoint import verify_digest as verify
+
+    written = checkpoint.read_text()
+    state = {k: v for k, v in json.loads(written).items() if k not in (DIGEST, "experiment")}
+    text = sealed_text(state)
+    assert text == written
+    assert json.loads(text) == seal(state)
+    verify(json.loads(text))
+    assert text.endswith(f'"{DIGEST}":"{content_digest(seal(state))}"}}\n')

@@ -36,6 +36,27 @@ def test_another_programs_sqlite_file_is_refused_naming_it_and_left_untouched(tm
     assert path.read_bytes() == before
 
 
+CREATE_AND_READ = """
+import sys
+from pathlib import Path
+from rtneat.sweeps.results import ResultsDB
+for i in range(int(sys.argv[2])):
+    with ResultsDB(Path(sys.argv[1]) / f"{i}.sqlite") as db:
+        db.recorded_keys()
+"""
+
+
+def test_files_opened_while_another_process_creates_them_are_never_taken_as_foreign(tmp_path):
+    """Two processes open the same new results files at once (a sweep writing, a report or a
+    test reading): the schema is made in one transaction, so neither sees half of it."""
+    count = 40
+    command = [sys.executable, "-c", CREATE_AND_READ, str(tmp_path), str(count)]
+    racers = [subprocess.Popen(command, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    errors = [racer.communicate(timeout=120)[1] for racer in racers]
+    assert [racer.returncode for racer in racers] == [0, 0], errors
+    assert len(list(tmp_path.glob("*.sqlite"))) == count
+
+
 def test_a_results_file_locked_too_long_is_one_line(tmp_path, monkeypatch):
     monkeypatch.setattr(results, "LOCK_TIMEOUT_S", 0.2)
     path = tmp_path / RESULTS_FILE

@@ -11,10 +11,12 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import types
-from numba.typed import Dict
 
-from rtneat.jit import jit
+from rtneat.jit import jit, numba_module
+
+numba = numba_module()
+types = numba.types
+Dict = numba.typed.Dict
 
 # A node pair (a, b) as one int64 key, a * 2**32 + b (node ids are below 2**31).
 PAIR_BASE = 2**32

@@ -26,20 +26,38 @@ DIGEST = "digest"
 OLDER = "written by an older rtneat (it has no content digest); rerun the experiment"
 
 
+def canonical_json(data: dict[str, Any]) -> str:
+    """The canonical JSON of `data` without its digest: sorted keys, no spaces."""
+    content = {k: v for k, v in data.items() if k != DIGEST}
+    return json.dumps(content, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
 def content_digest(data: dict[str, Any]) -> str:
     """sha256 of the canonical JSON (sorted keys, no spaces) of `data` without its digest."""
-    content = {k: v for k, v in data.items() if k != DIGEST}
-    text = json.dumps(content, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return hashlib.sha256(canonical_json(data).encode()).hexdigest()
+
+
+def _named(data: dict[str, Any]) -> dict[str, Any]:
+    config = data.get("config")
+    name = config.get("experiment", {}).get("name") if isinstance(config, dict) else None
+    named = {**data, "experiment": name}
+    named.pop(DIGEST, None)
+    return named
 
 
 def seal(data: dict[str, Any]) -> dict[str, Any]:
     """The checkpoint with its experiment's name and content digest added."""
-    config = data.get("config")
-    name = config.get("experiment", {}).get("name") if isinstance(config, dict) else None
-    sealed = {**data, "experiment": name}
-    sealed.pop(DIGEST, None)
+    sealed = _named(data)
     return {**sealed, DIGEST: content_digest(sealed)}
+
+
+def sealed_text(data: dict[str, Any]) -> str:
+    """`seal(data)` as the JSON text of a checkpoint file, encoded once: the canonical text
+    with its digest appended as the last key (json's C encoder; a checkpoint is written every
+    `checkpoint_every` reproductions, so its cost is part of every run's)."""
+    text = canonical_json(_named(data))
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    return f'{text[:-1]},"{DIGEST}":"{digest}"}}\n'  # `text` holds "experiment": never {}
 
 
 def verify_digest(data: dict[str, Any]) -> None:

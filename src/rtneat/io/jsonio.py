@@ -19,7 +19,7 @@ from typing import Any
 from rtneat.errors import CheckpointError, InvalidGenomeError
 from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome, validate_genome
-from rtneat.io.checkpoint import seal, verify_digest
+from rtneat.io.checkpoint import sealed_text, verify_digest
 
 GENOME_FORMAT = "rtneat.genome"
 CHECKPOINT_FORMAT = "rtneat.checkpoint"
@@ -190,7 +190,7 @@ def load_genome(path: Path) -> Genome:
 
 def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
     """The state with its format tag, experiment name and content digest (`io.checkpoint`)."""
-    write_json(path, seal({"format": CHECKPOINT_FORMAT, "version": VERSION, **state}))
+    write_text(path, sealed_text({"format": CHECKPOINT_FORMAT, "version": VERSION, **state}))
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:

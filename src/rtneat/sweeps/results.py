@@ -123,8 +123,19 @@ class ResultsDB:
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=FULL")
             self.conn.execute("PRAGMA foreign_keys=ON")
-            self.conn.executescript(SCHEMA)
-            self._check_schema_version()
+            # One transaction: a reader opening the file meanwhile sees no tables or all of
+            # them with the schema version, never a half-made file it would take as foreign.
+            self.conn.execute("BEGIN IMMEDIATE")
+            try:
+                self._refuse_foreign()
+                for statement in SCHEMA.split(";"):
+                    if statement.strip():
+                        self.conn.execute(statement)
+                self._check_schema_version()
+                self.conn.execute("COMMIT")
+            except BaseException:
+                self.conn.execute("ROLLBACK")
+                raise
         except sqlite3.OperationalError as exc:
             raise self._error(exc) from None
         except sqlite3.DatabaseError as exc:
