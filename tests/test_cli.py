@@ -175,8 +175,14 @@ def test_ctrl_c_keeps_a_consistent_checkpoint_and_resume_finishes_the_run_exactl
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 60
-    while not (out / "checkpoint.json").exists() and time.monotonic() < deadline:
+    def checkpointed() -> int:  # reproductions in the latest checkpoint (written atomically)
+        try:
+            return json.loads((out / "checkpoint.json").read_text())["population"]["reproductions"]
+        except (OSError, ValueError, KeyError):
+            return 0
+
+    deadline = time.monotonic() + 120  # the first checkpoint past reproduction 0: mid-run
+    while checkpointed() == 0 and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
