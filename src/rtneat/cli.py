@@ -15,6 +15,7 @@ if PROGRAM:
     signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
 
 import functools
+import importlib
 import os
 import shutil
 import threading
@@ -78,6 +79,20 @@ def prepare(config: Config) -> None:
         stamp.touch()
     except OSError:
         pass  # a read-only cache: numba's own, or none
+
+
+def import_in_background(module: str) -> None:
+    """Import `module` on a daemon thread while the run goes on: the compiled core releases
+    the GIL, so a slow import (matplotlib, for the run's plot) overlaps the evolution instead
+    of following it. A failing import is left for the main thread to meet and report."""
+
+    def load() -> None:
+        try:
+            importlib.import_module(module)
+        except Exception:  # noqa: S110 - imported again where it is used, and reported there
+            pass
+
+    threading.Thread(target=load, name=f"import {module}", daemon=True).start()
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -224,6 +239,7 @@ def run(
             f"continue it with `rtneat resume {target}`, or pass --overwrite or another --out"
         )
     created = not target.exists()
+    import_in_background("rtneat.analysis.plots")  # for the plot at the end
     prepare(config)
     try:
         result = run_experiment(
@@ -271,6 +287,7 @@ def resume(
         if budget < run_.reproductions:
             fail(f"--reproductions: {budget} is below the {run_.reproductions} already done")
         check_min_lifetime(run_.config, budget)
+        import_in_background("rtneat.analysis.plots")
         prepare(run_.config)
         label = f"{run_.config.experiment.name} seed {run_.seed}"
         try:
