@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from reference.graph import reaches, successors
 from rtneat.genome.genes import ConnectionGene
-from rtneat.genome.genome import Genome, reaches, successors
+from rtneat.genome.genome import Genome
 
 
 def crossover(a: Genome, b: Genome, weight_blend_factor: float) -> Genome:

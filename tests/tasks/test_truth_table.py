@@ -9,16 +9,18 @@ import pytest
 
 from helpers import MODES, population, store_holding
 from reference.fitness import python_table_fitness
+from reference.graph import back_edge_innovations
 from rtneat.errors import InvalidGenomeError
 from rtneat.genome import initial_genome, new_registry
 from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome, Mode, first_hidden_id
+from rtneat.genome.graph import gene_back_edges
+from rtneat.genome.store import GenomeStore
 from rtneat.network.phenotype import compile_genome, node_order
 from rtneat.tasks.truth_table import (
     CYCLIC,
     WRONG_SHAPE,
     TruthTable,
-    back_edges,
     parity_one_hot,
     row_fitness,
 )
@@ -54,8 +56,16 @@ def test_row_fitness_is_python_table_fitness_bit_for_bit(mode: Mode) -> None:
     assert (back > 0) == recurrent  # recurrent genomes with back edges were among them
 
 
+def back_edges(store: GenomeStore, row: int) -> np.ndarray:
+    """The toolkit's back-edge flags of a store row, one per gene (what `row_fitness` skips)."""
+    n = int(store.conn_count[row])
+    return gene_back_edges(
+        store.inn[row, :n], store.src[row, :n], store.dst[row, :n], store.enabled[row, :n]
+    )
+
+
 @pytest.mark.parametrize("mode", MODES)
-def test_back_edges_are_node_orders_back_set(mode: Mode) -> None:
+def test_back_edges_are_the_references_back_edges(mode: Mode) -> None:
     genomes = mixed_genomes(mode)
     store = store_holding(genomes)
     for row, genome in enumerate(genomes):
@@ -64,7 +74,7 @@ def test_back_edges_are_node_orders_back_set(mode: Mode) -> None:
             c.innovation for c, f in zip(genome.connections.values(), flags, strict=True) if f
         }
         if mode == "recurrent":
-            assert flagged == node_order(genome)[1]
+            assert flagged == back_edge_innovations(genome) == node_order(genome)[1]
         # Feed-forward genomes are acyclic: nothing is a back edge either way.
         assert mode == "recurrent" or not flagged
 
@@ -85,6 +95,7 @@ def test_a_self_loop_and_a_two_cycle_are_back_edges() -> None:
         registry.connection(2, 3),
     ]
     assert set(inn for inn, f in flags.items() if f) == node_order(genome)[1]
+    assert node_order(genome)[1] == back_edge_innovations(genome)
 
 
 @pytest.mark.parametrize("mode", MODES)

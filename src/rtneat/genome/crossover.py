@@ -9,30 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from rtneat.genome.graph import reaches
 from rtneat.genome.store import GenomeStore, copy_nodes, find
 from rtneat.jit import jit
-
-
-@jit
-def _reaches(store: GenomeStore, row: int, start: int, target: int) -> bool:
-    """Whether the row's genes (enabled or not) lead from node `start` to node `target`."""
-    if start == target:
-        return True
-    n = store.conn_count[row]
-    src, dst = store.src[row], store.dst[row]
-    stack = [start]
-    seen = {start}
-    while len(stack) > 0:
-        node = stack.pop()
-        for g in range(n):
-            if src[g] == node:
-                nxt = dst[g]
-                if nxt == target:
-                    return True
-                if nxt not in seen:
-                    seen.add(nxt)
-                    stack.append(nxt)
-    return False
 
 
 @jit
@@ -80,7 +59,7 @@ def _add_genes_of_equal_parent(store: GenomeStore, child: int, other: int,
         a, b = src[other, g], dst[other, g]
         m = store.node_count[child]
         known = find(node_id[child], m, a) >= 0 and find(node_id[child], m, b) >= 0
-        if not recurrent and known and _reaches(store, child, b, a):
+        if not recurrent and known and reaches(src[child], dst[child], n, b, a):
             continue
         for end in (a, b):
             if find(node_id[child], store.node_count[child], end) < 0:

@@ -8,6 +8,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from rtneat.errors import InvalidGenomeError
+from rtneat.genome import graph
 from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
 
 
@@ -62,6 +63,10 @@ class Genome:
 
     def pairs(self) -> set[tuple[int, int]]:
         return {(c.in_node, c.out_node) for c in self.connections.values()}
+
+    def pairs_in_order(self) -> list[tuple[int, int]]:
+        """Each connection gene's (in, out) pair, in gene order."""
+        return [(c.in_node, c.out_node) for c in self.connections.values()]
 
     def __eq__(self, other: object) -> bool:
         return (
@@ -121,102 +126,44 @@ def first_hidden_id(num_inputs: int, num_outputs: int) -> int:
     return num_inputs + 1 + num_outputs
 
 
-def successors(genome: Genome) -> dict[int, list[int]]:
-    """Outgoing adjacency over *all* connection genes, enabled or not."""
-    out: dict[int, list[int]] = {n: [] for n in genome.nodes}
-    for c in genome.connections.values():
-        out[c.in_node].append(c.out_node)
-    return out
-
-
-def reaches(adjacency: dict[int, list[int]], start: int, target: int) -> bool:
-    """Whether a directed path leads from `start` to `target`."""
-    if start == target:
-        return True
-    stack, seen = [start], {start}
-    while stack:
-        for nxt in adjacency[stack.pop()]:
-            if nxt == target:
-                return True
-            if nxt not in seen:
-                seen.add(nxt)
-                stack.append(nxt)
-    return False
+def node_positions(
+    nodes: Iterable[int], edges: Iterable[tuple[int, int]]
+) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """The node ids in order, and each edge's ends as positions in that order (the arrays the
+    graph toolkit, `genome.graph`, works on)."""
+    ids = list(nodes)
+    position = {node: k for k, node in enumerate(ids)}
+    pairs = list(edges)
+    sp = np.array([position[a] for a, _ in pairs], dtype=np.int64)
+    dp = np.array([position[b] for _, b in pairs], dtype=np.int64)
+    return ids, sp, dp
 
 
 def topological_order(nodes: Iterable[int], edges: Iterable[tuple[int, int]]) -> list[int] | None:
-    """Kahn's order of `nodes` under `edges` (ties broken by node order), or None if cyclic."""
-    node_list = list(nodes)
-    indegree = dict.fromkeys(node_list, 0)
-    adjacency: dict[int, list[int]] = {n: [] for n in node_list}
-    for a, b in edges:
-        adjacency[a].append(b)
-        indegree[b] += 1
-    ready = [n for n in node_list if indegree[n] == 0]
-    ready.reverse()
-    order: list[int] = []
-    while ready:
-        n = ready.pop()
-        order.append(n)
-        for m in adjacency[n]:
-            indegree[m] -= 1
-            if indegree[m] == 0:
-                ready.append(m)
-    return order if len(order) == len(node_list) else None
+    """Kahn's order of `nodes` under `edges` (`graph.topological_order`: ties broken by node
+    order), or None if cyclic."""
+    ids, sp, dp = node_positions(nodes, edges)
+    order = graph.topological_order(sp, dp, len(ids))
+    return None if len(order) < len(ids) else [ids[k] for k in order.tolist()]
 
 
 def valid_new_pairs(genome: Genome) -> list[tuple[int, int]]:
-    """Every pair add-connection may join: not yet connected and legal for the genome's mode.
+    """Every pair add-connection may join (`graph.free_pair_matrix`): not yet connected and
+    legal for the genome's mode.
 
     Feed-forward: the target is hidden or output, the source is not an output, and the new edge
     closes no cycle over all genes. Recurrent: any target but an input or bias (self-loops too).
     Pairs come source by source in node order, each source's targets in node order.
     """
-    nodes = list(genome.nodes.values())
-    if genome.mode == "recurrent":
-        existing = genome.pairs()
-        targets = [n.id for n in nodes if n.type not in SOURCES]
-        return [(n.id, b) for n in nodes for b in targets if (n.id, b) not in existing]
-    # Node sets as bit masks over node positions: ancestors[k] holds every node with a path to
-    # node k, so a→b closes a cycle iff b is an ancestor of a (or b is a).
-    ids = [n.id for n in nodes]
-    position = {node: k for k, node in enumerate(ids)}
-    successors: list[list[int]] = [[] for _ in ids]
-    connected = [0] * len(ids)  # connected[k]: the targets node k already has a gene to
-    indegree = [0] * len(ids)
-    for c in genome.connections.values():
-        a, b = position[c.in_node], position[c.out_node]
-        successors[a].append(b)
-        connected[a] |= 1 << b
-        indegree[b] += 1
-    ancestors = [0] * len(ids)
-    ready = [k for k, d in enumerate(indegree) if d == 0]
-    placed = 0
-    while ready:  # Kahn's order: a node's ancestors are final when it is taken
-        k = ready.pop()
-        placed += 1
-        mask = ancestors[k] | (1 << k)
-        for b in successors[k]:
-            ancestors[b] |= mask
-            indegree[b] -= 1
-            if indegree[b] == 0:
-                ready.append(b)
-    if placed != len(ids):
+    recurrent = genome.mode == "recurrent"
+    ids, sp, dp = node_positions(genome.nodes, genome.pairs_in_order())
+    if not recurrent and len(graph.topological_order(sp, dp, len(ids))) < len(ids):
         raise InvalidGenomeError("feed-forward genome has a cycle")
-    target_mask = 0
-    for k, n in enumerate(nodes):
-        if n.type not in SOURCES:
-            target_mask |= 1 << k
-    pairs = []
-    for k, n in enumerate(nodes):
-        if n.type == NodeType.OUTPUT:
-            continue
-        free = target_mask & ~(connected[k] | ancestors[k] | (1 << k))
-        while free:
-            low = free & -free
-            pairs.append((ids[k], ids[low.bit_length() - 1]))
-            free ^= low
-    return pairs
+    kinds = [n.type for n in genome.nodes.values()]
+    can_source = np.array([recurrent or k != NodeType.OUTPUT for k in kinds], dtype=np.bool_)
+    can_target = np.array([k not in SOURCES for k in kinds], dtype=np.bool_)
+    free = graph.free_pair_matrix(can_source, can_target, sp, dp, recurrent)
+    return [(ids[k], ids[b]) for k, b in zip(*np.nonzero(free), strict=True)]
 
 
 def validate_genome(genome: Genome) -> None:

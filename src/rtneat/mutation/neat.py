@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rtneat.config import MutationConfig
+from rtneat.genome.graph import free_pair_matrix, positions
 from rtneat.genome.innovation import Registry, connection_innovation, split_node
 from rtneat.genome.store import BIAS, HIDDEN, INPUT, OUTPUT, GenomeStore
 from rtneat.jit import jit
@@ -224,88 +225,15 @@ def mutate_weight(store: GenomeStore, row: int, rng: Any, params: MutationParams
 
 @jit
 def free_pairs(store: GenomeStore, row: int, recurrent: bool) -> np.ndarray:
-    """`free[k, b]`: node positions k → b may be joined by a new gene (`valid_new_pairs`).
-
-    Feed-forward: the target is hidden or output, the source not an output, and the new edge
-    closes no cycle over all genes. Recurrent: any target but an input or the bias (self-loops
-    too). Either way the pair has no gene yet, enabled or not. Row-major order over `free` is
-    `valid_new_pairs`'s order: sources in node order, each source's targets in node order.
-    """
+    """`free[k, b]`: node positions k → b of the row may be joined by a new gene
+    (`graph.free_pair_matrix`): feed-forward, the source is not an output; either way the
+    target is hidden or an output. Row-major order is `valid_new_pairs`'s order."""
     n, m = store.conn_count[row], store.node_count[row]
     ids, kinds = store.node_id[row, :m], store.node_type[row, :m]
     sp, dp = positions(ids, store.src[row, :n]), positions(ids, store.dst[row, :n])
-    if recurrent:
-        blocked = np.zeros((m, m), dtype=np.bool_)
-    else:
-        blocked = ancestors(sp, dp, m)  # a→b closes a cycle iff b is an ancestor of a
-    for e in range(sp.shape[0]):
-        blocked[sp[e], dp[e]] = True  # already connected, enabled or not
-    free = np.zeros((m, m), dtype=np.bool_)
-    for k in range(m):
-        if kinds[k] == OUTPUT and not recurrent:
-            continue
-        for b in range(m):
-            if recurrent:
-                target = kinds[b] != INPUT and kinds[b] != BIAS
-                free[k, b] = target and not blocked[k, b]
-            else:
-                target = kinds[b] == OUTPUT or kinds[b] == HIDDEN
-                free[k, b] = target and b != k and not blocked[k, b]
-    return free
-
-
-@jit
-def ancestors(sp: np.ndarray, dp: np.ndarray, m: int) -> np.ndarray:
-    """`ancestors[k, b]`: a path leads from node position b to k over the edges `sp[e] → dp[e]`.
-
-    Kahn's order, so a node's ancestors are complete when it is taken. The graph is acyclic
-    (feed-forward); a node on a cycle would keep too few ancestors.
-    """
-    starts, following = adjacency(sp, dp, m)
-    indegree = np.zeros(m, dtype=np.int64)
-    for b in dp:
-        indegree[b] += 1
-    ancestors = np.zeros((m, m), dtype=np.bool_)
-    stack = np.empty(m, dtype=np.int64)
-    top = 0
-    for k in range(m):
-        if indegree[k] == 0:
-            stack[top] = k
-            top += 1
-    while top > 0:
-        top -= 1
-        k = stack[top]
-        for j in range(starts[k], starts[k + 1]):
-            b = following[j]
-            ancestors[b] |= ancestors[k]
-            ancestors[b, k] = True
-            indegree[b] -= 1
-            if indegree[b] == 0:
-                stack[top] = b
-                top += 1
-    return ancestors
-
-
-@jit
-def adjacency(sp: np.ndarray, dp: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """Adjacency lists: node k's successors are `following[starts[k]:starts[k + 1]]`."""
-    starts = np.zeros(m + 1, dtype=np.int64)
-    for a in sp:
-        starts[a + 1] += 1
-    starts = np.cumsum(starts)
-    fill = starts[:-1].copy()
-    following = np.empty(sp.shape[0], dtype=np.int64)
-    for e in range(sp.shape[0]):
-        following[fill[sp[e]]] = dp[e]
-        fill[sp[e]] += 1
-    return starts, following
-
-
-@jit
-def positions(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """The position in `ids` (distinct node ids) of each of `values` (all present)."""
-    order = np.argsort(ids)
-    return order[np.searchsorted(ids[order], values)]
+    can_target = (kinds != INPUT) & (kinds != BIAS)
+    can_source = np.ones(m, dtype=np.bool_) if recurrent else kinds != OUTPUT
+    return free_pair_matrix(can_source, can_target, sp, dp, recurrent)
 
 
 @jit

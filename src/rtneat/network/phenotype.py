@@ -8,9 +8,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtneat.genome.genes import NodeType
-from rtneat.genome.genome import Genome, reaches, topological_order
+from rtneat.genome.genome import Genome
 from rtneat.network.activations import ACTIVATION_FUNCTIONS
 from rtneat.network.kernels import RECURRENT_BOUND
+from rtneat.network.program import evaluation_order
 
 
 @dataclass(frozen=True)
@@ -71,31 +72,13 @@ class Network:
 
 
 def node_order(genome: Genome) -> tuple[list[int], set[int]]:
-    """Evaluation order of all nodes and the innovations of the back edges.
-
-    Feed-forward: a topological order over the enabled genes; there are no back edges. Recurrent:
-    enabled genes are taken in innovation order, and a gene that would close a cycle among the
-    genes kept so far (a self-loop included) is a back edge, read from the previous step.
-    """
-    enabled = sorted(
-        (c for c in genome.connections.values() if c.enabled), key=lambda c: c.innovation
-    )
-    back: set[int] = set()
-    forward: list[tuple[int, int]] = []
-    if genome.mode == "recurrent":
-        adjacency: dict[int, list[int]] = {n: [] for n in genome.nodes}
-        for c in enabled:
-            if reaches(adjacency, c.out_node, c.in_node):
-                back.add(c.innovation)
-            else:
-                adjacency[c.in_node].append(c.out_node)
-                forward.append((c.in_node, c.out_node))
-    else:
-        forward = [(c.in_node, c.out_node) for c in enabled]
-    order = topological_order(genome.nodes, forward)
-    if order is None:  # validate_genome rules this out for feed-forward genomes
-        raise ValueError("cannot order a cyclic feed-forward genome")
-    return order, back
+    """Evaluation order of all nodes and the innovations of the back edges
+    (`program.evaluation_order`)."""
+    connections = [
+        (c.innovation, c.in_node, c.out_node, c.weight, c.enabled)
+        for c in genome.connections.values()
+    ]
+    return evaluation_order(list(genome.nodes), connections, genome.mode == "recurrent")
 
 
 def compile_genome(genome: Genome) -> Network:

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.genome.genome import Genome, reaches, topological_order
+from rtneat.genome.genome import Genome, topological_order
+from rtneat.genome.graph import gene_back_edges
 from rtneat.genome.store import ACTIVATION_CODES, BIAS, INPUT, NODE_CODES, OUTPUT, GenomeStore
 
 MAX_CELLS = 2**16 - 1  # local cells (and so fan-in and level) an agent's program may have
@@ -71,25 +72,21 @@ def row_program(store: GenomeStore, row: int, recurrent: bool) -> Program:
 def evaluation_order(
     node_ids: list[int], connections: list[Connection], recurrent: bool
 ) -> tuple[list[int], set[int]]:
-    """`phenotype.node_order` over plain lists: every node in evaluation order, back edges.
+    """Every node in evaluation order, and the innovations of the back edges.
 
-    Feed-forward: a topological order over the enabled genes. Recurrent: enabled genes in
-    innovation order; one that would close a cycle among those kept so far is a back edge.
+    Feed-forward: a topological order over the enabled genes; there are no back edges.
+    Recurrent: enabled genes are taken in innovation order, and a gene that would close a cycle
+    among the genes kept so far (a self-loop included) is a back edge, read from the previous
+    step (`graph.gene_back_edges`).
     """
-    enabled = sorted((c for c in connections if c[4]), key=lambda c: c[0])
+    enabled = [c for c in connections if c[4]]
     back: set[int] = set()
-    forward: list[tuple[int, int]] = []
-    if recurrent:
-        adjacency: dict[int, list[int]] = {n: [] for n in node_ids}
-        for inn, a, b, _, _ in enabled:
-            if reaches(adjacency, b, a):
-                back.add(inn)
-            else:
-                adjacency[a].append(b)
-                forward.append((a, b))
-    else:
-        forward = [(a, b) for _, a, b, _, _ in enabled]
-    order = topological_order(node_ids, forward)
+    if recurrent and enabled:
+        inn, src, dst, _, on = (np.array(column) for column in zip(*enabled, strict=True))
+        flags = gene_back_edges(inn, src, dst, on.astype(np.bool_))
+        back = {c[0] for c, flag in zip(enabled, flags.tolist(), strict=True) if flag}
+    forward = sorted((c for c in enabled if c[0] not in back), key=lambda c: c[0])
+    order = topological_order(node_ids, [(a, b) for _, a, b, _, _ in forward])
     if order is None:  # validate_genome rules this out for feed-forward genomes
         raise ValueError("cannot order a cyclic feed-forward genome")
     return order, back

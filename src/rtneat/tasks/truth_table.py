@@ -14,6 +14,7 @@ from rtneat.errors import InvalidGenomeError
 from rtneat.evolution.core import Core
 from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import Genome
+from rtneat.genome.graph import gene_back_edges, positions, topological_order
 from rtneat.genome.store import BIAS, INPUT, OUTPUT, GenomeStore, new_store, put_genome
 from rtneat.jit import jit
 from rtneat.network.kernels import activate
@@ -84,46 +85,6 @@ def wrong_shape(genome: Genome, inputs: int, outputs: int) -> NoReturn:
 
 
 @jit
-def back_edges(store: GenomeStore, row: int) -> np.ndarray:
-    """Which genes of a recurrent genome are back edges (`network.phenotype.node_order`'s):
-    enabled ones, taken in innovation order, whose out node already leads to their in node over
-    the enabled genes kept before them (a self-loop included). One flag per gene."""
-    count = store.conn_count[row]
-    src, dst, enabled = store.src[row], store.dst[row], store.enabled[row]
-    back = np.zeros(count, dtype=np.bool_)
-    kept = np.empty(count, dtype=np.int64)  # the forward genes so far
-    stack = np.empty(count + 1, dtype=np.int64)
-    seen = np.zeros(count, dtype=np.bool_)  # per kept gene: its out node is already stacked
-    kept_count = 0
-    for g in np.argsort(store.inn[row, :count]):
-        if not enabled[g]:
-            continue
-        start, target = dst[g], src[g]
-        found = start == target
-        stack[0] = start
-        top = 1
-        seen[:kept_count] = False
-        while top > 0 and not found:
-            top -= 1
-            node = stack[top]
-            for k in range(kept_count):
-                e = kept[k]
-                if src[e] == node and not seen[k]:
-                    if dst[e] == target:
-                        found = True
-                        break
-                    seen[k] = True
-                    stack[top] = dst[e]
-                    top += 1
-        if found:
-            back[g] = True
-        else:
-            kept[kept_count] = g
-            kept_count += 1
-    return back
-
-
-@jit
 def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.ndarray,
                 recurrent: bool) -> float:  # fmt: skip
     """Eq. 13 of the genome in `row` on `inputs[rows, k]` against `expected[rows, m]`, in one
@@ -138,56 +99,47 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
       order, divided once by rows · outputs.
 
     Node values do not depend on the order nodes are evaluated in, only on each node's sum
-    order. A recurrent genome's back edges (`back_edges`) read the previous step, all zeros
+    order. A recurrent genome's back edges (`graph.gene_back_edges`) read the previous step, all zeros
     since every row is its own episode: their terms `weight · 0.0` are ±0.0, and a total summed
     from +0.0 is never −0.0, so they are skipped (the network is its acyclic forward part).
     Returns WRONG_SHAPE if the genome's input count is not k or its output count not m,
     CYCLIC if its enabled genes form a cycle (never for a recurrent genome).
     """
     total_genes, count = store.conn_count[row], store.node_count[row]
-    back = back_edges(store, row) if recurrent else np.zeros(total_genes, dtype=np.bool_)
+    back = (
+        gene_back_edges(store.inn[row, :total_genes], store.src[row, :total_genes],
+                        store.dst[row, :total_genes], store.enabled[row, :total_genes])
+        if recurrent
+        else np.zeros(total_genes, dtype=np.bool_)
+    )  # fmt: skip
     rows = inputs.shape[0]
-    ids = store.node_id[row, :count]
     kinds = store.node_type[row, :count]
-    by_id = np.argsort(ids)
-    sorted_ids = ids[by_id]
-    # Enabled genes as local node indices, and each node's incoming genes in gene order (CSR).
+    ids = store.node_id[row, :count]
+    sp = positions(ids, store.src[row, :total_genes])
+    dp = positions(ids, store.dst[row, :total_genes])
+    # Enabled genes as node positions, and each node's incoming genes in gene order (CSR).
     src = np.empty(total_genes, dtype=np.int64)
     dst = np.empty(total_genes, dtype=np.int64)
     weight = np.empty(total_genes, dtype=np.float64)
     edges = 0
     for g in range(total_genes):
         if store.enabled[row, g] and not back[g]:
-            src[edges] = by_id[np.searchsorted(sorted_ids, store.src[row, g])]
-            dst[edges] = by_id[np.searchsorted(sorted_ids, store.dst[row, g])]
+            src[edges], dst[edges] = sp[g], dp[g]
             weight[edges] = store.weight[row, g]
             edges += 1
     in_start = np.zeros(count + 1, dtype=np.int64)
-    out_start = np.zeros(count + 1, dtype=np.int64)
     for e in range(edges):
         in_start[dst[e] + 1] += 1
-        out_start[src[e] + 1] += 1
     for n in range(count):
         in_start[n + 1] += in_start[n]
-        out_start[n + 1] += out_start[n]
     incoming = np.empty(edges, dtype=np.int64)
-    outgoing = np.empty(edges, dtype=np.int64)
     in_fill = in_start[:count].copy()
-    out_fill = out_start[:count].copy()
     for e in range(edges):  # stable: a node's incoming genes stay in gene order
         incoming[in_fill[dst[e]]] = e
         in_fill[dst[e]] += 1
-        outgoing[out_fill[src[e]]] = dst[e]
-        out_fill[src[e]] += 1
-    # Kahn's order; sources first take their values.
-    values = np.empty((count, rows), dtype=np.float64)
-    pending = in_start[1:] - in_start[:count]
-    ready = np.empty(count, dtype=np.int64)
-    head, tail, column, outputs = 0, 0, 0, 0
+    values = np.empty((count, rows), dtype=np.float64)  # sources take their values first
+    column, outputs = 0, 0
     for n in range(count):
-        if pending[n] == 0:
-            ready[tail] = n
-            tail += 1
         if kinds[n] == INPUT:
             if column >= inputs.shape[1]:
                 return WRONG_SHAPE
@@ -199,9 +151,10 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
             outputs += 1
     if column != inputs.shape[1] or outputs != expected.shape[1]:
         return WRONG_SHAPE
-    while head < tail:
-        n = ready[head]
-        head += 1
+    order = topological_order(src[:edges], dst[:edges], count)
+    if order.shape[0] != count:
+        return CYCLIC
+    for n in order:
         if kinds[n] != INPUT and kinds[n] != BIAS:
             code = store.node_act[row, n]
             response = store.node_resp[row, n]
@@ -211,14 +164,6 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
                     e = incoming[i]
                     total += weight[e] * values[src[e], r]
                 values[n, r] = activate(code, response * total)
-        for i in range(out_start[n], out_start[n + 1]):
-            m = outgoing[i]
-            pending[m] -= 1
-            if pending[m] == 0:
-                ready[tail] = m
-                tail += 1
-    if tail != count:
-        return CYCLIC
     fitness = 0.0
     for r in range(rows):
         j = 0
