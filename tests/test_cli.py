@@ -68,6 +68,16 @@ def test_resume_extends_a_finished_run_to_a_new_budget(tmp_path):
         ),
         ("population.size=1", "population.size: 1 must be at least 2"),
         ("network.activation=softmax", "network.activation: 'softmax' is not one of"),
+        (
+            "mutation.weight_mutation=all",
+            "mutation.weight_mutation: 'all' is not one of 'one', 'each'",
+        ),
+        ("mutation.weight_gene_prob=1.5", "mutation.weight_gene_prob: 1.5 is not a probability"),
+        ("mutation.weight_bound=-1", "mutation.weight_bound: -1 must be at least 0"),
+        (
+            "population.initial_weight_distribution=cauchy",
+            "population.initial_weight_distribution: 'cauchy' is not one of 'normal', 'uniform'",
+        ),
         ("runreproductions", "expected section.key=value"),
     ],
 )

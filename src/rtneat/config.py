@@ -116,7 +116,12 @@ class PopulationConfig:
     ineligible_fraction: float = _setting(0.25, _positive_fraction, "I of eq. 11")
     initial_connections: Literal["none", "full"] = _setting("full")
     initial_weight_dev: float = _setting(
-        1.0, _between(0, MAX_DEV, why=_DEV_WHY), "σ of the initial weights N(0, σ)"
+        1.0,
+        _between(0, MAX_DEV, why=_DEV_WHY),
+        "σ, the standard deviation of the initial weights (either distribution)",
+    )
+    initial_weight_distribution: Literal["normal", "uniform"] = _setting(
+        "normal", None, "normal: N(0, σ) (the thesis); uniform: U(-√3·σ, √3·σ), the same σ"
     )
     crossover_prob: float = _probability_setting(0.75, "else the child clones one parent")
     survival_threshold: float = _setting(
@@ -170,6 +175,21 @@ class MutationConfig:
     mutate_weight_mean: float = _setting(0.0, _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY))
     mutate_weight_dev: float = _setting(5.0, _between(0, MAX_DEV, why=_DEV_WHY))
     weight_blend_factor: float = _probability_setting(0.7)
+    weight_mutation: Literal["one", "each"] = _setting(
+        "one",
+        None,
+        "one: one random gene's weight (the thesis); each: every gene's, each with "
+        "weight_gene_prob (Stanley's NEAT); either perturbed with perturb_weight_prob, else "
+        "replaced by N(mutate_weight_mean, mutate_weight_dev)",
+    )
+    weight_gene_prob: float = _probability_setting(
+        0.8, "each: the probability that a gene's weight is mutated"
+    )
+    weight_bound: float = _setting(
+        0.0,
+        _between(0, MAX_DEV, why=_DEV_WHY),
+        "every weight the mutator writes is clamped to [-bound, bound]; 0: unbounded (the thesis)",
+    )
 
 
 @dataclass(frozen=True)
@@ -305,6 +325,29 @@ class GameConfig:
     )
 
 
+_ADDED_MUTATION_KEYS = {"weight_mutation": "one", "weight_gene_prob": 0.8, "weight_bound": 0.0}
+# Keys added after results were published, each with the value that behaves as before it
+# existed: a config holding it hashes as it did (so `docs/results/` keeps its config hashes and
+# a sweep its finished runs), and a checkpoint saved before the key resumes with it.
+ADDED_KEYS: dict[str, dict[str, Any]] = {
+    "population": {"initial_weight_distribution": "normal"},
+    "mutation": _ADDED_MUTATION_KEYS,
+    "explore_mutation": _ADDED_MUTATION_KEYS,
+    "exploit_mutation": _ADDED_MUTATION_KEYS,
+}
+
+
+def with_added_keys(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A resolved config saved before some `ADDED_KEYS` existed, with their earlier values."""
+    filled = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+    for section, keys in ADDED_KEYS.items():
+        values = filled.get(section)
+        if isinstance(values, dict):
+            for key, earlier in keys.items():
+                values.setdefault(key, earlier)
+    return filled
+
+
 @dataclass(frozen=True)
 class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
@@ -328,9 +371,14 @@ class Config:
         return tomli_w.dumps(self.to_dict())
 
     def digest(self) -> str:
-        """A short hash of the fully resolved config (the experiment's description excluded)."""
+        """A short hash of the fully resolved config (the experiment's description excluded;
+        keys added later, while they hold their `ADDED_KEYS` value, too)."""
         data = self.to_dict()
         data["experiment"].pop("description", None)
+        for section, keys in ADDED_KEYS.items():
+            for key, earlier in keys.items():
+                if data[section][key] == earlier:
+                    del data[section][key]
         text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 

@@ -55,6 +55,20 @@ CASES: dict[str, tuple[str, list[str], int]] = {
         CHEAP,
     ),
     "xor3-recurrent": ("xor3", ["network.mode=recurrent"], CHEAP),
+    # rtneat's own operators: every gene's weight mutated, weights clamped, uniform initial ones.
+    "xor3-each-gene-bounded-uniform": (
+        "xor3",
+        [
+            "mutation.weight_mutation=each",
+            "mutation.weight_gene_prob=0.5",
+            "mutation.weight_bound=2.0",
+            "mutation.perturb_weight_dev=0.8",
+            "population.initial_weight_distribution=uniform",
+            "network.response=4.9",
+            "run.stop_fitness=1.0",
+        ],
+        CHEAP,
+    ),
     "xor2-empty-recurrent-combined": (
         "xor2-empty",
         ["network.mode=recurrent", "schedule.kind=combined"],

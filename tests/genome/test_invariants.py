@@ -4,6 +4,7 @@ the bias, no gene leaves a feed-forward output, every mark is the registry's).""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 
 import numpy as np
@@ -199,3 +200,68 @@ def test_crossover_of_equal_parents_drops_genes_that_would_close_a_cycle(mode):
     assert (3, 4) in child.pairs()
     assert ((4, 3) in child.pairs()) == (mode == "recurrent")
     assert_invariants(child)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    steps=st.integers(1, 60),
+    mode=st.sampled_from(MODES),
+    bound=st.sampled_from([0.3, 1.0, 4.0]),
+    weights=st.sampled_from(["one", "each"]),
+    distribution=st.sampled_from(["normal", "uniform"]),
+)
+def test_a_weight_bound_holds_over_mutations_and_crossovers_from_the_first_genome(
+    seed, steps, mode, bound, weights, distribution
+):
+    """Initial weights, new connections, splits and mutated weights all stay in ±bound, and so
+    do crossover children (a blend of two weights within it is within it)."""
+    rng = np.random.default_rng(seed)
+    registry = new_registry(first_hidden_id(3, 1))
+    config = dataclasses.replace(
+        BUSY, perturb_weight_dev=3.0, weight_mutation=weights, weight_bound=bound
+    )
+    params = mutation_params(config, 0, 1.0, mode == "recurrent")
+    pool = [
+        initial_genome(
+            3,
+            1,
+            registry,
+            rng,
+            connected=True,
+            weight_dev=3.0,
+            mode=mode,
+            weight_distribution=distribution,
+            weight_bound=bound,
+        )  # fmt: skip
+        for _ in range(2)
+    ]
+    store = store_holding(pool, spare=1, mutations=steps)
+    for step in range(steps):
+        row = step % 2
+        mutate_row(store, row, registry, rng, params)
+        if step % 7 == 6:
+            store = make_room(store)
+            store.fitness[0], store.fitness[1] = rng.random(), rng.random()
+            crossover_row(store, 0, 1, 2, 0.7, mode == "recurrent")
+            copy_row(store, 2, store, row)
+        for r in range(2):
+            weights_now = store.weight[r, : store.conn_count[r]]
+            assert np.all(np.abs(weights_now) <= bound)
+
+
+@pytest.mark.parametrize("dev", [0.5, 2.0])
+def test_initial_weights_have_the_configured_spread_under_either_distribution(dev):
+    """normal: N(0, σ), the very draws the thesis makes; uniform: within ±√3·σ, whose
+    standard deviation is σ too."""
+    registry = new_registry(first_hidden_id(400, 5))
+    normal = initial_genome(400, 5, registry, np.random.default_rng(3), connected=True,
+                            weight_dev=dev)  # fmt: skip
+    draws = np.random.default_rng(3).normal(0.0, dev, 401 * 5)
+    assert [c.weight for c in normal.connections.values()] == draws.tolist()
+    uniform = initial_genome(400, 5, registry, np.random.default_rng(3), connected=True,
+                             weight_dev=dev, weight_distribution="uniform")  # fmt: skip
+    values = np.array([c.weight for c in uniform.connections.values()])
+    assert np.all(np.abs(values) <= np.sqrt(3.0) * dev)
+    assert abs(values.std() - dev) < 0.05 * dev
+    assert abs(values.mean()) < 0.1 * dev

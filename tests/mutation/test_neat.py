@@ -29,7 +29,9 @@ from rtneat.genome.genome import Genome, Mode, first_hidden_id, initial_genome
 from rtneat.genome.innovation import registry_from_dict, registry_to_dict
 from rtneat.genome.store import get_genome
 from rtneat.mutation.neat import (
+    EACH_GENE,
     OPERATORS,
+    WEIGHT_MUTATIONS,
     MutationParams,
     mutate_row,
     mutation_params,
@@ -85,18 +87,61 @@ def only(**probabilities: float) -> MutationConfig:
     probabilities=st.tuples(*[st.sampled_from([0.0, 0.5, 1.0])] * 6),
     threshold=st.integers(0, 3),
     perturb=st.sampled_from([0.0, 0.9, 1.0]),
+    weights=st.sampled_from(["one", "each"]),
+    gene_prob=st.sampled_from([0.0, 0.3, 1.0]),
+    bound=st.sampled_from([0.0, 0.5, 3.0]),
     draw_seed=st.integers(0, 2**32 - 1),
 )
 def test_one_mutation_equals_the_reference_mutator(
-    seed, mode, pick, probabilities, threshold, perturb, draw_seed
+    seed, mode, pick, probabilities, threshold, perturb, weights, gene_prob, bound, draw_seed
 ):
     genomes, registry = population(seed, mode)
     config = dataclasses.replace(
         only(**dict(zip(OPERATORS, probabilities, strict=True))),
         remove_node_threshold=threshold,
         perturb_weight_prob=perturb,
+        weight_mutation=weights,
+        weight_gene_prob=gene_prob,
+        weight_bound=bound,
     )
     run_both(genomes[pick], registry, config, draw_seed)
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("weights", ["one", "each"])
+def test_weight_mutations_with_a_bound_equal_the_reference_over_chains(weights, mode):
+    """Per-gene and one-gene weight mutation, new connections and splits, clamped to ±1."""
+    genomes, registry = population(8, mode)
+    config = dataclasses.replace(
+        GROWTH,
+        mutate_weight_prob=0.9,
+        perturb_weight_prob=0.7,
+        perturb_weight_dev=2.0,
+        weight_mutation=weights,
+        weight_gene_prob=0.5,
+        weight_bound=1.0,
+    )
+    for k, genome in enumerate(genomes[:6]):
+        grown, _, _ = run_both(genome, registry, config, seed=k, times=30)
+        changed = [
+            c
+            for c in grown.connections.values()
+            if c.innovation not in genome.connections
+            or genome.connections[c.innovation].weight != c.weight
+        ]
+        assert all(-1.0 <= c.weight <= 1.0 for c in changed)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_each_gene_mutation_draws_one_uniform_per_gene_and_changes_about_its_share(mode):
+    """weight_gene_prob 0 changes nothing (but draws a uniform per gene); 1 changes every gene."""
+    genomes, registry = population(9, mode)
+    genome = max(genomes, key=lambda g: len(g.connections))
+    base = dataclasses.replace(only(mutate_weight=1.0), weight_mutation="each")
+    none, _, _ = run_both(genome, registry, dataclasses.replace(base, weight_gene_prob=0.0), 1)
+    assert none == genome
+    every, _, _ = run_both(genome, registry, dataclasses.replace(base, weight_gene_prob=1.0), 1)
+    assert all(every.connections[i].weight != c.weight for i, c in genome.connections.items())
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -169,11 +214,28 @@ def test_registry_round_trips_in_insertion_order():
 
 def test_mutation_params_follow_the_config_by_name():
     config = MutationConfig(
-        *[0.01 * (k + 1) for k in range(4)], 5, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11
+        *[0.01 * (k + 1) for k in range(4)],
+        5,
+        0.06,
+        0.07,
+        0.08,
+        0.09,
+        0.1,
+        0.11,
+        0.7,
+        "each",
+        0.12,
+        0.13,
     )
     params = mutation_params(config, 3, 1.25, True)
-    fields = [f.name for f in dataclasses.fields(MutationConfig) if f.name != "weight_blend_factor"]
+    fields = [
+        f.name
+        for f in dataclasses.fields(MutationConfig)
+        if f.name not in ("weight_blend_factor", "weight_mutation")
+    ]
+    assert params.weight_mutation == WEIGHT_MUTATIONS.index("each") == EACH_GENE
     assert set(MutationParams._fields) == {
+        "weight_mutation",
         *fields,
         "hidden_activation",
         "hidden_response",

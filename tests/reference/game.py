@@ -82,6 +82,8 @@ class GameGenomes:
                 rng,
                 connected=pop.initial_connections == "full",
                 weight_dev=pop.initial_weight_dev,
+                weight_distribution=pop.initial_weight_distribution,
+                weight_bound=self.config.mutation.weight_bound,
                 activation="identity",
                 response=1.0,
                 mode=net.mode,

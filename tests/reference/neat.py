@@ -34,7 +34,7 @@ class NEATMutator:
         if draws[1] < p.remove_connection_prob and remove_connection(genome, rng):
             applied.append("remove_connection")
         if draws[2] < p.add_node_prob and add_node(
-            genome, self.registry, rng, self.hidden_activation, self.hidden_response
+            genome, self.registry, rng, self.hidden_activation, self.hidden_response, p.weight_bound
         ):
             applied.append("add_node")
         if draws[3] < p.remove_node_prob and remove_node(genome, rng, p.remove_node_threshold):
@@ -52,14 +52,14 @@ def add_connection(
     """Connect a pair drawn uniformly among all valid unconnected pairs (thesis §4.2, fig. 17).
 
     Fails only when no valid pair is left; never rejection-samples. The weight is drawn from
-    N(mutate_weight_mean, mutate_weight_dev).
+    N(mutate_weight_mean, mutate_weight_dev), then clamped to ±weight_bound.
     """
     pairs = valid_new_pairs(genome)
     if not pairs:
         return False
     a, b = pairs[int(rng.integers(len(pairs)))]
     inn = registry.connection(a, b)
-    weight = float(rng.normal(p.mutate_weight_mean, p.mutate_weight_dev))
+    weight = clamp(float(rng.normal(p.mutate_weight_mean, p.mutate_weight_dev)), p.weight_bound)
     genome.connections[inn] = ConnectionGene(inn, a, b, weight, True)
     return True
 
@@ -79,8 +79,10 @@ def add_node(
     rng: np.random.Generator,
     activation: str = "sigmoid",
     response: float = 1.0,
+    bound: float = 0.0,
 ) -> bool:
-    """Split an enabled connection a→b: disable it, add a→h with weight 1 and h→b with its weight."""
+    """Split an enabled connection a→b: disable it, add a→h with weight 1 and h→b with its weight
+    (both clamped to ±bound; 0 is none)."""
     enabled = [c for c in genome.connections.values() if c.enabled]
     if not enabled:
         return False
@@ -90,8 +92,9 @@ def add_node(
     genome.connections[old.innovation] = old._replace(enabled=False)
     first = registry.connection(old.in_node, node)
     second = registry.connection(node, old.out_node)
-    genome.connections[first] = ConnectionGene(first, old.in_node, node, 1.0, True)
-    genome.connections[second] = ConnectionGene(second, node, old.out_node, old.weight, True)
+    genome.connections[first] = ConnectionGene(first, old.in_node, node, clamp(1.0, bound), True)
+    weight = clamp(old.weight, bound)
+    genome.connections[second] = ConnectionGene(second, node, old.out_node, weight, True)
     return True
 
 
@@ -125,15 +128,32 @@ def mutate_state(genome: Genome, rng: np.random.Generator) -> bool:
 
 
 def mutate_weight(genome: Genome, rng: np.random.Generator, p: MutationConfig) -> bool:
-    """Perturb one random weight by N(0, perturb_weight_dev), or replace it by N(mean, dev)."""
+    """Mutate one random connection's weight (the thesis), or with weight_mutation "each" every
+    connection's, each with probability weight_gene_prob (Stanley's NEAT)."""
     if not genome.connections:
         return False
     keys = list(genome.connections)
-    inn = keys[int(rng.integers(len(keys)))]
-    gene = genome.connections[inn]
+    if p.weight_mutation == "one":
+        keys = [keys[int(rng.integers(len(keys)))]]
+    changed = False
+    for inn in keys:
+        if p.weight_mutation == "one" or rng.random() < p.weight_gene_prob:
+            gene = genome.connections[inn]
+            genome.connections[inn] = gene._replace(weight=new_weight(gene.weight, rng, p))
+            changed = True
+    return changed
+
+
+def new_weight(weight: float, rng: np.random.Generator, p: MutationConfig) -> float:
+    """Perturbed by N(0, perturb_weight_dev) with probability perturb_weight_prob, else replaced by
+    N(mutate_weight_mean, mutate_weight_dev); clamped to ±weight_bound."""
     if rng.random() < p.perturb_weight_prob:
-        weight = gene.weight + float(rng.normal(0.0, p.perturb_weight_dev))
+        weight = weight + float(rng.normal(0.0, p.perturb_weight_dev))
     else:
         weight = float(rng.normal(p.mutate_weight_mean, p.mutate_weight_dev))
-    genome.connections[inn] = gene._replace(weight=weight)
-    return True
+    return clamp(weight, p.weight_bound)
+
+
+def clamp(weight: float, bound: float) -> float:
+    """The weight within [-bound, bound]; bound 0 means unbounded."""
+    return min(max(weight, -bound), bound) if bound > 0 else weight

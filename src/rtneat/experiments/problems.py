@@ -70,6 +70,8 @@ class TruthTableProblem:
                 init,
                 connected=c.population.initial_connections == "full",
                 weight_dev=c.population.initial_weight_dev,
+                weight_distribution=c.population.initial_weight_distribution,
+                weight_bound=c.mutation.weight_bound,
                 activation=net.activation,
                 response=net.response,
                 mode=net.mode,

@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from rtneat import __version__
-from rtneat.config import Config, config_from_dict
+from rtneat.config import Config, config_from_dict, with_added_keys
 from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
 from rtneat.evolution.state import (
     check_core,
@@ -281,7 +281,7 @@ class Run:
         data = load_checkpoint(path)
         check_checkpoint(path, data, METRICS_FIELDS)
         try:
-            config = config_from_dict(data["config"])
+            config = config_from_dict(with_added_keys(data["config"]))
             run = cls(config, int(data["seed"]), path.parent)
             problem = run.problem
             core = problem.load_state(run.core, data["problem"])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from typing import Literal, Protocol
 
@@ -89,6 +90,8 @@ def initial_genome(
     connected: bool,
     weight_mean: float = 0.0,
     weight_dev: float = 1.0,
+    weight_distribution: Literal["normal", "uniform"] = "normal",
+    weight_bound: float = 0.0,
     activation: str = "sigmoid",
     response: float = 1.0,
     mode: Mode = "feedforward",
@@ -97,7 +100,8 @@ def initial_genome(
 
     Ids are fixed by position: inputs `0..n-1`, bias `n`, outputs `n+1..n+m`, so every genome of a
     run agrees on them. Fully connected wires every input and the bias to every output with weights
-    drawn from N(weight_mean, weight_dev).
+    of mean `weight_mean` and standard deviation `weight_dev`, from a normal or a uniform
+    distribution (U(mean ± √3·dev)), clamped to ±weight_bound when it is not 0.
     """
     nodes: dict[int, NodeGene] = {}
     for i in range(num_inputs):
@@ -112,9 +116,21 @@ def initial_genome(
         for o in outputs:
             for i in range(num_inputs + 1):
                 inn = registry.connection(i, o)
-                w = float(rng.normal(weight_mean, weight_dev))
+                w = initial_weight(rng, weight_mean, weight_dev, weight_distribution)
+                if weight_bound > 0:
+                    w = min(max(w, -weight_bound), weight_bound)
                 connections[inn] = ConnectionGene(inn, i, o, w, True)
     return Genome(nodes, connections, mode)
+
+
+def initial_weight(
+    rng: np.random.Generator, mean: float, dev: float, distribution: Literal["normal", "uniform"]
+) -> float:
+    """One initial weight of mean `mean` and standard deviation `dev`."""
+    if distribution == "uniform":
+        half = math.sqrt(3.0) * dev
+        return float(rng.uniform(mean - half, mean + half))
+    return float(rng.normal(mean, dev))
 
 
 def first_hidden_id(num_inputs: int, num_outputs: int) -> int:

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rtneat.config import MAX_COUNT, config_from_dict, load_config
+from rtneat.config import MAX_COUNT, config_from_dict, read_toml, with_added_keys
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.genome.genome import first_hidden_id
 
@@ -88,7 +88,7 @@ def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
         raise CheckpointError("a checkpoint must be a JSON object")
     raw_config = _field(data, "config", dict, "")
     try:
-        config = config_from_dict(raw_config)
+        config = config_from_dict(with_added_keys(raw_config))
     except ConfigError as exc:
         raise CheckpointError(f"the config inside is not valid ({exc})") from None
     if data.get("experiment") != config.experiment.name:
@@ -200,10 +200,10 @@ def check_checkpoint(path: Path, data: dict[str, Any], metrics_fields: Sequence[
     if not beside.is_file():  # a checkpoint saved on its own (the API); every run dir has one
         return
     try:
-        expected = load_config(beside)
+        expected = config_from_dict(with_added_keys(read_toml(beside)))
     except ConfigError as exc:
         raise CheckpointError(f"{beside}: not a valid config ({exc})") from None
-    if config_from_dict(data["config"]).to_dict() != expected.to_dict():
+    if config_from_dict(with_added_keys(data["config"])).to_dict() != expected.to_dict():
         raise CheckpointError(
             f"{path}: its config does not match {beside} (another experiment's checkpoint, or "
             "an edited config); resume refuses to mix them"

@@ -35,9 +35,17 @@ class MutationParams(NamedTuple):
     perturb_weight_dev: float
     mutate_weight_mean: float
     mutate_weight_dev: float
+    weight_mutation: int  # a `WEIGHT_MUTATIONS` code
+    weight_gene_prob: float
+    weight_bound: float
     hidden_activation: int
     hidden_response: float
     recurrent: bool
+
+
+# `MutationConfig.weight_mutation` as compiled code reads it: its position here.
+WEIGHT_MUTATIONS = ("one", "each")
+EACH_GENE = WEIGHT_MUTATIONS.index("each")
 
 
 def mutation_params(
@@ -57,6 +65,9 @@ def mutation_params(
         float(config.perturb_weight_dev),
         float(config.mutate_weight_mean),
         float(config.mutate_weight_dev),
+        WEIGHT_MUTATIONS.index(config.weight_mutation),
+        float(config.weight_gene_prob),
+        float(config.weight_bound),
         int(hidden_activation_code),
         float(hidden_response),
         bool(recurrent),
@@ -119,7 +130,8 @@ def add_connection(
     store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
 ) -> bool:
     """Connect a pair drawn uniformly from all valid unconnected pairs (thesis §4.2, fig. 17:
-    it fails only when none is left), weight from N(mutate_weight_mean, mutate_weight_dev)."""
+    it fails only when none is left), weight from N(mutate_weight_mean, mutate_weight_dev),
+    clamped to ±weight_bound."""
     free = free_pairs(store, row, params.recurrent)
     total = np.count_nonzero(free)
     if total == 0:
@@ -127,7 +139,9 @@ def add_connection(
     k, b = divmod(nth_true(free.ravel(), int(rng.integers(0, total))), free.shape[1])
     a_id, b_id = store.node_id[row, k], store.node_id[row, b]
     innovation = connection_innovation(registry, a_id, b_id)
-    w = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
+    w = bounded(
+        rng.normal(params.mutate_weight_mean, params.mutate_weight_dev), params.weight_bound
+    )
     append_gene(store, row, innovation, a_id, b_id, w)
     return True
 
@@ -148,7 +162,8 @@ def remove_connection(store: GenomeStore, row: int, rng: Any) -> bool:
 def add_node(
     store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
 ) -> bool:
-    """Split a random enabled gene a→b: disable it in place; append h, a→h (1.0), h→b (w)."""
+    """Split a random enabled gene a→b: disable it in place; append h, a→h (1.0), h→b (w),
+    both weights clamped to ±weight_bound."""
     n, m = store.conn_count[row], store.node_count[row]
     on = store.enabled[row, :n]
     total = np.count_nonzero(on)
@@ -165,8 +180,8 @@ def add_node(
     store.enabled[row, old] = False
     first = connection_innovation(registry, a, node)
     second = connection_innovation(registry, node, b)
-    append_gene(store, row, first, a, node, 1.0)
-    append_gene(store, row, second, node, b, w)
+    append_gene(store, row, first, a, node, bounded(1.0, params.weight_bound))
+    append_gene(store, row, second, node, b, bounded(w, params.weight_bound))
     return True
 
 
@@ -210,16 +225,41 @@ def mutate_state(store: GenomeStore, row: int, rng: Any) -> bool:
 
 @jit
 def mutate_weight(store: GenomeStore, row: int, rng: Any, params: MutationParams) -> bool:
-    """Perturb one random weight by N(0, perturb_weight_dev), or replace it by N(mean, dev)."""
+    """Mutate one random gene's weight (the thesis), or with `weight_mutation` "each" every gene's,
+    each with probability `weight_gene_prob` (Stanley's NEAT), by `new_weight`. Whether any
+    weight was drawn anew."""
     n = store.conn_count[row]
     if n == 0:
         return False
+    if params.weight_mutation == EACH_GENE:
+        changed = False
+        for e in range(n):
+            if rng.random() < params.weight_gene_prob:
+                store.weight[row, e] = new_weight(store.weight[row, e], rng, params)
+                changed = True
+        return changed
     e = rng.integers(0, n)
-    if rng.random() < params.perturb_weight_prob:
-        store.weight[row, e] = store.weight[row, e] + rng.normal(0.0, params.perturb_weight_dev)
-    else:
-        store.weight[row, e] = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
+    store.weight[row, e] = new_weight(store.weight[row, e], rng, params)
     return True
+
+
+@jit
+def new_weight(w: float, rng: Any, params: MutationParams) -> float:
+    """`w` perturbed by N(0, perturb_weight_dev) with probability `perturb_weight_prob`, else
+    replaced by N(mutate_weight_mean, mutate_weight_dev); clamped to ±weight_bound."""
+    if rng.random() < params.perturb_weight_prob:
+        w = w + rng.normal(0.0, params.perturb_weight_dev)
+    else:
+        w = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
+    return bounded(w, params.weight_bound)
+
+
+@jit
+def bounded(w: float, bound: float) -> float:
+    """`w` clamped to [-bound, bound]; a bound of 0 is none (a weight within it is unchanged)."""
+    if bound > 0.0:
+        return min(max(w, -bound), bound)
+    return w
 
 
 @jit

@@ -1,0 +1,94 @@
+"""The thesis's experiments are fixed by their TOML files, whatever rtneat's own defaults are:
+each states every key of the sections a default could move, and its config hash is pinned (the
+hashes of docs/results/xor3/report.md among them). rtneat's own experiments are named apart."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from rtneat.config import ADDED_KEYS, config_from_dict, section_types, with_added_keys
+from rtneat.experiments.registry import load_experiment, shipped
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# rtneat's own experiments, on its tuned defaults; every other shipped experiment is the thesis's.
+OWN = {"xor3-tuned"}
+
+# The sections whose defaults are rtneat's own, so a thesis TOML states each of their keys.
+STATED = ("population", "speciation", "mutation", "explore_mutation", "exploit_mutation", "network")
+
+# Each thesis experiment's config hash, as it was before rtneat had defaults of its own.
+PINNED = {
+    "game-circle-100": "5d95496fb41b8f46",
+    "game-circle-20": "520acdd51ed5cf0c",
+    "game-circle-60": "6974190d82e0e160",
+    "game-combined-1": "00009f2b4b076ab6",
+    "game-combined-2": "2e985a2f7c7c9487",
+    "game-combined-2-unprotected": "ab89e601696d689b",
+    "game-combined-3": "21aeed372e2fabda",
+    "game-eda-1": "79a8355d66cedb81",
+    "game-eda-2": "4291912aa592519f",
+    "game-eda-3": "25270779b479243a",
+    "game-rectangle": "814e8ea3b477b648",
+    "vector-agents": "8fb801a4766f6d12",
+    "xor2-connected": "14dafeb7e51c436a",
+    "xor2-empty": "c700757944599f87",
+    "xor3": "8ae3e9c4ac75f0b2",
+    "xor3-combined-1": "2d121b8d4741fc35",
+    "xor3-combined-2": "85b3ed563e798849",
+    "xor3-combined-3": "d4e1223da2f25ba6",
+    "xor3-eda-0-10": "15f30fbecc1e4046",
+    "xor3-eda-10-30": "07ab828f8a74a5ba",
+    "xor3-eda-20-60": "958965b23339c456",
+    "xor3-exploit-0-10": "2486a59055cfb26d",
+    "xor3-exploit-10-30": "b5c6ddfaedbf2ee9",
+    "xor3-exploit-20-60": "408abbe30aa3b9ca",
+    "xor3-explore-10": "0aadcfffee18e02c",
+    "xor3-explore-20": "5075aa06507edc25",
+    "xor3-explore-40": "238f8f27e0608a0f",
+}
+
+
+def test_every_shipped_experiment_is_the_thesiss_or_rtneats_own():
+    assert set(shipped()) == set(PINNED) | OWN
+    assert not set(PINNED) & OWN
+
+
+@pytest.mark.parametrize("name", sorted(PINNED))
+def test_a_thesis_experiment_states_every_key_a_default_could_move(name):
+    stated = tomllib.loads(shipped()[name].read_text(encoding="utf-8"))
+    for section in STATED:
+        fields = section_types()[section].__dataclass_fields__
+        missing = [key for key in fields if key not in stated.get(section, {})]
+        assert not missing, f"{name}: [{section}] does not state {missing}"
+
+
+@pytest.mark.parametrize("name", sorted(PINNED))
+def test_a_thesis_experiment_keeps_its_config_hash(name):
+    assert load_experiment(name).digest() == PINNED[name]
+
+
+def test_the_published_xor3_results_name_the_hashes_the_experiments_still_have():
+    report = (ROOT / "docs/results/xor3/report.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| (xor3[a-z0-9-]*) +\| ([0-9a-f]{16}) \|", report, re.MULTILINE)
+    thesis = [(name, digest) for name, digest in rows if name not in OWN]
+    assert len(thesis) == 13
+    for name, digest in thesis:
+        assert load_experiment(name, ["run.reproductions=5000"]).digest() == digest, name
+
+
+def test_a_key_added_later_is_left_out_of_the_hash_only_at_its_earlier_value():
+    """So a config saved before the key existed hashes as it did, and resumes with its value."""
+    thesis = load_experiment("xor3").to_dict()
+    for section, keys in ADDED_KEYS.items():
+        for key, earlier in keys.items():
+            other = {"normal": "uniform", "one": "each"}.get(earlier, 0.5)
+            moved = config_from_dict({**thesis, section: {**thesis[section], key: other}})
+            assert moved.digest() != load_experiment("xor3").digest(), (section, key)
+            saved_before = {**thesis, section: dict(thesis[section])}
+            del saved_before[section][key]
+            assert with_added_keys(saved_before) == thesis
