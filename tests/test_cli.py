@@ -185,6 +185,7 @@ def test_ctrl_c_keeps_a_consistent_checkpoint_and_resume_finishes_the_run_exactl
         stderr=subprocess.PIPE,
         text=True,
     )
+
     def checkpointed() -> int:  # reproductions in the latest checkpoint (written atomically)
         try:
             return json.loads((out / "checkpoint.json").read_text())["population"]["reproductions"]
