@@ -68,6 +68,16 @@ def test_resume_extends_a_finished_run_to_a_new_budget(tmp_path):
         ),
         ("population.size=1", "population.size: 1 must be at least 2"),
         ("network.activation=softmax", "network.activation: 'softmax' is not one of"),
+        (
+            "mutation.weight_mutation=all",
+            "mutation.weight_mutation: 'all' is not one of 'one', 'each'",
+        ),
+        ("mutation.weight_gene_prob=1.5", "mutation.weight_gene_prob: 1.5 is not a probability"),
+        ("mutation.weight_bound=-1", "mutation.weight_bound: -1 must be at least 0"),
+        (
+            "population.initial_weight_distribution=cauchy",
+            "population.initial_weight_distribution: 'cauchy' is not one of 'normal', 'uniform'",
+        ),
         ("runreproductions", "expected section.key=value"),
     ],
 )
@@ -175,8 +185,15 @@ def test_ctrl_c_keeps_a_consistent_checkpoint_and_resume_finishes_the_run_exactl
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 60
-    while not (out / "checkpoint.json").exists() and time.monotonic() < deadline:
+
+    def checkpointed() -> int:  # reproductions in the latest checkpoint (written atomically)
+        try:
+            return json.loads((out / "checkpoint.json").read_text())["population"]["reproductions"]
+        except (OSError, ValueError, KeyError):
+            return 0
+
+    deadline = time.monotonic() + 120  # the first checkpoint past reproduction 0: mid-run
+    while checkpointed() == 0 and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)

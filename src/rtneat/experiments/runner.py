@@ -30,6 +30,7 @@ from rtneat.config import (
     check_min_lifetime,
     config_from_dict,
     validate,
+    with_added_keys,
 )
 from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
 from rtneat.evolution.state import (
@@ -316,7 +317,7 @@ class Run:
         data = load_checkpoint(path)
         check_checkpoint(path, data, METRICS_FIELDS)
         try:
-            config = config_from_dict(data["config"])
+            config = config_from_dict(with_added_keys(data["config"]))
             run = cls(config, int(data["seed"]), path.parent, fresh=False)
             problem = run.problem
             core = problem.load_state(run.core, data["problem"])
