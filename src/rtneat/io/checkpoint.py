@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rtneat.config import MAX_COUNT, config_from_dict, load_config
+from rtneat.config import MAX_COUNT, config_from_dict, read_toml, with_added_keys
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.genome.genome import first_hidden_id
 
@@ -26,20 +26,38 @@ DIGEST = "digest"
 OLDER = "written by an older rtneat (it has no content digest); rerun the experiment"
 
 
+def canonical_json(data: dict[str, Any]) -> str:
+    """The canonical JSON of `data` without its digest: sorted keys, no spaces."""
+    content = {k: v for k, v in data.items() if k != DIGEST}
+    return json.dumps(content, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
 def content_digest(data: dict[str, Any]) -> str:
     """sha256 of the canonical JSON (sorted keys, no spaces) of `data` without its digest."""
-    content = {k: v for k, v in data.items() if k != DIGEST}
-    text = json.dumps(content, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return hashlib.sha256(canonical_json(data).encode()).hexdigest()
+
+
+def _named(data: dict[str, Any]) -> dict[str, Any]:
+    config = data.get("config")
+    name = config.get("experiment", {}).get("name") if isinstance(config, dict) else None
+    named = {**data, "experiment": name}
+    named.pop(DIGEST, None)
+    return named
 
 
 def seal(data: dict[str, Any]) -> dict[str, Any]:
     """The checkpoint with its experiment's name and content digest added."""
-    config = data.get("config")
-    name = config.get("experiment", {}).get("name") if isinstance(config, dict) else None
-    sealed = {**data, "experiment": name}
-    sealed.pop(DIGEST, None)
+    sealed = _named(data)
     return {**sealed, DIGEST: content_digest(sealed)}
+
+
+def sealed_text(data: dict[str, Any]) -> str:
+    """`seal(data)` as the JSON text of a checkpoint file, encoded once: the canonical text
+    with its digest appended as the last key (json's C encoder; a checkpoint is written every
+    `checkpoint_every` reproductions, so its cost is part of every run's)."""
+    text = canonical_json(_named(data))
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    return f'{text[:-1]},"{DIGEST}":"{digest}"}}\n'  # `text` holds "experiment": never {}
 
 
 def verify_digest(data: dict[str, Any]) -> None:
@@ -88,7 +106,7 @@ def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
         raise CheckpointError("a checkpoint must be a JSON object")
     raw_config = _field(data, "config", dict, "")
     try:
-        config = config_from_dict(raw_config)
+        config = config_from_dict(with_added_keys(raw_config))
     except ConfigError as exc:
         raise CheckpointError(f"the config inside is not valid ({exc})") from None
     if data.get("experiment") != config.experiment.name:
@@ -200,10 +218,10 @@ def check_checkpoint(path: Path, data: dict[str, Any], metrics_fields: Sequence[
     if not beside.is_file():  # a checkpoint saved on its own (the API); every run dir has one
         return
     try:
-        expected = load_config(beside)
+        expected = config_from_dict(with_added_keys(read_toml(beside)))
     except ConfigError as exc:
         raise CheckpointError(f"{beside}: not a valid config ({exc})") from None
-    if config_from_dict(data["config"]).to_dict() != expected.to_dict():
+    if config_from_dict(with_added_keys(data["config"])).to_dict() != expected.to_dict():
         raise CheckpointError(
             f"{path}: its config does not match {beside} (another experiment's checkpoint, or "
             "an edited config); resume refuses to mix them"

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rtneat.config import MutationConfig
+from rtneat.genome.graph import free_pair_matrix, positions
 from rtneat.genome.innovation import Registry, connection_innovation, split_node
 from rtneat.genome.store import BIAS, HIDDEN, INPUT, OUTPUT, GenomeStore
 from rtneat.jit import jit
@@ -35,9 +36,17 @@ class MutationParams(NamedTuple):
     perturb_weight_dev: float
     mutate_weight_mean: float
     mutate_weight_dev: float
+    weight_mutation: int  # a `WEIGHT_MUTATIONS` code
+    weight_gene_prob: float
+    weight_bound: float
     hidden_activation: int
     hidden_response: float
     recurrent: bool
+
+
+# `MutationConfig.weight_mutation` as compiled code reads it: its position here.
+WEIGHT_MUTATIONS = ("one", "each")
+EACH_GENE = WEIGHT_MUTATIONS.index("each")
 
 
 def mutation_params(
@@ -57,6 +66,9 @@ def mutation_params(
         float(config.perturb_weight_dev),
         float(config.mutate_weight_mean),
         float(config.mutate_weight_dev),
+        WEIGHT_MUTATIONS.index(config.weight_mutation),
+        float(config.weight_gene_prob),
+        float(config.weight_bound),
         int(hidden_activation_code),
         float(hidden_response),
         bool(recurrent),
@@ -119,7 +131,8 @@ def add_connection(
     store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
 ) -> bool:
     """Connect a pair drawn uniformly from all valid unconnected pairs (thesis §4.2, fig. 17:
-    it fails only when none is left), weight from N(mutate_weight_mean, mutate_weight_dev)."""
+    it fails only when none is left), weight from N(mutate_weight_mean, mutate_weight_dev),
+    clamped to ±weight_bound."""
     free = free_pairs(store, row, params.recurrent)
     total = np.count_nonzero(free)
     if total == 0:
@@ -127,7 +140,9 @@ def add_connection(
     k, b = divmod(nth_true(free.ravel(), int(rng.integers(0, total))), free.shape[1])
     a_id, b_id = store.node_id[row, k], store.node_id[row, b]
     innovation = connection_innovation(registry, a_id, b_id)
-    w = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
+    w = bounded(
+        rng.normal(params.mutate_weight_mean, params.mutate_weight_dev), params.weight_bound
+    )
     append_gene(store, row, innovation, a_id, b_id, w)
     return True
 
@@ -148,7 +163,8 @@ def remove_connection(store: GenomeStore, row: int, rng: Any) -> bool:
 def add_node(
     store: GenomeStore, row: int, registry: Registry, rng: Any, params: MutationParams
 ) -> bool:
-    """Split a random enabled gene a→b: disable it in place; append h, a→h (1.0), h→b (w)."""
+    """Split a random enabled gene a→b: disable it in place; append h, a→h (1.0), h→b (w),
+    both weights clamped to ±weight_bound."""
     n, m = store.conn_count[row], store.node_count[row]
     on = store.enabled[row, :n]
     total = np.count_nonzero(on)
@@ -165,8 +181,8 @@ def add_node(
     store.enabled[row, old] = False
     first = connection_innovation(registry, a, node)
     second = connection_innovation(registry, node, b)
-    append_gene(store, row, first, a, node, 1.0)
-    append_gene(store, row, second, node, b, w)
+    append_gene(store, row, first, a, node, bounded(1.0, params.weight_bound))
+    append_gene(store, row, second, node, b, bounded(w, params.weight_bound))
     return True
 
 
@@ -210,102 +226,54 @@ def mutate_state(store: GenomeStore, row: int, rng: Any) -> bool:
 
 @jit
 def mutate_weight(store: GenomeStore, row: int, rng: Any, params: MutationParams) -> bool:
-    """Perturb one random weight by N(0, perturb_weight_dev), or replace it by N(mean, dev)."""
+    """Mutate one random gene's weight (the thesis), or with `weight_mutation` "each" every gene's,
+    each with probability `weight_gene_prob` (Stanley's NEAT), by `new_weight`. Whether any
+    weight was drawn anew."""
     n = store.conn_count[row]
     if n == 0:
         return False
+    if params.weight_mutation == EACH_GENE:
+        changed = False
+        for e in range(n):
+            if rng.random() < params.weight_gene_prob:
+                store.weight[row, e] = new_weight(store.weight[row, e], rng, params)
+                changed = True
+        return changed
     e = rng.integers(0, n)
-    if rng.random() < params.perturb_weight_prob:
-        store.weight[row, e] = store.weight[row, e] + rng.normal(0.0, params.perturb_weight_dev)
-    else:
-        store.weight[row, e] = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
+    store.weight[row, e] = new_weight(store.weight[row, e], rng, params)
     return True
 
 
 @jit
-def free_pairs(store: GenomeStore, row: int, recurrent: bool) -> np.ndarray:
-    """`free[k, b]`: node positions k → b may be joined by a new gene (`valid_new_pairs`).
+def new_weight(w: float, rng: Any, params: MutationParams) -> float:
+    """`w` perturbed by N(0, perturb_weight_dev) with probability `perturb_weight_prob`, else
+    replaced by N(mutate_weight_mean, mutate_weight_dev); clamped to ±weight_bound."""
+    if rng.random() < params.perturb_weight_prob:
+        w = w + rng.normal(0.0, params.perturb_weight_dev)
+    else:
+        w = rng.normal(params.mutate_weight_mean, params.mutate_weight_dev)
+    return bounded(w, params.weight_bound)
 
-    Feed-forward: the target is hidden or output, the source not an output, and the new edge
-    closes no cycle over all genes. Recurrent: any target but an input or the bias (self-loops
-    too). Either way the pair has no gene yet, enabled or not. Row-major order over `free` is
-    `valid_new_pairs`'s order: sources in node order, each source's targets in node order.
-    """
+
+@jit
+def bounded(w: float, bound: float) -> float:
+    """`w` clamped to [-bound, bound]; a bound of 0 is none (a weight within it is unchanged)."""
+    if bound > 0.0:
+        return min(max(w, -bound), bound)
+    return w
+
+
+@jit
+def free_pairs(store: GenomeStore, row: int, recurrent: bool) -> np.ndarray:
+    """`free[k, b]`: node positions k → b of the row may be joined by a new gene
+    (`graph.free_pair_matrix`): feed-forward, the source is not an output; either way the
+    target is hidden or an output. Row-major order is `valid_new_pairs`'s order."""
     n, m = store.conn_count[row], store.node_count[row]
     ids, kinds = store.node_id[row, :m], store.node_type[row, :m]
     sp, dp = positions(ids, store.src[row, :n]), positions(ids, store.dst[row, :n])
-    if recurrent:
-        blocked = np.zeros((m, m), dtype=np.bool_)
-    else:
-        blocked = ancestors(sp, dp, m)  # a→b closes a cycle iff b is an ancestor of a
-    for e in range(sp.shape[0]):
-        blocked[sp[e], dp[e]] = True  # already connected, enabled or not
-    free = np.zeros((m, m), dtype=np.bool_)
-    for k in range(m):
-        if kinds[k] == OUTPUT and not recurrent:
-            continue
-        for b in range(m):
-            if recurrent:
-                target = kinds[b] != INPUT and kinds[b] != BIAS
-                free[k, b] = target and not blocked[k, b]
-            else:
-                target = kinds[b] == OUTPUT or kinds[b] == HIDDEN
-                free[k, b] = target and b != k and not blocked[k, b]
-    return free
-
-
-@jit
-def ancestors(sp: np.ndarray, dp: np.ndarray, m: int) -> np.ndarray:
-    """`ancestors[k, b]`: a path leads from node position b to k over the edges `sp[e] → dp[e]`.
-
-    Kahn's order, so a node's ancestors are complete when it is taken. The graph is acyclic
-    (feed-forward); a node on a cycle would keep too few ancestors.
-    """
-    starts, following = adjacency(sp, dp, m)
-    indegree = np.zeros(m, dtype=np.int64)
-    for b in dp:
-        indegree[b] += 1
-    ancestors = np.zeros((m, m), dtype=np.bool_)
-    stack = np.empty(m, dtype=np.int64)
-    top = 0
-    for k in range(m):
-        if indegree[k] == 0:
-            stack[top] = k
-            top += 1
-    while top > 0:
-        top -= 1
-        k = stack[top]
-        for j in range(starts[k], starts[k + 1]):
-            b = following[j]
-            ancestors[b] |= ancestors[k]
-            ancestors[b, k] = True
-            indegree[b] -= 1
-            if indegree[b] == 0:
-                stack[top] = b
-                top += 1
-    return ancestors
-
-
-@jit
-def adjacency(sp: np.ndarray, dp: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """Adjacency lists: node k's successors are `following[starts[k]:starts[k + 1]]`."""
-    starts = np.zeros(m + 1, dtype=np.int64)
-    for a in sp:
-        starts[a + 1] += 1
-    starts = np.cumsum(starts)
-    fill = starts[:-1].copy()
-    following = np.empty(sp.shape[0], dtype=np.int64)
-    for e in range(sp.shape[0]):
-        following[fill[sp[e]]] = dp[e]
-        fill[sp[e]] += 1
-    return starts, following
-
-
-@jit
-def positions(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """The position in `ids` (distinct node ids) of each of `values` (all present)."""
-    order = np.argsort(ids)
-    return order[np.searchsorted(ids[order], values)]
+    can_target = (kinds != INPUT) & (kinds != BIAS)
+    can_source = np.ones(m, dtype=np.bool_) if recurrent else kinds != OUTPUT
+    return free_pair_matrix(can_source, can_target, sp, dp, recurrent)
 
 
 @jit

@@ -1,7 +1,7 @@
 """A genome's network straight from its store row, in compiled code: `rtneat.Network`.
 
-`row_net(store, row, recurrent)` lays out the genome in `row` as a `RowNet` (Kahn's evaluation
-order, each node's enabled incoming genes in gene order), and `net_values` evaluates it on a
+`row_net(store, row, recurrent)` lays out the genome in `row` as a `RowNet` (an evaluation
+order from `genome.graph`, each node's enabled incoming genes in gene order), and `net_values` evaluates it on a
 batch of input rows in one fixed order of floating-point operations: inputs take their row's
 values (the j-th input node in node order reads column j), bias 1.0, and every other node is
 `act(response · total)`, `total` summed from 0.0 over its forward genes in gene order (each
@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rtneat.genome.graph import adjacency, gene_back_edges, positions, topological_order
 from rtneat.genome.store import BIAS, INPUT, OUTPUT, GenomeStore, new_store, put_genome
 from rtneat.jit import Compiled, jit
 from rtneat.network.kernels import activate, bounded
@@ -49,135 +50,54 @@ class RowNet(NamedTuple):
 
 
 @jit
-def back_edges(store: GenomeStore, row: int) -> np.ndarray:
-    """Which genes of a recurrent genome are back edges (`network.phenotype.node_order`'s):
-    enabled ones, taken in innovation order, whose out node already leads to their in node over
-    the enabled genes kept before them (a self-loop included). One flag per gene."""
-    count = store.conn_count[row]
-    src, dst, enabled = store.src[row], store.dst[row], store.enabled[row]
-    back = np.zeros(count, dtype=np.bool_)
-    kept = np.empty(count, dtype=np.int64)  # the forward genes so far
-    stack = np.empty(count + 1, dtype=np.int64)
-    seen = np.zeros(count, dtype=np.bool_)  # per kept gene: its out node is already stacked
-    kept_count = 0
-    for g in np.argsort(store.inn[row, :count]):
-        if not enabled[g]:
-            continue
-        start, target = dst[g], src[g]
-        found = start == target
-        stack[0] = start
-        top = 1
-        seen[:kept_count] = False
-        while top > 0 and not found:
-            top -= 1
-            node = stack[top]
-            for k in range(kept_count):
-                e = kept[k]
-                if src[e] == node and not seen[k]:
-                    if dst[e] == target:
-                        found = True
-                        break
-                    seen[k] = True
-                    stack[top] = dst[e]
-                    top += 1
-        if found:
-            back[g] = True
-        else:
-            kept[kept_count] = g
-            kept_count += 1
-    return back
-
-
-@jit
-def _csr(count: int, dst: np.ndarray, edges: int) -> Any:
-    """Start of each node's edges (by target, `count + 1` entries) and the edges in that order,
-    stable: a node's edges keep their order."""
-    start = np.zeros(count + 1, dtype=np.int64)
-    for e in range(edges):
-        start[dst[e] + 1] += 1
-    for n in range(count):
-        start[n + 1] += start[n]
-    fill = start[:count].copy()
-    placed = np.empty(edges, dtype=np.int64)
-    for e in range(edges):
-        placed[fill[dst[e]]] = e
-        fill[dst[e]] += 1
-    return start, placed
+def _incoming(dst: np.ndarray, count: int) -> Any:
+    """Each node's edges by target: node n's are `placed[start[n]:start[n + 1]]`, in edge
+    order (`graph.adjacency` of targets to edge indices)."""
+    return adjacency(dst, np.arange(dst.shape[0]), count)
 
 
 @jit
 def row_net(store: GenomeStore, row: int, recurrent: bool) -> RowNet:
     """The network of the genome in `row`: enabled genes only; in recurrent mode the back
-    edges (`back_edges`) apart, so the forward part always has an order."""
+    edges (`graph.gene_back_edges`) apart, so the forward part always has an order."""
     total_genes, count = store.conn_count[row], store.node_count[row]
-    back = back_edges(store, row) if recurrent else np.zeros(total_genes, dtype=np.bool_)
+    genes = slice(0, total_genes)
+    src_ids, dst_ids = store.src[row, genes], store.dst[row, genes]
+    enabled = store.enabled[row, genes]
+    back = (
+        gene_back_edges(store.inn[row, genes], src_ids, dst_ids, enabled)
+        if recurrent
+        else np.zeros(total_genes, dtype=np.bool_)
+    )
     ids = store.node_id[row, :count]
     kinds = store.node_type[row, :count]
-    by_id = np.argsort(ids)
-    sorted_ids = ids[by_id]
-    src = np.empty(total_genes, dtype=np.int64)
-    dst = np.empty(total_genes, dtype=np.int64)
-    weight = np.empty(total_genes, dtype=np.float64)
-    bsrc = np.empty(total_genes, dtype=np.int64)
-    bdst = np.empty(total_genes, dtype=np.int64)
-    bweight = np.empty(total_genes, dtype=np.float64)
-    edges, backs = 0, 0
-    for g in range(total_genes):
-        if not store.enabled[row, g]:
-            continue
-        a = by_id[np.searchsorted(sorted_ids, store.src[row, g])]
-        b = by_id[np.searchsorted(sorted_ids, store.dst[row, g])]
-        if back[g]:
-            bsrc[backs], bdst[backs], bweight[backs] = a, b, store.weight[row, g]
-            backs += 1
-        else:
-            src[edges], dst[edges], weight[edges] = a, b, store.weight[row, g]
-            edges += 1
-    in_start, incoming = _csr(count, dst, edges)
-    back_start, back_in = _csr(count, bdst, backs)
-    # Kahn's order over the forward genes, sources first in node order.
-    out_start, outgoing = _csr(count, src, edges)
-    pending = in_start[1:] - in_start[:count]
-    ready = np.empty(count, dtype=np.int64)
-    head, tail = 0, 0
-    for n in range(count):
-        if pending[n] == 0:
-            ready[tail] = n
-            tail += 1
-    while head < tail:
-        n = ready[head]
-        head += 1
-        for i in range(out_start[n], out_start[n + 1]):
-            m = dst[outgoing[i]]
-            pending[m] -= 1
-            if pending[m] == 0:
-                ready[tail] = m
-                tail += 1
-    sources = 0
-    for n in range(count):
-        if kinds[n] == INPUT or kinds[n] == BIAS:
-            sources += 1
-    order = np.empty(tail - sources if tail >= sources else 0, dtype=np.int64)
+    sp, dp = positions(ids, src_ids), positions(ids, dst_ids)
+    forward = np.flatnonzero(enabled & ~back)  # gene order
+    backward = np.flatnonzero(enabled & back)
+    in_start, incoming = _incoming(dp[forward], count)
+    back_start, back_in = _incoming(dp[backward], count)
+    order = topological_order(sp[forward], dp[forward], count)
+    evaluated = np.empty(order.shape[0], dtype=np.int64)
     k = 0
-    for i in range(tail):
-        n = ready[i]
-        if kinds[n] != INPUT and kinds[n] != BIAS and k < order.shape[0]:
-            order[k] = n
+    for n in order:
+        if kinds[n] != INPUT and kinds[n] != BIAS:
+            evaluated[k] = n
             k += 1
+    weight = store.weight[row, genes]
     return RowNet(
-        order[:k],
+        evaluated[:k],
         in_start,
-        src[incoming],
-        weight[incoming],
+        sp[forward][incoming],
+        weight[forward][incoming],
         back_start,
-        bsrc[back_in],
-        bweight[back_in],
+        sp[backward][back_in],
+        weight[backward][back_in],
         store.node_act[row, :count].copy(),
         store.node_resp[row, :count].copy(),
         np.flatnonzero(kinds == INPUT),
         np.flatnonzero(kinds == OUTPUT),
         np.flatnonzero(kinds == BIAS),
-        tail != count,
+        order.shape[0] != count,
     )
 
 
