@@ -164,6 +164,51 @@ def test_fuzzed_set_values_exit_0_or_2_and_leave_nothing_after_a_refusal(overrid
             assert json.loads((out / "summary.json").read_text())["reproductions"] <= 300
 
 
+# -- python tasks: the keys that name and transform a user's fitness ---------------------------
+
+PYTHON_TASK = [
+    "--set", 'task.type="python"', "--set", "task.inputs=2", "--set", "task.outputs=1",
+    "--set", 'task.fitness="fitness_examples:misbehaving"',
+]  # fmt: skip
+PYTHON_KEYS = [f"task.{key}" for key in
+               ("type", "inputs", "outputs", "fitness", "fitness_transform", "fitness_offset",
+                "fitness_scale")]  # fmt: skip
+FITNESS_NAMES = st.sampled_from(
+    [
+        '"fitness_examples:xor3"', '"fitness_examples:xor3_minus_one"', '"fitness_examples:nope"',
+        '"fitness_examples:XOR3_EXPECTED"', '"no_such_module:f"', '"os:getcwd"', '"a:b:c"',
+        '":f"', '"m:"', '""', '"offset"', '"softplus"', '"none"',
+    ]
+)  # fmt: skip
+
+
+@fuzz_settings(8)
+@given(
+    st.lists(st.tuples(st.sampled_from(PYTHON_KEYS), st.one_of(VALUES, FITNESS_NAMES)), max_size=3),
+    st.sampled_from(["", "raise", "nan", "negative", "text"]),
+)
+def test_fuzzed_python_tasks_exit_0_or_2_and_leave_nothing_after_a_refusal(overrides, action):
+    """A fitness that cannot be imported, raises, or returns what is not a raw fitness, and
+    every bad value of the task's keys: one line and exit 2, before or during the run, and
+    no directory left behind."""
+    sets = [arg for k, v in overrides for arg in ("--set", f"{k}={v}")]
+    tests = str(Path(__file__).parent)
+    env = {**ENV, "PYTHONPATH": os.pathsep.join([ENV["PYTHONPATH"], tests]),
+           "RTNEAT_TEST_AT": "25", "RTNEAT_TEST_DO": action}  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run"
+        result = subprocess.run(
+            [sys.executable, "-m", "rtneat", "run", "xor2-connected", "--out", str(out), *BASE,
+             *PYTHON_TASK, *sets],
+            env=env, cwd=tmp, capture_output=True, text=True, timeout=TIMEOUT_S,
+        )  # fmt: skip
+        assert_clean(result)
+        if result.returncode == 2:
+            assert not out.exists()
+        else:
+            assert json.loads((out / "summary.json").read_text())["reproductions"] <= 300
+
+
 # -- whole TOML files ----------------------------------------------------------------------------
 
 SCALARS = st.one_of(

@@ -84,11 +84,19 @@ def test_the_published_xor3_results_name_the_hashes_the_experiments_still_have()
 def test_a_key_added_later_is_left_out_of_the_hash_only_at_its_earlier_value():
     """So a config saved before the key existed hashes as it did, and resumes with its value."""
     thesis = load_experiment("xor3").to_dict()
+    # The task's added keys belong to python tasks; an offset or scale needs its transform.
+    python = {**thesis, "task": {**thesis["task"], "type": "python", "inputs": 3, "outputs": 1}}
+    companions = {"fitness_offset": {"fitness_transform": "offset"},
+                  "fitness_scale": {"fitness_transform": "softplus"}}  # fmt: skip
     for section, keys in ADDED_KEYS.items():
+        base = python if section == "task" else thesis
         for key, earlier in keys.items():
-            other = {"normal": "uniform", "one": "each"}.get(earlier, 0.5)
-            moved = config_from_dict({**thesis, section: {**thesis[section], key: other}})
-            assert moved.digest() != load_experiment("xor3").digest(), (section, key)
-            saved_before = {**thesis, section: dict(thesis[section])}
+            other = {"normal": "uniform", "one": "each", "": "module:f", "none": "softplus"}.get(
+                earlier, 0.5
+            )
+            changes = {key: other, **companions.get(key, {})}
+            moved = config_from_dict({**base, section: {**base[section], **changes}})
+            assert moved.digest() != config_from_dict(base).digest(), (section, key)
+            saved_before = {**base, section: dict(base[section])}
             del saved_before[section][key]
-            assert with_added_keys(saved_before) == thesis
+            assert with_added_keys(saved_before) == base
