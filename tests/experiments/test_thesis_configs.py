@@ -16,7 +16,7 @@ from rtneat.experiments.registry import load_experiment, shipped
 ROOT = Path(__file__).resolve().parents[2]
 
 # rtneat's own experiments, on its tuned defaults; every other shipped experiment is the thesis's.
-OWN = {"xor3-tuned"}
+OWN = {"xor3-tuned", "gym-cartpole", "gym-cartpole-realtime", "gym-lunarlander-continuous"}
 
 # The sections whose defaults are rtneat's own, so a thesis TOML states each of their keys.
 STATED = ("population", "speciation", "mutation", "explore_mutation", "exploit_mutation", "network")
@@ -88,12 +88,15 @@ def test_a_key_added_later_is_left_out_of_the_hash_only_at_its_earlier_value():
     python = {**thesis, "task": {**thesis["task"], "type": "python", "inputs": 3, "outputs": 1}}
     companions = {"fitness_offset": {"fitness_transform": "offset"},
                   "fitness_scale": {"fitness_transform": "softplus"}}  # fmt: skip
+    # The Gymnasium task's keys, each moved to another value its type allows.
+    gym = {"env_id": "CartPole-v1", "env_kwargs": {"continuous": True}, "mode": "realtime",
+           "episodes": 2, "eval_episodes": 50, "solve_return": 100.0}  # fmt: skip
     for section, keys in ADDED_KEYS.items():
         base = python if section == "task" else thesis
         for key, earlier in keys.items():
-            other = {"normal": "uniform", "one": "each", "": "module:f", "none": "softplus"}.get(
-                earlier, 0.5
-            )
+            other = gym[key] if section == "task" and key in gym else {
+                "normal": "uniform", "one": "each", "": "module:f", "none": "softplus"
+            }.get(earlier, 0.5)  # fmt: skip
             changes = {key: other, **companions.get(key, {})}
             moved = config_from_dict({**base, section: {**base[section], **changes}})
             assert moved.digest() != config_from_dict(base).digest(), (section, key)
