@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SEED ?= 1
 
-.PHONY: demo test fuzz bench lint clean results
+.PHONY: demo test fuzz bench lint clean results defaults
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -51,10 +51,11 @@ clean:
 	rm -rf $(VENV) runs .pytest_cache .hypothesis
 
 # The thesis's XOR3 experiments (§5.1) over 30 seeds, with statistics: writes docs/results/xor3/.
+# Its xor3-tuned is the one it ran (docs/results/xor3/xor3-tuned.toml), not today's.
 XOR3_EXPERIMENTS := xor3 xor3-explore-10 xor3-explore-20 xor3-explore-40 \
 	xor3-exploit-0-10 xor3-exploit-10-30 xor3-exploit-20-60 \
 	xor3-combined-1 xor3-combined-2 xor3-combined-3 \
-	xor3-eda-0-10 xor3-eda-10-30 xor3-eda-20-60 xor3-tuned
+	xor3-eda-0-10 xor3-eda-10-30 xor3-eda-20-60 docs/results/xor3/xor3-tuned.toml
 SEEDS ?= 30
 results: $(VENV)/.installed
 	$(BIN)/rtneat sweep $(XOR3_EXPERIMENTS) --seeds $(SEEDS) --set run.reproductions=5000 --out runs/results-xor3
@@ -62,3 +63,10 @@ results: $(VENV)/.installed
 	mkdir -p docs/results/xor3
 	cp runs/results-xor3/report.md runs/results-xor3/*.png docs/results/xor3/
 	@echo "docs/results/xor3/report.md"
+
+# rtneat's own defaults (issue 14): a random search and a refinement on the development tasks
+# (tuning seeds), then the defaults against the thesis's parameters on every task over 20 other
+# seeds: writes docs/results/defaults/. Rerunning continues the sweeps in runs/defaults/.
+defaults: $(VENV)/.installed
+	$(BIN)/python bench/tune_defaults.py all
+	@echo "docs/results/defaults/report.md"
