@@ -7,6 +7,7 @@ for the top-level conftest.py.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -14,7 +15,7 @@ import numpy as np
 from reference.crossover import crossover
 from reference.innovation import InnovationRegistry
 from reference.neat import NEATMutator
-from rtneat.config import MutationConfig
+from rtneat.config import ExploitMutationConfig, MutationConfig
 from rtneat.genome.genes import ACTIVATIONS, NodeGene, NodeType
 from rtneat.genome.genome import (
     Genome,
@@ -36,6 +37,34 @@ from rtneat.genome.store import (
 from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, MutationParams, mutation_params
 
 MODES: tuple[Mode, ...] = ("feedforward", "recurrent")
+
+# The thesis's mutators, as its experiments state them (rtneat's own defaults differ).
+TABLE_2 = MutationConfig(
+    add_connection_prob=0.2,
+    remove_connection_prob=0.1,
+    add_node_prob=0.05,
+    remove_node_prob=0.0,
+    remove_node_threshold=0,
+    mutate_state_prob=0.0,
+    mutate_weight_prob=0.6,
+    perturb_weight_prob=0.9,
+    perturb_weight_dev=0.1,
+    mutate_weight_mean=0.0,
+    mutate_weight_dev=5.0,
+    weight_blend_factor=0.7,
+    weight_mutation="one",
+    weight_gene_prob=0.8,
+    weight_bound=0.0,
+)
+TABLE_3 = ExploitMutationConfig(
+    **{
+        **dataclasses.asdict(TABLE_2),
+        "add_connection_prob": 0.02,
+        "remove_connection_prob": 0.01,
+        "add_node_prob": 0.0,
+        "mutate_weight_prob": 0.05,
+    }
+)
 
 GROWTH = MutationConfig(
     add_connection_prob=0.7,

@@ -1,6 +1,8 @@
 """Typed, frozen experiment config: TOML in, one clear error out.
 
-Every section is a frozen dataclass whose defaults reproduce the thesis (table 2, §5.1). Loading
+Every section is a frozen dataclass. Its defaults are rtneat's own, tuned on development tasks
+(docs/results/defaults/; the keys marked "tuned"); every thesis experiment's TOML states the
+thesis's values (table 2, §5.1) instead, so no default moves it. Loading
 rejects unknown sections and keys, wrong types and out-of-range values, naming the key path, the
 value and what is allowed (`mutation.add_node_prob: 1.7 is not a probability in [0, 1]`).
 """
@@ -107,25 +109,31 @@ class RunConfig:
 @dataclass(frozen=True)
 class PopulationConfig:
     size: int = _setting(50, _count(2), "|P|, the number of agents")
-    target_species: int = _setting(5, _count(1), "species count the dynamic threshold aims at")
+    target_species: int = _setting(
+        2, _count(1), "species count the dynamic threshold aims at (tuned; the thesis: 5)"
+    )
     min_lifetime: float = _setting(
-        12.0,
+        6.0,
         _between(0, MAX_COUNT),
-        "m: reproductions (truth tables, vectors) or simulated seconds (game)",
+        "m: reproductions (truth tables, vectors) or simulated seconds (game) (tuned; thesis: 12)",
     )
     ineligible_fraction: float = _setting(0.25, _positive_fraction, "I of eq. 11")
     initial_connections: Literal["none", "full"] = _setting("full")
     initial_weight_dev: float = _setting(
-        1.0,
+        0.5,
         _between(0, MAX_DEV, why=_DEV_WHY),
-        "σ, the standard deviation of the initial weights (either distribution)",
+        "σ, the standard deviation of the initial weights, either distribution (tuned; thesis: 1)",
     )
     initial_weight_distribution: Literal["normal", "uniform"] = _setting(
-        "normal", None, "normal: N(0, σ) (the thesis); uniform: U(-√3·σ, √3·σ), the same σ"
+        "uniform", None, "normal: N(0, σ) (the thesis); uniform: U(-√3·σ, √3·σ) (tuned)"
     )
-    crossover_prob: float = _probability_setting(0.75, "else the child clones one parent")
+    crossover_prob: float = _probability_setting(
+        0.5, "else the child clones one parent (tuned; the thesis: 0.75)"
+    )
     survival_threshold: float = _setting(
-        0.4, _positive_fraction, "parents come from this top fraction of their species"
+        0.2,
+        _positive_fraction,
+        "parents come from this top fraction of their species (tuned; the thesis: 0.4)",
     )
 
 
@@ -161,20 +169,24 @@ class SpeciationConfig:
 
 @dataclass(frozen=True)
 class MutationConfig:
-    """NEAT mutator parameters (thesis table 2, fig. 20)."""
+    """NEAT mutator parameters (thesis fig. 20): rtneat's tuned defaults; table 2 in comments."""
 
-    add_connection_prob: float = _probability_setting(0.2)
+    add_connection_prob: float = _probability_setting(0.8, "tuned; table 2: 0.2")
     remove_connection_prob: float = _probability_setting(0.1)
-    add_node_prob: float = _probability_setting(0.05)
+    add_node_prob: float = _probability_setting(0.15, "tuned; table 2: 0.05")
     remove_node_prob: float = _probability_setting(0.0)
     remove_node_threshold: int = _setting(0, _count(0))
     mutate_state_prob: float = _probability_setting(0.0)
-    mutate_weight_prob: float = _probability_setting(0.6)
-    perturb_weight_prob: float = _probability_setting(0.9)
-    perturb_weight_dev: float = _setting(0.1, _between(0, MAX_DEV, why=_DEV_WHY))
+    mutate_weight_prob: float = _probability_setting(1.0, "tuned; table 2: 0.6")
+    perturb_weight_prob: float = _probability_setting(0.8, "tuned; table 2: 0.9")
+    perturb_weight_dev: float = _setting(
+        5.0, _between(0, MAX_DEV, why=_DEV_WHY), "tuned; table 2: 0.1"
+    )
     mutate_weight_mean: float = _setting(0.0, _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY))
     mutate_weight_dev: float = _setting(5.0, _between(0, MAX_DEV, why=_DEV_WHY))
-    weight_blend_factor: float = _probability_setting(0.7)
+    weight_blend_factor: float = _probability_setting(
+        1.0, "crossover: b of b·w_fitter + (1-b)·w_other (tuned; the thesis: 0.7)"
+    )
     weight_mutation: Literal["one", "each"] = _setting(
         "one",
         None,
@@ -183,10 +195,10 @@ class MutationConfig:
         "replaced by N(mutate_weight_mean, mutate_weight_dev)",
     )
     weight_gene_prob: float = _probability_setting(
-        0.8, "each: the probability that a gene's weight is mutated"
+        0.1, "each: the probability that a gene's weight is mutated"
     )
     weight_bound: float = _setting(
-        0.0,
+        8.0,
         _between(0, MAX_DEV, why=_DEV_WHY),
         "every weight the mutator writes is clamped to [-bound, bound]; 0: unbounded (the thesis)",
     )
@@ -194,7 +206,7 @@ class MutationConfig:
 
 @dataclass(frozen=True)
 class ExploitMutationConfig(MutationConfig):
-    """The exploitative schedule's NEAT parameters (thesis table 3); the rest as in table 2."""
+    """The exploitative schedule's NEAT parameters (thesis table 3); the rest as `MutationConfig`'s."""
 
     add_connection_prob: float = _probability_setting(0.02)
     remove_connection_prob: float = _probability_setting(0.01)
@@ -258,7 +270,9 @@ class NetworkConfig:
     mode: Literal["feedforward", "recurrent"] = _setting("feedforward")
     activation: Literal["sigmoid", "tanh", "identity", "relu", "gauss"] = _setting("sigmoid")
     response: float = _setting(
-        1.0, _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY), "slope β: sigmoid(x) = 1/(1+exp(-β·x))"
+        4.9,
+        _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY),
+        "slope β: sigmoid(x) = 1/(1+exp(-β·x)) (tuned, as Stanley's NEAT; the thesis: 1)",
     )
 
 
@@ -356,7 +370,7 @@ class Config:
     speciation: SpeciationConfig = field(default_factory=SpeciationConfig)
     mutation: MutationConfig = field(default_factory=MutationConfig)
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
-    # The explorative schedule's parameters: table 2 by default, table 7 for xor3-explore-40.
+    # The explorative schedule's parameters: [mutation]'s defaults; table 7 for xor3-explore-40.
     explore_mutation: MutationConfig = field(default_factory=MutationConfig)
     exploit_mutation: ExploitMutationConfig = field(default_factory=ExploitMutationConfig)
     eda: EdaConfig = field(default_factory=EdaConfig)

@@ -38,7 +38,9 @@ CASES: dict[str, tuple[str, list[str], int]] = {
         HEAVY,
     ),
     "xor3-eda-0-10-weights-only": ("xor3-eda-0-10", ["eda.structure=false"], SCHEDULED),
-    "xor3-tuned": ("xor3-tuned", [], CHEAP),
+    # rtneat's tuned defaults solve often within the budget: never stopping keeps it whole.
+    "xor3-tuned": ("xor3-tuned", ["run.stop_fitness=1.0"], CHEAP),
+    "xor2-tuned": ("xor2-tuned", ["run.stop_fitness=1.0"], CHEAP),
     "xor2-connected-odd": (
         "xor2-connected",
         [

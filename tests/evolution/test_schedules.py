@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import TABLE_2, TABLE_3
 from reference.eda import EDAMutator
 from rtneat.config import (
     Config,
-    ExploitMutationConfig,
     MutationConfig,
     RunConfig,
     config_from_dict,
@@ -227,8 +227,8 @@ def test_schedule_mutates_with_its_own_parameters_and_the_runs_registry():
     net = config.network
     code = ACTIVATION_CODES[net.activation]
     exploit, _ = core.passes.mutation
-    assert exploit == mutation_params(ExploitMutationConfig(), code, net.response, False)
-    explore_config = dataclasses.replace(MutationConfig(), add_node_prob=1.0)
+    assert exploit == mutation_params(TABLE_3, code, net.response, False)
+    explore_config = dataclasses.replace(TABLE_2, add_node_prob=1.0)
     assert core.passes.mutation[1] == mutation_params(explore_config, code, net.response, False)
     core.agents.age[:] = 100
     first_new = int(core.registry.next_node[0])
@@ -259,9 +259,10 @@ def test_mutated_agents_are_rescored_after_each_replacement():
 # -- config --------------------------------------------------------------------------------------
 
 
-def test_exploit_mutation_defaults_are_table_3_and_explore_defaults_table_2():
+def test_exploit_mutation_defaults_are_table_3_and_explore_defaults_the_mutators():
     config = Config()
     assert config.explore_mutation == config.mutation == MutationConfig()
+    assert load_experiment("xor3-explore-20").explore_mutation == TABLE_2
     table3 = dict(
         add_node_prob=0.0,
         add_connection_prob=0.02,
@@ -356,7 +357,7 @@ def test_shipped_schedule_experiment_is_the_xor3_baseline_plus_its_schedule(name
     if rank_range is not None:
         assert config.schedule.exploit_range == rank_range
     if kind in ("exploit", "combined"):
-        assert config.exploit_mutation == ExploitMutationConfig()
+        assert config.exploit_mutation == TABLE_3
     if kind == "eda":
         assert config.eda.model_fraction == 0.2
 
@@ -371,7 +372,7 @@ def test_40_percent_exploration_uses_table_7(name):
         mutate_weight_prob=0.6,
         mutate_weight_dev=5.0,
     )
-    assert explore == dataclasses.replace(MutationConfig(), **table7)
+    assert explore == dataclasses.replace(TABLE_2, **table7)
 
 
 def short(name: str, reproductions: int = 80, **eda) -> Config:

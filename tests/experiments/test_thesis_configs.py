@@ -16,7 +16,7 @@ from rtneat.experiments.registry import load_experiment, shipped
 ROOT = Path(__file__).resolve().parents[2]
 
 # rtneat's own experiments, on its tuned defaults; every other shipped experiment is the thesis's.
-OWN = {"xor3-tuned"}
+OWN = {"xor2-tuned", "xor3-tuned"}
 
 # The sections whose defaults are rtneat's own, so a thesis TOML states each of their keys.
 STATED = ("population", "speciation", "mutation", "explore_mutation", "exploit_mutation", "network")
