@@ -38,9 +38,10 @@ CASES: dict[str, tuple[str, list[str], int]] = {
         HEAVY,
     ),
     "xor3-eda-0-10-weights-only": ("xor3-eda-0-10", ["eda.structure=false"], SCHEDULED),
-    # rtneat's tuned defaults solve often within the budget: never stopping keeps it whole.
-    "xor3-tuned": ("xor3-tuned", ["run.stop_fitness=1.0"], CHEAP),
-    "xor2-tuned": ("xor2-tuned", ["run.stop_fitness=1.0"], CHEAP),
+    # rtneat's tuned defaults saturate sigmoids until a fitness of exactly 1.0 is reached, often
+    # within the budget: a stop fitness above 1 keeps the whole run.
+    "xor3-tuned": ("xor3-tuned", ["run.stop_fitness=1.5"], CHEAP),
+    "xor2-tuned": ("xor2-tuned", ["run.stop_fitness=1.5"], CHEAP),
     "xor2-connected-odd": (
         "xor2-connected",
         [
@@ -67,7 +68,7 @@ CASES: dict[str, tuple[str, list[str], int]] = {
             "mutation.perturb_weight_dev=0.8",
             "population.initial_weight_distribution=uniform",
             "network.response=4.9",
-            "run.stop_fitness=1.0",
+            "run.stop_fitness=1.5",
         ],
         CHEAP,
     ),

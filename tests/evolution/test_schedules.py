@@ -263,16 +263,10 @@ def test_exploit_mutation_defaults_are_table_3_and_explore_defaults_the_mutators
     config = Config()
     assert config.explore_mutation == config.mutation == MutationConfig()
     assert load_experiment("xor3-explore-20").explore_mutation == TABLE_2
-    table3 = dict(
-        add_node_prob=0.0,
-        add_connection_prob=0.02,
-        remove_connection_prob=0.01,
-        mutate_weight_prob=0.05,
-        perturb_weight_dev=0.1,
-        perturb_weight_prob=0.9,
-    )
-    exploit = dataclasses.asdict(config.exploit_mutation)
-    assert {k: exploit[k] for k in table3} == table3
+    table3 = ("add_node_prob", "add_connection_prob", "remove_connection_prob",
+              "mutate_weight_prob", "perturb_weight_dev", "perturb_weight_prob")  # fmt: skip
+    for key in table3:
+        assert getattr(config.exploit_mutation, key) == getattr(TABLE_3, key), key
     assert config.schedule.kind == "none" and config.schedule.protect_young is True
     assert (config.eda.model_fraction, config.eda.reset) == (0.2, True)
 

@@ -92,3 +92,19 @@ def test_a_key_added_later_is_left_out_of_the_hash_only_at_its_earlier_value():
             saved_before = {**thesis, section: dict(thesis[section])}
             del saved_before[section][key]
             assert with_added_keys(saved_before) == thesis
+
+
+def test_configs_defaults_are_the_tuned_ones_published_in_docs_results_defaults():
+    """`make defaults` reported on these values; a default changed without retuning fails here."""
+    chosen = tomllib.loads((ROOT / "docs/results/defaults/chosen.toml").read_text("utf-8"))
+    for section, values in chosen.items():
+        defaults = section_types()[section]()
+        for key, value in values.items():
+            assert getattr(defaults, key) == value, f"{section}.{key}"
+
+
+@pytest.mark.parametrize("name", sorted(OWN))
+def test_rtneats_own_experiments_state_only_their_task_budget_and_start(name):
+    stated = tomllib.loads(shipped()[name].read_text(encoding="utf-8"))
+    assert set(stated) == {"experiment", "run", "population", "task"}
+    assert set(stated["population"]) == {"initial_connections"}

@@ -137,7 +137,7 @@ def test_each_gene_mutation_draws_one_uniform_per_gene_and_changes_about_its_sha
     """weight_gene_prob 0 changes nothing (but draws a uniform per gene); 1 changes every gene."""
     genomes, registry = population(9, mode)
     genome = max(genomes, key=lambda g: len(g.connections))
-    base = dataclasses.replace(only(mutate_weight=1.0), weight_mutation="each")
+    base = dataclasses.replace(only(mutate_weight=1.0), weight_mutation="each", weight_bound=0.0)
     none, _, _ = run_both(genome, registry, dataclasses.replace(base, weight_gene_prob=0.0), 1)
     assert none == genome
     every, _, _ = run_both(genome, registry, dataclasses.replace(base, weight_gene_prob=1.0), 1)

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from helpers import TABLE_2
 from reference.innovation import InnovationRegistry
 from reference.neat import NEATMutator
-from rtneat.config import MutationConfig
 from rtneat.genome import ACTIVATIONS, Genome, initial_genome
 from rtneat.genome.genes import ConnectionGene
 from rtneat.genome.genome import Mode, first_hidden_id
@@ -23,7 +25,9 @@ INPUTS, OUTPUTS = 3, 2
 # Summation order may differ from the BLAS dot product of the single-genome evaluator, so
 # outputs agree to rounding: relative for the large sums identity and relu nodes can reach.
 TOLERANCE = 1e-12
-GROWTH = MutationConfig(
+# Table 2's weights (rtneat's defaults take larger steps, whose recurrent sums outgrow TOLERANCE).
+GROWTH = dataclasses.replace(
+    TABLE_2,
     add_connection_prob=0.6,
     remove_connection_prob=0.1,
     add_node_prob=0.3,
