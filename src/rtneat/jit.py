@@ -87,7 +87,7 @@ def _use_cache_dir() -> None:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:
         return  # not writable: numba's default (beside the sources, or none)
-    numba.config.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
+    numba.config.CACHE_DIR = str(folder)
 
 
 def jit(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
