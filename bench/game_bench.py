@@ -65,11 +65,22 @@ def world_with_per_agent_brains(n: int, seconds: float) -> float:
 def evolving_game(n: int, seconds: float, overrides: tuple[str, ...] = ()) -> float:
     """`EvolvingGame.step` ticks/s in steady state (after 3.0 s, replacements running): one
     batched brain call, the world step and eq. 11's replacements with their brain swaps."""
+    return evolving_game_and_baseline(n, seconds, overrides)[0]
+
+
+def evolving_game_and_baseline(
+    n: int, seconds: float, overrides: tuple[str, ...] = ()
+) -> tuple[float, float]:
+    """`evolving_game`'s ticks/s, and beside it, on the same game, the ticks/s of its world and
+    brains alone (the batched brain call and the world step, no evolution): the most the
+    evolving game could reach."""
     config = load_experiment("game-circle-100", list(overrides))
     game = EvolvingGame(config, seed=1, num_agents=n)
     for _ in range(min_lifetime_ticks(config)):
         game.step()
-    return rate(game.step, seconds)
+    ticks = rate(game.step, seconds)
+    world, brains = game.world, game.brains
+    return ticks, rate(lambda: world.step(brains.activate(world.observe())), seconds)
 
 
 PARTS = ("brains", "world", "fitness and ages", "replacements", "swaps and schedule")

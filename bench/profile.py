@@ -1,6 +1,6 @@
 """Where the time of one XOR3 replacement, or of one game tick at 10,000 agents, goes.
 
-Run as `python bench/profile.py xor3|game [--steps N]`.
+Run as `python bench/profile.py xor3|game [--steps N] [--agents N]`.
 
 `xor3` times the compiled core, which has no timers inside: first whole replacements with
 their scoring (`Run.advance` over `--steps`), then each part of a replacement called on its own
@@ -10,7 +10,8 @@ the core's own functions, so their sum is close to the whole, less the loop's bo
 (ticks, the best genome, metrics) and plus what a part's loop changes (a breed's child row).
 
 `game` runs the session's Python edge with a timer around each part (a few hundred ns each)
-and lists milliseconds per tick and calls per tick, largest first.
+and lists milliseconds per tick and calls per tick, largest first (`--agents`, 10,000 unless
+told).
 """
 
 from __future__ import annotations
@@ -41,11 +42,11 @@ from rtneat.tasks.steady_state import score
 
 GAME_PARTS = [
     (PopulationNetwork, "activate"),
-    (PopulationNetwork, "set_genome"),
+    (PopulationNetwork, "set_row"),
     (World, "observe"),
     (World, "step"),
-    (game_module, "tick_ages"),
-    (game_module, "replace"),
+    (game_module.EvolvingGame, "_judge"),
+    (game_module.EvolvingGame, "_replace"),
     (game_module.EvolvingGame, "_swap_brain"),
     (game_module.EvolvingGame, "_apply_schedule"),
 ]
@@ -214,12 +215,12 @@ def profile_xor3(steps: int) -> None:
     print(f"  {'sum of the parts':44s} {'':19s} {total * 1e6:8.2f} µs a step")
 
 
-def profile_game(steps: int) -> None:
+def profile_game(steps: int, agents: int) -> None:
     timers = Timers()
     for owner, name in GAME_PARTS:
         timers.wrap(owner, name)
     config = load_experiment("game-circle-100", [])
-    session = game_module.EvolvingGame(config, seed=1, num_agents=10_000)
+    session = game_module.EvolvingGame(config, seed=1, num_agents=agents)
     for _ in range(180):
         session.step()
     timers.reset()
@@ -233,12 +234,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("what", choices=["xor3", "game"])
     parser.add_argument("--steps", type=int, default=None, help="replacements or ticks timed")
+    parser.add_argument("--agents", type=int, default=10_000, help="the game's agents")
     args = parser.parse_args()
     if args.what == "xor3":
         warm_up_core(load_experiment("xor3"))
         profile_xor3(args.steps or 5_000)
     else:
-        profile_game(args.steps or 600)
+        profile_game(args.steps or 600, args.agents)
 
 
 if __name__ == "__main__":

@@ -337,25 +337,27 @@ def xor3_marginal(ctx: Context) -> list[Row]:
 
 @benchmark
 def game_ticks(ctx: Context) -> list[Row]:
-    """Headless evolving game at 10,000 agents: ticks/s with eq. 11's replacements running,
-    against the same game with one `compile_genome(...).activate` per agent (the naive loop)."""
-    from game_bench import evolving_game, world_with_per_agent_brains
+    """Headless evolving game at 10,000 and 100,000 agents: ticks/s with eq. 11's replacements
+    running (~14 and ~139 a tick), against the same game's world and brains alone (its batched
+    brain call and world step, no evolution), measured on the same game."""
+    from game_bench import evolving_game_and_baseline
 
     seconds = 1.0 if ctx.quick else 3.0
-    agents = 10_000
-    ours = evolving_game(agents, seconds)
-    naive = world_with_per_agent_brains(agents, min(seconds, 2.0))
-    ctx.notes.append(f"game target: {agents:,} agents at ≥ 60 ticks/s (stretch 120) on one core")
-    return [
-        Row(
-            f"evolving game N={agents:,}: ticks/s",
-            ours,
-            "ticks/s",
-            "per-agent network loop",
-            naive,
-            higher_is_better=True,
+    rows = []
+    for agents, target in ((10_000, 300), (100_000, 30)):
+        ours, alone = evolving_game_and_baseline(agents, seconds)
+        ctx.notes.append(f"game target: {agents:,} agents at ≥ {target} ticks/s on one core")
+        rows.append(
+            Row(
+                f"evolving game N={agents:,}: ticks/s",
+                ours,
+                "ticks/s",
+                "its world + brains alone",
+                alone,
+                higher_is_better=True,
+            )
         )
-    ]
+    return rows
 
 
 def print_table(rows: list[Row], notes: list[str]) -> None:

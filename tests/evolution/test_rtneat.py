@@ -11,7 +11,6 @@ import pytest
 
 from rtneat.errors import FitnessError
 from rtneat.evolution.core import (
-    SORT_BELOW,
     choose_parents,
     parent_species,
     rank_by_adjusted_fitness,
@@ -19,6 +18,7 @@ from rtneat.evolution.core import (
     worst_eligible,
 )
 from rtneat.evolution.speciation import adjust_threshold, respeciate
+from rtneat.evolution.species_order import MERGE_SORT_BELOW, ensure_order, forget_order
 from rtneat.evolution.state import build_vector_core
 from rtneat.experiments.registry import load_experiment
 from rtneat.tasks.game import EvolvingGame, check_fitness, replacement_rate
@@ -44,6 +44,14 @@ def vector_core(positions, *, min_lifetime: float = 0, threshold: float = 5.0, s
     rng = np.random.default_rng(seed)
     positions = np.array(positions, dtype=np.float64)
     return build_vector_core(config, positions, rng, np.random.default_rng(seed + 1))
+
+
+def with_fitness(core, fitness) -> np.ndarray:
+    """`fitness` written as a task writes it, the tick's species order built from it."""
+    core.agents.fitness[:] = fitness
+    forget_order(core.species.order)
+    ensure_order(core.species, core.agents, core.params.min_lifetime)
+    return core.agents.fitness
 
 
 def in_a_row(n: int) -> list[list[float]]:
@@ -110,7 +118,7 @@ def test_no_replacement_while_nobody_is_old_enough() -> None:
 def test_parent_species_are_drawn_in_proportion_to_their_average_fitness() -> None:
     """Eq. 12: two species, B's mean fitness 3× A's (sizes differ: means, not sums, count)."""
     core = vector_core([[0.0, 0.0]] * 2 + [[100.0, 0.0]] * 6)
-    fitness = np.array([1.0, 1.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0])
+    fitness = with_fitness(core, [1.0, 1.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0])
     a, b = int(core.species.of[0]), int(core.species.of[2])
     assert a != b and core.species.count[0] == 2
     rng = np.random.default_rng(3)
@@ -123,18 +131,19 @@ def test_parent_species_are_drawn_in_proportion_to_their_average_fitness() -> No
 def test_a_species_without_fitness_is_drawn_uniformly() -> None:
     core = vector_core(in_a_row(4))
     rng = np.random.default_rng(5)
-    draws = [parent_species(core.species, np.zeros(4), rng) for _ in range(4000)]
+    fitness = with_fitness(core, np.zeros(4))
+    draws = [parent_species(core.species, fitness, rng) for _ in range(4000)]
     shares = np.bincount(draws, minlength=4) / 4000
     np.testing.assert_allclose(shares, 0.25, atol=0.03)  # sd ≈ 0.007 each
 
 
-@pytest.mark.parametrize("members", [10, SORT_BELOW + 36])  # sorted, and partitioned
+@pytest.mark.parametrize("members", [10, MERGE_SORT_BELOW + 36])  # merge and radix sorted
 def test_parents_come_from_the_top_survival_fraction_of_their_species(members) -> None:
     """`survival_threshold` 0.4: only the best ceil(0.4·|S|) by raw fitness breed, each as
     often; two parents are distinct. Ties in fitness go to the lower slot."""
     core = vector_core([[0.0, 0.0]] * members, survival_threshold=0.4, crossover_prob=0.5)
     rng = np.random.default_rng(7)
-    fitness = np.round(rng.random(members), 1)  # many ties
+    fitness = with_fitness(core, np.round(rng.random(members), 1))  # many ties
     sid = int(core.species.of[0])
     keep = math.ceil(0.4 * members)
     top = np.argsort(-fitness, kind="stable")[:keep]
@@ -148,11 +157,15 @@ def test_parents_come_from_the_top_survival_fraction_of_their_species(members) -
     np.testing.assert_allclose(shares, 1 / keep, atol=0.035)  # sd ≤ 0.009
 
 
-def test_partitioned_parents_are_the_sorted_ones() -> None:
-    """Above SORT_BELOW members the pool is found by partition, not sort: the same slots."""
-    size = 2 * SORT_BELOW
+@pytest.mark.parametrize("size", [20, 2 * MERGE_SORT_BELOW])
+def test_parents_are_the_stably_sorted_pool(size) -> None:
+    """The pool is the members sorted by raw fitness, best first and ties to the lower slot
+    (merge sorted in small populations, radix sorted in large ones): the same slots."""
     core = vector_core([[0.0, 0.0]] * size, survival_threshold=1.0, crossover_prob=1.0)
-    fitness = np.round(np.random.default_rng(8).random(size), 1)
+    values = np.round(np.random.default_rng(8).random(size), 1)
+    values[::7] = 0.0
+    values[1::9] = -0.0  # equal to 0.0
+    fitness = with_fitness(core, values)
     pool = np.argsort(-fitness, kind="stable")
     rng, twin = np.random.default_rng(9), np.random.default_rng(9)
     for _ in range(200):

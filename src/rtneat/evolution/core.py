@@ -29,14 +29,21 @@ from rtneat.evolution.speciation import (
     remove,
     respeciate,
 )
+from rtneat.evolution.species_order import (
+    EPSILON,
+    approximate_sum,
+    ensure_order,
+    forget_order,
+    member_at,
+    species_sum,
+    worst_listed,
+)
 from rtneat.genome.crossover import crossover_row
 from rtneat.genome.innovation import Registry
 from rtneat.genome.store import GenomeStore, copy_row, sort_row
 from rtneat.jit import generic, jit
 from rtneat.mutation.eda import EdaModel, eda_mutate_row, model_add, model_reset
 from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, MutationParams, mutate_row
-
-SORT_BELOW = 64  # species smaller than this are sorted to find parents; larger ones partitioned
 
 
 class Agents(NamedTuple):
@@ -87,11 +94,26 @@ class SchedulePasses(NamedTuple):
     model_reset: bool
 
 
+class RowBounds(NamedTuple):
+    """At least the most genes and nodes any slot's genome has: exact when tick `tick[0]`
+    began (`has_room` measures them once a tick), raised by each child and schedule mutation
+    since; -1: to be measured."""
+
+    tick: np.ndarray
+    genes: np.ndarray
+    nodes: np.ndarray
+
+
+def new_bounds() -> RowBounds:
+    return RowBounds(np.full(1, -1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.int64))
+
+
 class Core(NamedTuple):
     """A population: genomes in `pop` (slot i in row i, row |P| kept for the task's best
     genome), species, agents, the innovation registry, `dense` (NaN but while a
     representative's weights are scattered into it for eq. 9, one entry per innovation), the
-    EDA model, the constants, and the two Generators (evolution, and the schedule's)."""
+    EDA model, the constants, the two Generators (evolution, and the schedule's) and the
+    rows' size bounds."""
 
     pop: GenomeStore
     species: SpeciesState
@@ -104,6 +126,7 @@ class Core(NamedTuple):
     passes: SchedulePasses
     rng: Any
     schedule_rng: Any
+    bounds: RowBounds
 
 
 @jit
@@ -142,53 +165,65 @@ def speciate_all(core: Any) -> None:
 @jit
 def worst_eligible(agents: Agents, species: SpeciesState, params: LoopParams) -> int:
     """Step 2: the first slot of the lowest adjusted fitness f' = f / |species| (eq. 10) among
-    the agents alive at least m ticks; -1 if none is."""
-    fitness, age, of, pos = agents.fitness, agents.age, species.of, species.pos
-    m = params.min_lifetime
-    size = fitness.shape[0]
-    count = species.count[0]
-    sizes = np.zeros(count + 1, dtype=np.int64)  # the last counts unassigned slots
-    where = np.empty(size, dtype=np.int64)
-    for i in range(size):
-        where[i] = count if of[i] < 0 else pos[of[i]]
-        sizes[where[i]] += 1
-    best, slot = np.inf, -1
-    for i in range(size):
-        if age[i] >= m:
-            adjusted = fitness[i] / sizes[where[i]]
-            if adjusted < best or slot < 0:
-                best, slot = adjusted, i
-    return slot
+    the agents alive at least m ticks; -1 if none is. (From the tick's species order.)"""
+    ensure_order(species, agents, params.min_lifetime)
+    return worst_listed(species, agents.fitness)
 
 
 @jit
 def parent_species(species: SpeciesState, fitness: Any, rng: Any) -> int:
     """Roulette over species by mean raw fitness, Pr(S_k) = F̄_k / ΣF̄ (thesis eq. 12); each
-    species' fitness summed in slot order, over its size; uniform when every mean is 0."""
+    species' fitness summed in slot order, over its size; uniform when every mean is 0. (From
+    the tick's species order, as `worst_eligible` built it: the draw is made with each
+    species' approximate sum, exactly as with the exact sums unless it falls within the sums'
+    error of a boundary, when the exact sums are added up and decide.)"""
     count = species.count[0]
-    of, pos = species.of, species.pos
     sums = np.zeros(count)
     sizes = np.zeros(count, dtype=np.int64)
-    for slot in range(of.shape[0]):
-        if of[slot] >= 0:
-            k = pos[of[slot]]
-            sums[k] += fitness[slot]
-            sizes[k] += 1
+    error = 0.0  # the largest relative error of a species sum
+    for k in range(count):
+        sid = species.ids[k]
+        sizes[k] = species.members[sid]
+        value, bound = approximate_sum(species, sid)
+        if bound > 0.0 and not (value > 4.0 * bound and value > 1e-290):
+            value, bound = species_sum(species, fitness, sid), 0.0
+        sums[k] = value
+        if bound > 0.0:
+            error = max(error, bound / value)
     means = sums / sizes
     total = numpy_sum(means)
-    if not total > 0:
+    if not total > 0:  # exact: an approximate sum is used only when surely positive
         return species.ids[rng.integers(0, count)]
+    u = rng.random()
+    # Each sum within relative `error` moves the cdf's boundaries by less than `margin`.
+    margin = 8.0 * error + 16.0 * (count + 8) * EPSILON if error > 0.0 else -1.0
+    index = _bisect(means, total, u, margin)
+    if index < 0:
+        for k in range(count):
+            sums[k] = species_sum(species, fitness, species.ids[k])
+        means = sums / sizes
+        index = _bisect(means, numpy_sum(means), u, -1.0)
+    return species.ids[index]
+
+
+@jit
+def _bisect(means: Any, total: float, u: float, margin: float) -> int:
+    """Eq. 12's species index for the uniform draw `u` (`bisect_right` over the cdf of
+    means / total, over its last value); -1 if a boundary lies within `margin` of u."""
+    count = means.shape[0]
     cdf = np.empty(count)
     running = 0.0
     for k in range(count):
         running = means[k] / total if k == 0 else running + means[k] / total
         cdf[k] = running
-    u = rng.random()
     index = 0
-    for k in range(count):  # bisect_right over cdf / last
-        if cdf[k] / running <= u:
+    for k in range(count):
+        boundary = cdf[k] / running
+        if margin >= 0.0 and abs(boundary - u) <= margin:
+            return -1
+        if boundary <= u:
             index = k + 1
-    return species.ids[index]
+    return index
 
 
 @jit
@@ -196,26 +231,16 @@ def choose_parents(sid: int, species: SpeciesState, fitness: Any, params: LoopPa
                    rng: Any) -> Any:  # fmt: skip
     """One or two parents from the species' top `survival_threshold` by raw fitness: the
     members sorted best first, ties by slot, at the ranks drawn (the second, with probability
-    `crossover_prob`, a different rank)."""
-    members = np.flatnonzero(species.of == sid)
-    keep = max(1, math.ceil(params.survival_threshold * members.shape[0]))
+    `crossover_prob`, a different rank). (From the tick's species order.)"""
+    keep = max(1, math.ceil(params.survival_threshold * species.members[sid]))
     i = rng.integers(0, keep)
     ranks = [i]
     if keep >= 2 and rng.random() < params.crossover_prob:
         j = rng.integers(0, keep - 1)
         ranks.append(j if j < i else j + 1)
-    keys = -fitness[members]
     parents = np.empty(len(ranks), dtype=np.int64)
-    if members.shape[0] < SORT_BELOW:
-        pool = members[np.argsort(keys, kind="mergesort")]
-        for n, r in enumerate(ranks):
-            parents[n] = pool[r]
-        return parents
-    part = np.partition(keys, np.array(ranks))  # each rank's value, then the rank among that
-    for n, r in enumerate(ranks):  # value's ties, in slot order
-        value = part[r]
-        before = np.count_nonzero(keys < value)
-        parents[n] = members[np.flatnonzero(keys == value)[r - before]]
+    for n, r in enumerate(ranks):
+        parents[n] = member_at(species, fitness, sid, r)
     return parents
 
 
@@ -255,6 +280,37 @@ def _breed_neat(core: Core, parents: Any, slot: int) -> None:
         copy_row(pop, parents[0], pop, slot)
     mutate_row(pop, slot, core.registry, core.rng, core.mutation)
     sort_row(pop, slot)
+    raise_bounds(core, slot)
+
+
+@jit(inline=True)
+def raise_bounds(core: Core, slot: int) -> None:
+    """The row bounds cover the slot's genome, just changed."""
+    bounds = core.bounds
+    bounds.genes[0] = max(bounds.genes[0], core.pop.conn_count[slot])
+    bounds.nodes[0] = max(bounds.nodes[0], core.pop.node_count[slot])
+
+
+@jit
+def measure_bounds(core: Core) -> None:
+    """The row bounds exact: the most genes and nodes of any slot's genome now."""
+    size = core.agents.fitness.shape[0]
+    core.bounds.genes[0] = np.max(core.pop.conn_count[:size])
+    core.bounds.nodes[0] = np.max(core.pop.node_count[:size])
+    core.bounds.tick[0] = core.agents.ticks[0]
+
+
+@jit(inline=True)
+def _fits(core: Core, passes: int) -> bool:
+    pop, size = core.pop, core.agents.fitness.shape[0]
+    genes, nodes = core.bounds.genes[0], core.bounds.nodes[0]
+    return (
+        2 * genes + MAX_NEW_GENES * (1 + passes) + core.passes.model_size * genes
+        <= pop.inn.shape[1]
+        and 2 * nodes + MAX_NEW_NODES * (1 + passes) <= pop.node_id.shape[1]
+        and core.registry.next_innovation[0] + MAX_NEW_GENES * (size + 1) < core.dense.shape[0]
+        and core.species.next_id[0] + size < core.species.pos.shape[0]
+    )
 
 
 @has_room.register(Core)
@@ -264,17 +320,14 @@ def _neat_room(core: Core, passes: int) -> bool:
     together), mutated once and by every schedule pass (at most `MAX_NEW_GENES` genes and
     `MAX_NEW_NODES` nodes each; an EDA mutation adds at most the model's genes, from
     `model_size` genomes), fits the rows; every slot's mutations fit `dense`; a
-    re-speciation's founders fit the species' positions."""
-    pop, size = core.pop, core.agents.fitness.shape[0]
-    genes = np.max(pop.conn_count[:size])
-    nodes = np.max(pop.node_count[:size])
-    return (
-        2 * genes + MAX_NEW_GENES * (1 + passes) + core.passes.model_size * genes
-        <= pop.inn.shape[1]
-        and 2 * nodes + MAX_NEW_NODES * (1 + passes) <= pop.node_id.shape[1]
-        and core.registry.next_innovation[0] + MAX_NEW_GENES * (size + 1) < core.dense.shape[0]
-        and core.species.next_id[0] + size < core.species.pos.shape[0]
-    )
+    re-speciation's founders fit the species' positions. The genomes' sizes are measured
+    once a tick (`RowBounds`), and again before saying no."""
+    if core.bounds.tick[0] != core.agents.ticks[0]:
+        measure_bounds(core)
+    if _fits(core, passes):
+        return True
+    measure_bounds(core)
+    return _fits(core, passes)
 
 
 @genome_size.register(GenomeStore)
@@ -315,6 +368,8 @@ def replace(core: Any) -> int:
     fitness[slot] = 0.0
     agents.age[slot] = 0
     assign(pop, slot, species, params, core.dense, 0)
+    if params.min_lifetime <= 0:  # the child may be removed at once: the order lists it not
+        forget_order(species.order)
     agents.reproductions[0] += 1
     done = agents.reproductions[0]
     if done % params.threshold_every == 0:
@@ -335,14 +390,11 @@ def reproduce(core: Any) -> int:
 @jit
 def rank_by_adjusted_fitness(core: Core) -> Any:
     """Slots from the best to the worst f' (eq. 10), ties to the lower slot."""
-    of, pos, fitness = core.species.of, core.species.pos, core.agents.fitness
+    of, members, fitness = core.species.of, core.species.members, core.agents.fitness
     size = fitness.shape[0]
-    sizes = np.zeros(pos.shape[0], dtype=np.int64)
-    for i in range(size):
-        sizes[pos[of[i]]] += 1
     adjusted = np.empty(size)
     for i in range(size):
-        adjusted[i] = fitness[i] / sizes[pos[of[i]]]
+        adjusted[i] = fitness[i] / members[of[i]]
     return np.argsort(-adjusted, kind="mergesort")
 
 
@@ -382,6 +434,7 @@ def schedule(core: Core) -> Any:
                 done = mutate_row(pop, slot, registry, rng, passes.mutation[p]) != 0
             if done:
                 sort_row(pop, slot)
+                raise_bounds(core, slot)
                 changed.append(slot)
     return np.array(changed, dtype=np.int64)
 

@@ -7,7 +7,9 @@ here, the thesis's vector agents their Euclidean distance in `evolution.vector_a
 Species live in positions 0..count-1, in the order they were founded (extinct ones removed, the
 rest keeping their order): species at position k has id `ids[k]` and its representative, a
 snapshot genome rather than a live agent, in row k of `reps`; `pos[id]` is its position (-1:
-extinct); `of[slot]` the id of each slot's species (-1 while a slot is being replaced).
+extinct); `of[slot]` the id of each slot's species (-1 while a slot is being replaced);
+`members[id]` its member count. `order` keeps each species' members in order through a tick
+(`evolution.species_order`), so replacements need no pass over the population.
 """
 
 from __future__ import annotations
@@ -16,6 +18,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from rtneat.evolution.species_order import (
+    SpeciesOrder,
+    forget_order,
+    note_added,
+    note_removed,
+)
 from rtneat.genome.distance import clear_weights, dense_distance, scatter_weights
 from rtneat.genome.store import GenomeStore, copy_row
 from rtneat.jit import generic, jit
@@ -32,6 +40,8 @@ class SpeciesState(NamedTuple):
     count: np.ndarray  # type: ignore[assignment]  # a field, not tuple.count
     next_id: np.ndarray
     threshold: np.ndarray
+    members: np.ndarray
+    order: SpeciesOrder
 
 
 @generic()
@@ -96,6 +106,7 @@ def _found(pop: Any, slot: int, species: SpeciesState) -> int:
     copy_genome(pop, slot, species.reps, k)
     species.ids[k] = new_id
     species.pos[new_id] = k
+    species.members[new_id] = 0
     species.next_id[0] = new_id + 1
     species.count[0] = k + 1
     return k
@@ -118,6 +129,8 @@ def assign(pop: Any, slot: int, species: SpeciesState, params: Any, dense: Any,
     if label < 0:
         label = _found(pop, slot, species)
     species.of[slot] = species.ids[label]
+    species.members[species.ids[label]] += 1
+    note_added(species.order, slot)
     return species.of[slot]
 
 
@@ -128,7 +141,9 @@ def remove(slot: int, species: SpeciesState) -> None:
     if sid < 0:
         return
     species.of[slot] = -1
-    if not np.any(species.of == sid):
+    species.members[sid] -= 1
+    note_removed(species.order, slot, sid)
+    if species.members[sid] == 0:
         _drop(species, species.pos[sid])
 
 
@@ -153,27 +168,31 @@ def respeciate(pop: Any, species: SpeciesState, params: Any, dense: Any,
     The genome loop runs representative by representative (each scattered once): a genome
     takes the first species within δt either way, and founders come after every old species.
     """
-    of, reps, ids = species.of, species.reps, species.ids
+    of, reps, ids, members = species.of, species.reps, species.ids, species.members
     size = of.shape[0]
     of[:] = -1
+    forget_order(species.order)
     existing = species.count[0]
     threshold = species.threshold[0]
+    for k in range(existing):
+        members[ids[k]] = 0
     for k in range(existing):
         prepare_rep(reps, k, dense)
         for slot in range(size):
             if of[slot] < 0 and rep_distance(pop, slot, reps, k, dense, params) < threshold:
                 of[slot] = ids[k]
+                members[ids[k]] += 1
         release_rep(reps, k, dense)
     for slot in range(size):
         if of[slot] < 0:
             assign(pop, slot, species, params, dense, existing)
     k = 0
     while k < species.count[0]:
-        if k < existing and not np.any(of == species.ids[k]):
+        if k < existing and members[species.ids[k]] == 0:
             _drop(species, k)
             existing -= 1
         else:
             k += 1
     for k in range(species.count[0]):
-        members = np.flatnonzero(of == species.ids[k])
-        copy_genome(pop, members[rng.integers(0, members.shape[0])], species.reps, k)
+        pool = np.flatnonzero(of == species.ids[k])
+        copy_genome(pop, pool[rng.integers(0, pool.shape[0])], species.reps, k)

@@ -23,10 +23,12 @@ from rtneat.evolution.core import (
     Core,
     LoopParams,
     SchedulePasses,
+    new_bounds,
     speciate_all,
 )
 from rtneat.evolution.schedules import range_positions, rank_cut, worst_positions
 from rtneat.evolution.speciation import SpeciesState
+from rtneat.evolution.species_order import new_order, widen_order
 from rtneat.evolution.vector_agents import Jump, VectorCore, new_vector_store
 from rtneat.genome.genome import Genome
 from rtneat.genome.innovation import Registry, registry_from_dict, registry_to_dict
@@ -142,6 +144,7 @@ def build_core(
         schedule_passes(config, size),
         rng,
         schedule_rng,
+        new_bounds(),
     )
     core = grow(core)
     speciate_all(core)
@@ -159,22 +162,29 @@ def grow_species(core: Any) -> Any:
     size = core.agents.fitness.shape[0]
     species = core.species
     if int(species.next_id[0]) + size >= species.pos.shape[0]:
-        pos = np.full(2 * (int(species.next_id[0]) + size), -1, dtype=np.int64)
+        ids = 2 * (int(species.next_id[0]) + size)
+        pos = np.full(ids, -1, dtype=np.int64)
         pos[: species.pos.shape[0]] = species.pos
-        core = core._replace(species=species._replace(pos=pos))
+        members = np.zeros(ids, dtype=np.int64)
+        members[: species.members.shape[0]] = species.members
+        order = widen_order(species.order, ids)
+        core = core._replace(species=species._replace(pos=pos, members=members, order=order))
     return core
 
 
 def new_species(reps: Any, size: int, threshold: float) -> SpeciesState:
     """No species yet, room for |P| + 2 (representatives in `reps`)."""
+    ids = 2 * size + 2
     return SpeciesState(
         reps,
         np.zeros(size + 2, dtype=np.int64),
-        np.full(2 * size + 2, -1, dtype=np.int64),
+        np.full(ids, -1, dtype=np.int64),
         np.full(size, -1, dtype=np.int64),
         np.zeros(1, dtype=np.int64),
         np.zeros(1, dtype=np.int64),
         np.array([threshold], dtype=np.float64),
+        np.zeros(ids, dtype=np.int64),
+        new_order(size, ids),
     )
 
 
@@ -206,6 +216,7 @@ def grow(core: Core) -> Core:
         gene_capacity, node_capacity = 2 * gene_capacity, 2 * node_capacity
     pop = reserve(pop, gene_capacity, node_capacity)
     species = species._replace(reps=reserve(species.reps, gene_capacity, node_capacity))
+    core.bounds.tick[0] = -1  # rows may have been written: measure them again
     return core._replace(pop=pop, species=species)
 
 
@@ -273,6 +284,8 @@ def load_core(core: Any, data: dict[str, Any], put: DictToRow) -> Any:
         ids[k] = int(item["id"])
         pos[ids[k]] = k
         of[np.array(item["members"], dtype=np.int64)] = ids[k]
+    members = np.zeros(pos.shape[0], dtype=np.int64)
+    np.add.at(members, of[of >= 0], 1)
     species = SpeciesState(
         reps,
         ids,
@@ -281,6 +294,8 @@ def load_core(core: Any, data: dict[str, Any], put: DictToRow) -> Any:
         np.array([len(listed)], dtype=np.int64),
         np.array([next_id], dtype=np.int64),
         np.array([float(spec["threshold"])], dtype=np.float64),
+        members,
+        new_order(size, pos.shape[0]),
     )
     core.rng.bit_generator.state = data["rng"]
     core = core._replace(pop=pop, species=species)
@@ -366,6 +381,8 @@ def check_core(core: Any, check_row: Callable[[Any, int], None]) -> None:
     living = set(ids.tolist())
     for slot, sid in enumerate(species.of.tolist()):
         assert sid in living, f"slot {slot} is in species {sid}, which is not alive"
+    counts = np.bincount(species.of, minlength=species.members.shape[0])
+    assert np.array_equal(species.members, counts), "species member counts are off"
     assert int(species.next_id[0]) > max(ids.tolist(), default=-1), "next species id reused"
     assert np.all(core.agents.age >= 0), "a negative age"
     fitness = core.agents.fitness
