@@ -11,11 +11,8 @@ import csv
 import dataclasses
 import io
 import math
-import signal
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
@@ -43,6 +40,7 @@ from rtneat.evolution.state import (
     with_model,
 )
 from rtneat.experiments.problems import Problem, make_problem
+from rtneat.interrupts import interrupt_between_steps
 from rtneat.io.checkpoint import check_checkpoint
 from rtneat.io.jsonio import atomic_path, load_checkpoint, save_checkpoint, write_json, write_text
 from rtneat.io.rundir import RunDirectory
@@ -122,24 +120,6 @@ def seed_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator, n
 def format_value(value: Any) -> str:
     """Exact and stable text for a metric: floats by repr (round-trip), the rest by str."""
     return repr(value) if isinstance(value, float) else str(value)
-
-
-@contextmanager
-def interrupt_between_steps() -> Iterator[Callable[[], bool]]:
-    """Defer SIGINT: the loop polls the returned callable and stops at a consistent state.
-
-    A checkpoint written after Ctrl-C then holds a whole number of replacements, so a resumed
-    run continues exactly. Outside the main thread (no signal handlers there) it never fires.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda: False
-        return
-    pending: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
-    try:
-        yield lambda: bool(pending)
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 class RunFiles:

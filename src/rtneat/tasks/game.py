@@ -44,6 +44,7 @@ from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
 from rtneat.genome.innovation import Registry, new_registry
 from rtneat.genome.store import get_genome
+from rtneat.interrupts import interrupt_between_steps
 from rtneat.io.jsonio import atomic_path, write_json, write_text
 from rtneat.jit import jit_enabled
 from rtneat.network.population import PopulationNetwork
@@ -287,21 +288,24 @@ class HeadlessRun:
         every = world.tick_rate
         reporter.start(ticks)
         started = time.perf_counter()
-        try:
-            for _ in range(ticks):
-                game.step()
-                if self.first_tick_90 is None and world.fraction_inside() >= CONVERGED_FRACTION:
-                    self.first_tick_90 = world.tick
-                if world.tick % every == 0:
-                    self.rows.append(metrics_row(game))
-                    reporter.update(world.tick, self.rows[-1]["fraction_inside"])
-                if self.gif is not None:
-                    self.gif.capture(world, hud=self.hud())
-                if self.stop_at_90 and self.first_tick_90 is not None:
-                    break
-        finally:
-            self.wall_s += time.perf_counter() - started
-            reporter.finish()
+        with interrupt_between_steps() as interrupted:
+            try:
+                for _ in range(ticks):
+                    if interrupted():  # Ctrl-C lands between ticks, never inside compiled code
+                        raise KeyboardInterrupt
+                    game.step()
+                    if self.first_tick_90 is None and world.fraction_inside() >= CONVERGED_FRACTION:
+                        self.first_tick_90 = world.tick
+                    if world.tick % every == 0:
+                        self.rows.append(metrics_row(game))
+                        reporter.update(world.tick, self.rows[-1]["fraction_inside"])
+                    if self.gif is not None:
+                        self.gif.capture(world, hud=self.hud())
+                    if self.stop_at_90 and self.first_tick_90 is not None:
+                        break
+            finally:
+                self.wall_s += time.perf_counter() - started
+                reporter.finish()
 
     def hud(self) -> str:
         return hud_text(self.game.world, self.game.reproductions, self.game.species)
