@@ -36,9 +36,9 @@ from rtneat.experiments.runner import (
     RunFiles,
     SilentReporter,
     Summary,
-    interrupt_between_steps,
 )
 from rtneat.genome.genome import Genome
+from rtneat.interrupts import interrupt_between_steps
 from rtneat.io.checkpoint import check_checkpoint
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint
 from rtneat.network.rownet import Network
