@@ -16,10 +16,11 @@ from rtneat.experiments.registry import load_experiment, shipped
 ROOT = Path(__file__).resolve().parents[2]
 
 # rtneat's own experiments, on its tuned defaults; every other shipped experiment is the thesis's.
-OWN = {
-    "xor2-tuned", "xor3-tuned",
-    "gym-cartpole", "gym-cartpole-realtime", "gym-lunarlander-continuous",
-}  # fmt: skip
+OWN = {"xor2-tuned", "xor3-tuned"}
+# rtneat's experiments whose figures (README Results) were measured with the settings they state:
+# they state every key of the sections they use, so no default moves them.
+MEASURED = {"gym-cartpole", "gym-cartpole-realtime", "gym-lunarlander-continuous"}
+MEASURED_SECTIONS = ("population", "speciation", "mutation", "network")
 
 # The sections whose defaults are rtneat's own, so a thesis TOML states each of their keys.
 STATED = ("population", "speciation", "mutation", "explore_mutation", "exploit_mutation", "network")
@@ -57,8 +58,8 @@ PINNED = {
 
 
 def test_every_shipped_experiment_is_the_thesiss_or_rtneats_own():
-    assert set(shipped()) == set(PINNED) | OWN
-    assert not set(PINNED) & OWN
+    assert set(shipped()) == set(PINNED) | OWN | MEASURED
+    assert not set(PINNED) & OWN and not (set(PINNED) | OWN) & MEASURED
 
 
 @pytest.mark.parametrize("name", sorted(PINNED))
@@ -122,3 +123,13 @@ def test_rtneats_own_experiments_state_only_their_task_budget_and_start(name):
     stated = tomllib.loads(shipped()[name].read_text(encoding="utf-8"))
     assert set(stated) == {"experiment", "run", "population", "task"}
     assert set(stated["population"]) == {"initial_connections"}
+
+
+@pytest.mark.parametrize("name", sorted(MEASURED))
+def test_a_measured_experiment_states_every_key_of_the_sections_it_uses(name):
+    stated = tomllib.loads(shipped()[name].read_text(encoding="utf-8"))
+    assert stated.get("schedule", {}).get("kind", "none") == "none"  # no schedule sections used
+    for section in MEASURED_SECTIONS:
+        fields = section_types()[section].__dataclass_fields__
+        missing = [key for key in fields if key not in stated.get(section, {})]
+        assert not missing, f"{name}: [{section}] does not state {missing}"
