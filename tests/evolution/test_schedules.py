@@ -145,6 +145,7 @@ def test_the_core_ranks_by_adjusted_fitness_ties_to_the_lower_slot():
     species.ids[1], species.pos[1], species.count[0] = 1, 1, 2  # a second species, of 12
     second = rng.permutation(30)[:12]
     species.of[second] = 1
+    species.members[:2] = 18, 12
     fitness = np.round(rng.random(30), 1) * 12  # many ties, within and across species
     core.agents.fitness[:] = fitness
     sizes = np.where(species.of == 1, 12, 18)
