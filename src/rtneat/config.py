@@ -1,6 +1,8 @@
 """Typed, frozen experiment config: TOML in, one clear error out.
 
-Every section is a frozen dataclass whose defaults reproduce the thesis (table 2, §5.1). Loading
+Every section is a frozen dataclass. Its defaults are rtneat's own, tuned on development tasks
+(docs/results/defaults/; the keys marked "tuned"); every thesis experiment's TOML states the
+thesis's values (table 2, §5.1) instead, so no default moves it. Loading
 rejects unknown sections and keys, wrong types and out-of-range values, naming the key path, the
 value and what is allowed (`mutation.add_node_prob: 1.7 is not a probability in [0, 1]`).
 """
@@ -36,6 +38,7 @@ MAX_DEV = 1e6
 MAX_WORLD = 10_000.0
 MAX_TICK_RATE = 10_000
 MAX_NAME = 100
+MAX_EPISODES = 10_000  # a Gymnasium evaluation's episodes run side by side, one env object each
 _DEV_WHY = " (a larger σ or step overflows float64 in distances and sums)"
 _WORLD_WHY = " pixels (a larger frame is more than the renderer can allocate)"
 
@@ -81,8 +84,8 @@ def _positive_fraction(value: Any) -> str | None:
 
 def _setting(default: Any, check: Check | None = None, doc: str = "") -> Any:
     metadata = {"check": check, "doc": doc}
-    if isinstance(default, list):
-        return field(default_factory=lambda: list(default), metadata=metadata)
+    if isinstance(default, list | dict):
+        return field(default_factory=lambda: type(default)(default), metadata=metadata)
     return field(default=default, metadata=metadata)
 
 
@@ -107,25 +110,32 @@ class RunConfig:
 @dataclass(frozen=True)
 class PopulationConfig:
     size: int = _setting(50, _count(2), "|P|, the number of agents")
-    target_species: int = _setting(5, _count(1), "species count the dynamic threshold aims at")
+    target_species: int = _setting(
+        2, _count(1), "species count the dynamic threshold aims at (tuned; the thesis: 5)"
+    )
     min_lifetime: float = _setting(
-        12.0,
+        6.0,
         _between(0, MAX_COUNT),
-        "m: reproductions (truth tables, vectors) or simulated seconds (game)",
+        "m: reproductions (truth tables, vectors, gymnasium steady), simulated seconds (game) "
+        "or env steps (gymnasium realtime) (tuned; thesis: 12)",
     )
     ineligible_fraction: float = _setting(0.25, _positive_fraction, "I of eq. 11")
     initial_connections: Literal["none", "full"] = _setting("full")
     initial_weight_dev: float = _setting(
-        1.0,
+        0.5,
         _between(0, MAX_DEV, why=_DEV_WHY),
-        "σ, the standard deviation of the initial weights (either distribution)",
+        "σ, the standard deviation of the initial weights, either distribution (tuned; thesis: 1)",
     )
     initial_weight_distribution: Literal["normal", "uniform"] = _setting(
-        "normal", None, "normal: N(0, σ) (the thesis); uniform: U(-√3·σ, √3·σ), the same σ"
+        "uniform", None, "normal: N(0, σ) (the thesis); uniform: U(-√3·σ, √3·σ) (tuned)"
     )
-    crossover_prob: float = _probability_setting(0.75, "else the child clones one parent")
+    crossover_prob: float = _probability_setting(
+        0.5, "else the child clones one parent (tuned; the thesis: 0.75)"
+    )
     survival_threshold: float = _setting(
-        0.4, _positive_fraction, "parents come from this top fraction of their species"
+        0.2,
+        _positive_fraction,
+        "parents come from this top fraction of their species (tuned; the thesis: 0.4)",
     )
 
 
@@ -161,20 +171,24 @@ class SpeciationConfig:
 
 @dataclass(frozen=True)
 class MutationConfig:
-    """NEAT mutator parameters (thesis table 2, fig. 20)."""
+    """NEAT mutator parameters (thesis fig. 20): rtneat's tuned defaults; table 2 in comments."""
 
-    add_connection_prob: float = _probability_setting(0.2)
+    add_connection_prob: float = _probability_setting(0.8, "tuned; table 2: 0.2")
     remove_connection_prob: float = _probability_setting(0.1)
-    add_node_prob: float = _probability_setting(0.05)
+    add_node_prob: float = _probability_setting(0.15, "tuned; table 2: 0.05")
     remove_node_prob: float = _probability_setting(0.0)
     remove_node_threshold: int = _setting(0, _count(0))
     mutate_state_prob: float = _probability_setting(0.0)
-    mutate_weight_prob: float = _probability_setting(0.6)
-    perturb_weight_prob: float = _probability_setting(0.9)
-    perturb_weight_dev: float = _setting(0.1, _between(0, MAX_DEV, why=_DEV_WHY))
+    mutate_weight_prob: float = _probability_setting(1.0, "tuned; table 2: 0.6")
+    perturb_weight_prob: float = _probability_setting(0.8, "tuned; table 2: 0.9")
+    perturb_weight_dev: float = _setting(
+        5.0, _between(0, MAX_DEV, why=_DEV_WHY), "tuned; table 2: 0.1"
+    )
     mutate_weight_mean: float = _setting(0.0, _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY))
     mutate_weight_dev: float = _setting(5.0, _between(0, MAX_DEV, why=_DEV_WHY))
-    weight_blend_factor: float = _probability_setting(0.7)
+    weight_blend_factor: float = _probability_setting(
+        1.0, "crossover: b of b·w_fitter + (1-b)·w_other (tuned; the thesis: 0.7)"
+    )
     weight_mutation: Literal["one", "each"] = _setting(
         "one",
         None,
@@ -183,10 +197,10 @@ class MutationConfig:
         "replaced by N(mutate_weight_mean, mutate_weight_dev)",
     )
     weight_gene_prob: float = _probability_setting(
-        0.8, "each: the probability that a gene's weight is mutated"
+        0.1, "each: the probability that a gene's weight is mutated"
     )
     weight_bound: float = _setting(
-        0.0,
+        8.0,
         _between(0, MAX_DEV, why=_DEV_WHY),
         "every weight the mutator writes is clamped to [-bound, bound]; 0: unbounded (the thesis)",
     )
@@ -194,7 +208,7 @@ class MutationConfig:
 
 @dataclass(frozen=True)
 class ExploitMutationConfig(MutationConfig):
-    """The exploitative schedule's NEAT parameters (thesis table 3); the rest as in table 2."""
+    """The exploitative schedule's NEAT parameters (thesis table 3); the rest as `MutationConfig`'s."""
 
     add_connection_prob: float = _probability_setting(0.02)
     remove_connection_prob: float = _probability_setting(0.01)
@@ -258,17 +272,54 @@ class NetworkConfig:
     mode: Literal["feedforward", "recurrent"] = _setting("feedforward")
     activation: Literal["sigmoid", "tanh", "identity", "relu", "gauss"] = _setting("sigmoid")
     response: float = _setting(
-        1.0, _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY), "slope β: sigmoid(x) = 1/(1+exp(-β·x))"
+        4.9,
+        _between(-MAX_DEV, MAX_DEV, why=_DEV_WHY),
+        "slope β: sigmoid(x) = 1/(1+exp(-β·x)) (tuned, as Stanley's NEAT; the thesis: 1)",
     )
+
+
+# Task types whose networks the NEAT operators and schedules evolve, and those whose fitness
+# comes from Python (the user's function; the transform below applies to these only).
+NETWORK_TASKS = frozenset({"truth_table", "game", "python", "gymnasium"})
+PYTHON_FITNESS_TASKS = frozenset({"python", "gymnasium"})
+MAX_TASK_WIDTH = 10_000  # inputs or outputs of a python task (a network's cells stay < 2**16)
+
+
+def _finite_magnitude(value: Any) -> str | None:
+    return None if -1e12 <= value <= 1e12 else "must be within ±1e12"
 
 
 @dataclass(frozen=True)
 class TaskConfig:
-    type: Literal["truth_table", "vector_agents", "game"] = _setting(
-        "truth_table", None, "game: the real-time world of [game], run by `rtneat game`"
+    """What writes fitness. A python task's fitness is `fitness(network) -> float` and must be
+    a finite number ≥ 0 (eq. 12 is proportional selection); `fitness_transform` turns a natural
+    score that can be negative into one, documented, never clamped."""
+
+    type: Literal["truth_table", "vector_agents", "game", "python", "gymnasium"] = _setting(
+        "truth_table",
+        None,
+        "game: the real-time world of [game], run by `rtneat game`; python: task.fitness; "
+        "gymnasium: a Gymnasium env",
     )
-    inputs: list[list[float]] = _setting([], None, "truth table: input rows")
-    outputs: list[list[float]] = _setting([], None, "truth table: expected output rows")
+    inputs: list[list[float]] | int = _setting(
+        [], None, "truth table: input rows; python: the number of inputs"
+    )
+    outputs: list[list[float]] | int = _setting(
+        [], None, "truth table: expected output rows; python: the number of outputs"
+    )
+    fitness: str = _setting(
+        "", None, 'python: "package.module:function", called as function(network) -> float'
+    )
+    fitness_transform: Literal["none", "offset", "softplus"] = _setting(
+        "none",
+        None,
+        "python, gymnasium: raw = score; score + fitness_offset; or s·ln(1 + exp(score / s)), "
+        "s = fitness_scale",
+    )
+    fitness_offset: float = _setting(0.0, _finite_magnitude, "added to the score (offset)")
+    fitness_scale: float = _setting(
+        1.0, _between(0, 1e12, open_low=True), "s of the softplus transform"
+    )
     radius: float = _setting(
         10.0,
         _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
@@ -288,6 +339,31 @@ class TaskConfig:
         0.05,
         _between(0, MAX_DEV, open_low=True, why=_DEV_WHY),
         "vector agents: mutation step σ at fitness 1",
+    )
+    env_id: str = _setting("", None, 'gymnasium: a registered environment id, e.g. "CartPole-v1"')
+    env_kwargs: dict[str, Any] = _setting(
+        {}, None, "gymnasium: keyword arguments of gymnasium.make"
+    )
+    mode: Literal["steady", "realtime"] = _setting(
+        "steady",
+        None,
+        "gymnasium: steady (each child scored on `episodes` episodes at birth) or realtime "
+        "(every brain plays on in its own sub-env; eq. 11 in env steps)",
+    )
+    episodes: int = _setting(
+        1,
+        _between(1, MAX_EPISODES, why=" (episodes are played side by side, one env each)"),
+        "gymnasium: steady: seeded episodes per evaluation, their mean return is the fitness; "
+        "realtime: episodes a brain finishes before it may be judged solved",
+    )
+    eval_episodes: int = _setting(
+        100,
+        _between(1, MAX_EPISODES, why=" (episodes are played side by side, one env each)"),
+        "gymnasium: fresh seeded episodes that judge the best genome (solved: mean return >= "
+        "solve_return)",
+    )
+    solve_return: float | Literal["env"] = _setting(
+        "env", None, 'gymnasium: the mean return that solves; "env": the env\'s reward_threshold'
     )
 
 
@@ -334,6 +410,18 @@ ADDED_KEYS: dict[str, dict[str, Any]] = {
     "mutation": _ADDED_MUTATION_KEYS,
     "explore_mutation": _ADDED_MUTATION_KEYS,
     "exploit_mutation": _ADDED_MUTATION_KEYS,
+    "task": {
+        "fitness": "",
+        "fitness_transform": "none",
+        "fitness_offset": 0.0,
+        "fitness_scale": 1.0,
+        "env_id": "",
+        "env_kwargs": {},
+        "mode": "steady",
+        "episodes": 1,
+        "eval_episodes": 100,
+        "solve_return": "env",
+    },
 }
 
 
@@ -356,7 +444,7 @@ class Config:
     speciation: SpeciationConfig = field(default_factory=SpeciationConfig)
     mutation: MutationConfig = field(default_factory=MutationConfig)
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
-    # The explorative schedule's parameters: table 2 by default, table 7 for xor3-explore-40.
+    # The explorative schedule's parameters: [mutation]'s defaults; table 7 for xor3-explore-40.
     explore_mutation: MutationConfig = field(default_factory=MutationConfig)
     exploit_mutation: ExploitMutationConfig = field(default_factory=ExploitMutationConfig)
     eda: EdaConfig = field(default_factory=EdaConfig)
@@ -399,6 +487,8 @@ def _describe(value: Any) -> str:
 def _type_name(hint: Any) -> str:
     if get_origin(hint) is Literal:
         return " or ".join(repr(c) for c in get_args(hint))
+    if get_origin(hint) is list:
+        return "a list"
     return {int: "an integer", float: "a number", str: "a string", bool: "a boolean"}.get(
         hint, str(hint)
     )
@@ -431,6 +521,17 @@ def _coerce(path: str, value: Any, hint: Any) -> Any:
         if not isinstance(value, str):
             raise ConfigError(f"{path}: {_describe(value)} is not a string")
         return value
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{path}: {_describe(value)} is not a table (key = value, ...)")
+        try:
+            json.dumps(value, allow_nan=False)  # checkpoints and summaries are JSON
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"{path}: {value} holds a value JSON cannot keep (allowed: strings, finite "
+                "numbers, booleans, arrays and tables)"
+            ) from None
+        return dict(value)
     if origin is list:
         (item_hint,) = get_args(hint)
         if not isinstance(value, list):
@@ -494,16 +595,40 @@ def validate(config: Config) -> None:
     """Checks that span several keys."""
     task = config.task
     if task.type == "truth_table":
-        if not task.inputs:
+        tables = {"inputs": task.inputs, "outputs": task.outputs}
+        for key, rows in tables.items():
+            if not isinstance(rows, list):
+                raise ConfigError(
+                    f"task.{key}: {rows} is a count; a truth table takes rows (a list of lists)"
+                )
+        inputs, outputs = task.inputs, task.outputs
+        assert isinstance(inputs, list) and isinstance(outputs, list)  # just checked
+        if not inputs:
             raise ConfigError("task.inputs: a truth table needs at least one input row")
-        if len(task.outputs) != len(task.inputs):
+        if len(outputs) != len(inputs):
             raise ConfigError(
-                f"task.outputs: {len(task.outputs)} rows, but task.inputs has {len(task.inputs)}"
+                f"task.outputs: {len(outputs)} rows, but task.inputs has {len(inputs)}"
             )
-        for key, rows in (("inputs", task.inputs), ("outputs", task.outputs)):
+        for key, rows in (("inputs", inputs), ("outputs", outputs)):
             widths = {len(r) for r in rows}
             if len(widths) != 1 or 0 in widths:
                 raise ConfigError(f"task.{key}: rows must all have the same non-zero length")
+    if task.type == "gymnasium":
+        _validate_gymnasium(task)
+    if task.type == "python":
+        for key, count in (("inputs", task.inputs), ("outputs", task.outputs)):
+            if isinstance(count, list) or not 1 <= count <= MAX_TASK_WIDTH:
+                raise ConfigError(
+                    f"task.{key}: {_describe(count)} is not a count; a python task takes the "
+                    f"number of its network's {key}, an integer in [1, {MAX_TASK_WIDTH}]"
+                )
+        check_fitness_name(task.fitness)
+    elif task.fitness:
+        raise ConfigError(
+            f'task.fitness: {task.fitness!r} is used only by task.type = "python" '
+            f"(task.type is {task.type!r})"
+        )
+    _validate_transform(task)
     _validate_schedule(config)
     if config.speciation.threshold < config.speciation.threshold_floor:
         raise ConfigError(
@@ -511,10 +636,61 @@ def validate(config: Config) -> None:
             f"speciation.threshold_floor ({config.speciation.threshold_floor})"
         )
     check_name(config.experiment.name)
-    check_min_lifetime(config, config.run.reproductions)
+    # A python task may drive a real-time Population, where m only counts ticks: its steady
+    # runs check m against |P| when they start (`experiments.runner.Run`).
+    steady = task.type not in PYTHON_FITNESS_TASKS or (
+        task.type == "gymnasium" and task.mode == "steady"
+    )
+    check_min_lifetime(config, config.run.reproductions, steady=steady)
     if task.type == "game":
         validate_world(config.game)
     check_memory(config, config.population.size)
+
+
+def _validate_gymnasium(task: TaskConfig) -> None:
+    """The keys of a Gymnasium task that need no env to check (the env's spaces are checked when
+    the run makes it, before any work)."""
+    if not task.env_id.strip():
+        raise ConfigError(
+            'task.env_id: a gymnasium task needs a registered environment id, e.g. "CartPole-v1"'
+        )
+    if len(task.env_id) > MAX_NAME or any(ord(c) < 32 for c in task.env_id):
+        raise ConfigError(
+            f"task.env_id: {task.env_id[:MAX_NAME]!r}... is not an environment id (at most "
+            f"{MAX_NAME} printable characters)"
+        )
+
+
+def check_fitness_name(name: str) -> None:
+    """`task.fitness` names a function as `package.module:function` (empty: given in Python)."""
+    module, _, function = name.partition(":")
+    dotted = all(part.isidentifier() for part in module.split(".")) and all(
+        part.isidentifier() for part in function.split(".")
+    )
+    if name and not (module and function and dotted):
+        raise ConfigError(
+            f'task.fitness: {name!r} is not "package.module:function" (a module Python can '
+            "import, a colon, then the function's name in it)"
+        )
+
+
+def _validate_transform(task: TaskConfig) -> None:
+    """The transform is for fitness that comes from Python; its settings are never ignored."""
+    if task.fitness_transform != "none" and task.type not in PYTHON_FITNESS_TASKS:
+        raise ConfigError(
+            f"task.fitness_transform: {task.fitness_transform!r} applies to fitness from Python "
+            f"(task.type {', '.join(sorted(PYTHON_FITNESS_TASKS))}); task.type is {task.type!r}, "
+            'use "none"'
+        )
+    for key, value, default, transform in (
+        ("fitness_offset", task.fitness_offset, 0.0, "offset"),
+        ("fitness_scale", task.fitness_scale, 1.0, "softplus"),
+    ):
+        if value != default and task.fitness_transform != transform:
+            raise ConfigError(
+                f"task.{key}: {value} is used only with task.fitness_transform = {transform!r} "
+                f"(it is {task.fitness_transform!r})"
+            )
 
 
 def check_name(name: str) -> None:
@@ -533,7 +709,7 @@ def check_name(name: str) -> None:
         )
 
 
-def check_min_lifetime(config: Config, budget: int) -> None:
+def check_min_lifetime(config: Config, budget: int, *, steady: bool = True) -> None:
     """Refuse a minimum lifetime m no agent could reach before the run would idle.
 
     Truth tables and vector agents do one replacement a tick. The initial agents start at age
@@ -546,6 +722,10 @@ def check_min_lifetime(config: Config, budget: int) -> None:
     """
     pop = config.population
     m = pop.min_lifetime
+    if config.task.type == "gymnasium" and config.task.mode == "realtime":
+        return  # m counts env steps, and every env step is a tick: the run never idles
+    if not steady and config.task.type != "game":
+        return
     if config.task.type == "game":
         rate = config.game.tick_rate
         if m * rate > MAX_COUNT:
@@ -575,6 +755,18 @@ def validate_world(game: GameConfig) -> None:
             raise ConfigError(f"game.{key}: {value} is outside the world [0, {limit}]")
 
 
+def task_shape(task: TaskConfig) -> tuple[int, int]:
+    """(inputs, outputs) of the task's networks: counts of a python task, widths of a truth
+    table's rows (1 where a table has no rows yet)."""
+
+    def width(value: list[list[float]] | int) -> int:
+        if isinstance(value, int):
+            return value
+        return len(value[0]) if value and value[0] else 1
+
+    return width(task.inputs), width(task.outputs)
+
+
 def estimated_bytes(config: Config, agents: int) -> int:
     """A generous estimate of the memory `agents` agents take (genomes as Python objects,
     species representatives, the packed arrays, and for the game the world and the brains)."""
@@ -584,8 +776,7 @@ def estimated_bytes(config: Config, agents: int) -> int:
     if task.type == "game":
         inputs, outputs = 2, 2
     else:
-        inputs = len(task.inputs[0]) if task.inputs else 1
-        outputs = len(task.outputs[0]) if task.outputs else 1
+        inputs, outputs = task_shape(task)
     genes = inputs + 1 + outputs + (inputs + 1) * outputs
     per_agent = BYTES_PER_AGENT + genes * BYTES_PER_GENE
     if task.type == "game":
@@ -641,7 +832,7 @@ def _validate_schedule(config: Config) -> None:
     schedule = config.schedule
     if schedule.kind == "none":
         return
-    if config.task.type not in ("truth_table", "game"):  # both evolve NEAT networks
+    if config.task.type not in NETWORK_TASKS:
         raise ConfigError(
             f"schedule.kind: {schedule.kind!r} mutates NEAT networks, but task.type is "
             f'{config.task.type!r} (use "none")'
@@ -682,6 +873,20 @@ def merge_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return merged
 
 
+def merge_values(data: dict[str, Any], values: Mapping[str, Any]) -> dict[str, Any]:
+    """`values` ({"section.key": value}, Python values) over `data`, as `--set` does."""
+    merged = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+    for path, value in values.items():
+        section, dot, key = str(path).partition(".")
+        if not dot or not section or not key:
+            raise ConfigError(f"{path!r}: an override is named section.key, e.g. run.reproductions")
+        target = merged.setdefault(section, {})
+        if not isinstance(target, dict):
+            raise ConfigError(f"{section}: {_describe(target)} is not a table of settings")
+        target[key] = value
+    return merged
+
+
 def read_toml(path: Path) -> dict[str, Any]:
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
@@ -695,6 +900,10 @@ def read_toml(path: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
 
 
-def load_config(path: Path, overrides: list[str] | None = None) -> Config:
-    """Read a TOML experiment file, apply `--set` overrides and validate everything once."""
-    return config_from_dict(merge_overrides(read_toml(path), overrides or []))
+def load_config(
+    path: Path, overrides: list[str] | None = None, values: Mapping[str, Any] | None = None
+) -> Config:
+    """Read a TOML experiment file, apply `--set` overrides (text) and `values` (Python values
+    by "section.key") and validate everything once."""
+    data = merge_overrides(read_toml(path), overrides or [])
+    return config_from_dict(merge_values(data, values or {}))

@@ -16,7 +16,7 @@ from rtneat.experiments.registry import load_experiment, shipped
 ROOT = Path(__file__).resolve().parents[2]
 
 # rtneat's own experiments, on its tuned defaults; every other shipped experiment is the thesis's.
-OWN = {"xor3-tuned"}
+OWN = {"xor2-tuned", "xor3-tuned"}
 
 # The sections whose defaults are rtneat's own, so a thesis TOML states each of their keys.
 STATED = ("population", "speciation", "mutation", "explore_mutation", "exploit_mutation", "network")
@@ -84,11 +84,35 @@ def test_the_published_xor3_results_name_the_hashes_the_experiments_still_have()
 def test_a_key_added_later_is_left_out_of_the_hash_only_at_its_earlier_value():
     """So a config saved before the key existed hashes as it did, and resumes with its value."""
     thesis = load_experiment("xor3").to_dict()
+    # The task's added keys belong to python tasks; an offset or scale needs its transform.
+    python = {**thesis, "task": {**thesis["task"], "type": "python", "inputs": 3, "outputs": 1}}
+    companions = {"fitness_offset": {"fitness_transform": "offset"},
+                  "fitness_scale": {"fitness_transform": "softplus"}}  # fmt: skip
     for section, keys in ADDED_KEYS.items():
+        base = python if section == "task" else thesis
         for key, earlier in keys.items():
-            other = {"normal": "uniform", "one": "each"}.get(earlier, 0.5)
-            moved = config_from_dict({**thesis, section: {**thesis[section], key: other}})
-            assert moved.digest() != load_experiment("xor3").digest(), (section, key)
-            saved_before = {**thesis, section: dict(thesis[section])}
+            other = {"normal": "uniform", "one": "each", "": "module:f", "none": "softplus"}.get(
+                earlier, 0.5
+            )
+            changes = {key: other, **companions.get(key, {})}
+            moved = config_from_dict({**base, section: {**base[section], **changes}})
+            assert moved.digest() != config_from_dict(base).digest(), (section, key)
+            saved_before = {**base, section: dict(base[section])}
             del saved_before[section][key]
-            assert with_added_keys(saved_before) == thesis
+            assert with_added_keys(saved_before) == base
+
+
+def test_configs_defaults_are_the_tuned_ones_published_in_docs_results_defaults():
+    """`make defaults` reported on these values; a default changed without retuning fails here."""
+    chosen = tomllib.loads((ROOT / "docs/results/defaults/chosen.toml").read_text("utf-8"))
+    for section, values in chosen.items():
+        defaults = section_types()[section]()
+        for key, value in values.items():
+            assert getattr(defaults, key) == value, f"{section}.{key}"
+
+
+@pytest.mark.parametrize("name", sorted(OWN))
+def test_rtneats_own_experiments_state_only_their_task_budget_and_start(name):
+    stated = tomllib.loads(shipped()[name].read_text(encoding="utf-8"))
+    assert set(stated) == {"experiment", "run", "population", "task"}
+    assert set(stated["population"]) == {"initial_connections"}

@@ -11,19 +11,24 @@ import csv
 import dataclasses
 import io
 import math
-import signal
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
 
 import numpy as np
 
 from rtneat import __version__
-from rtneat.config import Config, config_from_dict, with_added_keys
+from rtneat.config import (
+    PYTHON_FITNESS_TASKS,
+    Config,
+    TaskConfig,
+    check_min_lifetime,
+    config_from_dict,
+    validate,
+    with_added_keys,
+)
 from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
 from rtneat.evolution.state import (
     check_core,
@@ -35,10 +40,12 @@ from rtneat.evolution.state import (
     with_model,
 )
 from rtneat.experiments.problems import Problem, make_problem
+from rtneat.interrupts import interrupt_between_steps
 from rtneat.io.checkpoint import check_checkpoint
 from rtneat.io.jsonio import atomic_path, load_checkpoint, save_checkpoint, write_json, write_text
 from rtneat.io.rundir import RunDirectory
 from rtneat.jit import Compiled, debug_checks
+from rtneat.tasks.python import FunctionTask, SteadyTask
 from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
@@ -48,6 +55,9 @@ from rtneat.tasks.steady_state import (
     record,
     score_all,
 )
+
+if TYPE_CHECKING:
+    from rtneat.experiments.gym_realtime import RealtimeGymRun
 
 METRICS_FIELDS = (
     "reproduction",
@@ -112,42 +122,96 @@ def format_value(value: Any) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
-@contextmanager
-def interrupt_between_steps() -> Iterator[Callable[[], bool]]:
-    """Defer SIGINT: the loop polls the returned callable and stops at a consistent state.
+class RunFiles:
+    """What every kind of run writes into its directory (`RUN_FILES`): the subclass gives
+    `config`, `out_dir`, `metrics`, `best_genome`, `checkpoint_state()`, `summary()` and
+    `summary_fields()` (the task's extra summary fields)."""
 
-    A checkpoint written after Ctrl-C then holds a whole number of replacements, so a resumed
-    run continues exactly. Outside the main thread (no signal handlers there) it never fires.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda: False
-        return
-    pending: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
-    try:
-        yield lambda: bool(pending)
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    config: Config
+    out_dir: Path | None
+    metrics: list[dict[str, Any]]
+
+    @property
+    def best_genome(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def checkpoint_state(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def summary(self) -> Summary:
+        raise NotImplementedError
+
+    def summary_fields(self) -> dict[str, Any]:
+        return {}
+
+    def write_config(self) -> None:
+        assert self.out_dir is not None
+        write_text(self.out_dir / "config.toml", self.config.to_toml())
+
+    def write_checkpoint(self) -> None:
+        assert self.out_dir is not None
+        save_checkpoint(self.out_dir / "checkpoint.json", self.checkpoint_state())
+        self._write_metrics()
+
+    def _write_metrics(self) -> None:
+        assert self.out_dir is not None
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(METRICS_FIELDS)
+        for row in self.metrics:
+            writer.writerow([format_value(row[f]) for f in METRICS_FIELDS])
+        write_text(self.out_dir / "metrics.csv", buffer.getvalue())
+
+    def write_outputs(self) -> Summary:
+        """Checkpoint, metrics, best genome, plot and summary: everything a finished run leaves."""
+        from rtneat.analysis.plots import plot_fitness
+
+        assert self.out_dir is not None
+        self.write_checkpoint()
+        write_json(self.out_dir / "best.json", self.best_genome)
+        with atomic_path(self.out_dir / "fitness.png") as png:
+            plot_fitness(self.metrics, png, self.config.experiment.name)
+        summary = self.summary()
+        write_json(self.out_dir / "summary.json", asdict(summary) | self.summary_fields())
+        return summary
 
 
-class Run:
+class Run(RunFiles):
     """An experiment in progress; `advance()` evolves it, `write_outputs()` saves everything.
 
     The population lives in the compiled core (`evolution.core`) from the first replacement to
     the last; `Genome` objects appear only in checkpoints, `best.json` and the best genome.
     """
 
-    def __init__(self, config: Config, seed: int, out_dir: Path | None) -> None:
+    def __init__(
+        self,
+        config: Config,
+        seed: int,
+        out_dir: Path | None,
+        *,
+        task: SteadyTask | None = None,
+        fresh: bool = True,
+    ) -> None:
+        """A run of `config` from `seed`; `task` scores it in Python in place of the config's
+        task (`rtneat.evolve`). `fresh=False` skips scoring the initial population: a
+        checkpoint's state replaces it (resume)."""
+        validate(config)  # a Config built in Python has not been through the loader
+        check_min_lifetime(config, config.run.reproductions)
         self.config = config
         self.seed = seed
         self.out_dir = out_dir
-        self.problem: Problem = make_problem(config)
+        self.problem: Problem = make_problem(config, seed, task)
         init_rng, evo_rng, self.schedule_rng = seed_streams(seed)
         self.core: Any = self.problem.build(init_rng, evo_rng, self.schedule_rng)
         self._best = np.array([-1.0])
-        bad = score_all(self.core, self.problem.task, self._best)
-        if bad >= 0:
-            raise InvalidGenomeError(f"agent {bad}: its genome cannot be scored")
+        # False once an exception inside a Python fitness left a replacement unfinished: the
+        # last checkpoint written is then the state to resume from.
+        self.consistent = True
+        if fresh:
+            bad = score_all(self.core, self.problem.task, self._best)
+            if bad >= 0:
+                self.problem.raise_error()
+                raise InvalidGenomeError(f"agent {bad}: its genome cannot be scored")
         # Scored at birth, the initial agents are fully judged: eligible for removal at once.
         self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
         self._evolve_call = Compiled(evolve)  # typed once: a call then costs µs, not ms
@@ -179,8 +243,14 @@ class Run:
         return [self.problem.encode(self.core.pop, slot) for slot in range(self.size)]
 
     @property
+    def stop_fitness(self) -> float:
+        """`run.stop_fitness`; none for a Gymnasium task, which its verification solves (a raw
+        fitness there is a return, like CartPole's 500, far above any default stop)."""
+        return math.inf if self.config.task.type == "gymnasium" else self.config.run.stop_fitness
+
+    @property
     def solved(self) -> bool:
-        return self.best_fitness >= self.config.run.stop_fitness
+        return self.best_fitness >= self.stop_fitness or self.problem.solved()
 
     def advance(
         self,
@@ -198,6 +268,7 @@ class Run:
         reporter.start(budget, self.reproductions)
         started = time.perf_counter()
         with interrupt_between_steps() as interrupted:
+            self.problem.watch(interrupted)  # a Python fitness stops the loop on Ctrl-C
             try:
                 while self.reproductions < budget and not self.solved:
                     if interrupted():  # Ctrl-C lands between replacements, never inside one
@@ -235,20 +306,31 @@ class Run:
         passes = pass_count(self.core)
         while True:
             status = self._evolve_call(self.core, self.problem.task, self._best, until,
-                                       run.stop_fitness, run.metrics_every, log, passes)  # fmt: skip
+                                       self.stop_fitness, run.metrics_every, log, passes)  # fmt: skip
             if status != NEED_ROOM:
                 break
             self.core = self.problem.grow(self.core)
             self._evolve_call.retype()
-        self.metrics.extend(metrics_rows(log))
         if status == INVALID:
+            self.consistent = False  # a replacement is unfinished: never checkpoint this state
+            self.problem.raise_error()
             raise InvalidGenomeError("the core bred a genome it cannot score")
+        self.metrics.extend(metrics_rows(log))
 
     def _record(self) -> None:
         """A metrics row of the population as it is."""
         log = new_metrics_log(1)
         record(self.core, log)
         self.metrics.extend(metrics_rows(log))
+
+    def save_interrupted(self) -> None:
+        """After Ctrl-C: write everything, unless the interrupt landed inside a Python fitness
+        mid-replacement; the directory then keeps its last checkpoint, which resumes exactly."""
+        if self.consistent:
+            self.write_outputs()
+
+    def summary_fields(self) -> dict[str, Any]:
+        return dict(self.problem.summary_fields())
 
     def summary(self) -> Summary:
         return Summary(
@@ -282,7 +364,7 @@ class Run:
         check_checkpoint(path, data, METRICS_FIELDS)
         try:
             config = config_from_dict(with_added_keys(data["config"]))
-            run = cls(config, int(data["seed"]), path.parent)
+            run = cls(config, int(data["seed"]), path.parent, fresh=False)
             problem = run.problem
             core = problem.load_state(run.core, data["problem"])
             core = load_core(core, data["population"], problem.put)
@@ -311,37 +393,6 @@ class Run:
                 run.metrics.pop()
         return run
 
-    def write_config(self) -> None:
-        assert self.out_dir is not None
-        write_text(self.out_dir / "config.toml", self.config.to_toml())
-
-    def write_checkpoint(self) -> None:
-        assert self.out_dir is not None
-        save_checkpoint(self.out_dir / "checkpoint.json", self.checkpoint_state())
-        self._write_metrics()
-
-    def _write_metrics(self) -> None:
-        assert self.out_dir is not None
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(METRICS_FIELDS)
-        for row in self.metrics:
-            writer.writerow([format_value(row[f]) for f in METRICS_FIELDS])
-        write_text(self.out_dir / "metrics.csv", buffer.getvalue())
-
-    def write_outputs(self) -> Summary:
-        """Checkpoint, metrics, best genome, plot and summary: everything a finished run leaves."""
-        from rtneat.analysis.plots import plot_fitness
-
-        assert self.out_dir is not None
-        self.write_checkpoint()
-        write_json(self.out_dir / "best.json", self.best_genome)
-        with atomic_path(self.out_dir / "fitness.png") as png:
-            plot_fitness(self.metrics, png, self.config.experiment.name)
-        summary = self.summary()
-        write_json(self.out_dir / "summary.json", asdict(summary))
-        return summary
-
 
 def _next_multiple(value: int, every: int) -> int:
     return (value // every + 1) * every
@@ -349,12 +400,47 @@ def _next_multiple(value: int, every: int) -> int:
 
 def warm_up_core(config: Config) -> None:
     """Compile (or load from numba's cache) everything a run of `config` calls, on a run of four
-    agents: the same types, so the real run then starts at full speed."""
+    agents: the same types, so the real run then starts at full speed. A task scored in Python
+    is stood in for by a constant function (the compiled code is the same for every such task),
+    so warming up never calls the user's code."""
     small = config.replace(
         population=dataclasses.replace(config.population, size=4, target_species=1),
-        run=dataclasses.replace(config.run, checkpoint_every=0),
+        run=dataclasses.replace(config.run, checkpoint_every=0, reproductions=3),
     )
-    Run(small, 0, None).advance(3)
+    if config.task.type == "gymnasium" and config.task.mode == "realtime":
+        from rtneat.experiments.gym_realtime import warm_up_realtime
+
+        warm_up_realtime(config)
+    stand_in = None
+    if config.task.type in PYTHON_FITNESS_TASKS:
+        small = small.replace(
+            task=TaskConfig(type="python", inputs=1, outputs=1),
+            population=dataclasses.replace(small.population, min_lifetime=1.0),
+        )
+        stand_in = FunctionTask(lambda network: 0.5, 1, 1)
+    Run(small, 0, None, task=stand_in).advance(3)
+
+
+def open_run(config: Config, seed: int, out_dir: Path | None = None,
+             task: SteadyTask | None = None) -> AnyRun:  # fmt: skip
+    """A new run of `config`: steady state (`Run`), or a Gymnasium task in real time."""
+    if config.task.type == "gymnasium" and config.task.mode == "realtime":
+        from rtneat.experiments.gym_realtime import RealtimeGymRun
+
+        return RealtimeGymRun(config, seed, out_dir)
+    return Run(config, seed, out_dir, task=task)
+
+
+def load_run(path: Path) -> AnyRun:
+    """The run a checkpoint holds, of whichever kind, ready to continue."""
+    from rtneat.experiments.gym_realtime import RealtimeGymRun, realtime_checkpoint
+
+    if realtime_checkpoint(path):
+        return RealtimeGymRun.from_checkpoint(path)
+    return Run.from_checkpoint(path)
+
+
+AnyRun: TypeAlias = "Run | RealtimeGymRun"
 
 
 class EarlierRunKept(KeyboardInterrupt):
@@ -368,7 +454,8 @@ def run_experiment(
     reporter: Reporter | None = None,
     *,
     overwrite: bool = False,
-) -> Run:
+    task: SteadyTask | None = None,
+) -> AnyRun:
     """Run one experiment to its budget or stop fitness; writes files when `out_dir` is given.
 
     The directory is locked while the run writes it. Replacing an earlier run (`overwrite`),
@@ -376,7 +463,7 @@ def run_experiment(
     so a run that fails or is interrupted before then leaves the earlier one as it was. A run
     that fails never writes the summary: no failed directory looks like a finished run.
     """
-    run = Run(config, seed, out_dir)
+    run = open_run(config, seed, out_dir, task)
     if out_dir is None:
         run.advance(config.run.reproductions, reporter)
         return run
@@ -395,7 +482,7 @@ def run_experiment(
         except KeyboardInterrupt:
             if directory.staging is not None:
                 raise EarlierRunKept from None
-            run.write_outputs()  # what was done is saved and resumable
+            run.save_interrupted()  # what was done is saved and resumable
             raise
         except BaseException:
             if directory.staging is None and directory.created:

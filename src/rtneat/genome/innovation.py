@@ -12,7 +12,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from rtneat.jit import jit, numba_module
+from rtneat.jit import Compiled, jit, numba_module
 
 numba = numba_module()
 types = numba.types
@@ -33,8 +33,12 @@ class Registry(NamedTuple):
     next_innovation: np.ndarray
 
     def connection(self, in_node: int, out_node: int) -> int:
-        """The pair's innovation (for `Genome` builders at the edge, as `initial_genome`)."""
-        return int(connection_innovation(self, in_node, out_node))
+        """The pair's innovation (for `Genome` builders at the edge, as `initial_genome`).
+
+        Called through one `Compiled` entry: every registry has the same numba type, and the
+        dispatcher's typing of its typed dicts costs about a millisecond a call (seconds for an
+        initial population of 150 fully connected genomes)."""
+        return int(_CONNECTION(self, in_node, out_node))
 
 
 def new_registry(next_node: int) -> Registry:
@@ -127,3 +131,6 @@ def fresh_node(registry: Registry) -> int:
     node = registry.next_node[0]
     registry.next_node[0] = node + 1
     return node
+
+
+_CONNECTION = Compiled(connection_innovation)
