@@ -6,19 +6,20 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from rtneat.genome.genes import NodeType
+from rtneat.genome.genome import Genome, topological_order
 
-from rtneat.genome.genes import NodeType  # noqa: E402
-from rtneat.genome.genome import Genome, topological_order  # noqa: E402
+# Figures are built without pyplot: no global figure registry or GUI backend to import (a third
+# of matplotlib's import time), and safe to draw from any thread. savefig renders with Agg.
 
 
 def plot_fitness(metrics: Sequence[dict[str, Any]], path: Path, title: str) -> None:
     """Best and mean raw fitness (left axis) and species count (right axis) over reproductions."""
     x = [row["reproduction"] for row in metrics]
-    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
+    fig = Figure(figsize=(8, 4.5), dpi=100)
+    ax = fig.add_subplot()
     ax.plot(x, [row["best_fitness"] for row in metrics], label="best fitness", color="tab:blue")
     ax.plot(x, [row["mean_fitness"] for row in metrics], label="mean fitness", color="tab:orange")
     ax.set_xlabel("reproductions")
@@ -34,7 +35,6 @@ def plot_fitness(metrics: Sequence[dict[str, Any]], path: Path, title: str) -> N
     ax.legend(lines, [str(line.get_label()) for line in lines], loc="lower right")
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
 
 
 def _layers(genome: Genome) -> dict[int, int]:
@@ -67,7 +67,8 @@ def draw_network(genome: Genome, path: Path, title: str = "") -> None:
     for d, members in columns.items():
         for i, n in enumerate(members):
             pos[n] = (d, (i + 1) / (len(members) + 1))
-    fig, ax = plt.subplots(figsize=(2 + 1.6 * len(columns), 4.5), dpi=100)
+    fig = Figure(figsize=(2 + 1.6 * len(columns), 4.5), dpi=100)
+    ax = fig.add_subplot()
     top = max([abs(c.weight) for c in genome.connections.values()] + [1e-9])
     for c in genome.connections.values():
         (x0, y0), (x1, y1) = pos[c.in_node], pos[c.out_node]
@@ -98,4 +99,3 @@ def draw_network(genome: Genome, path: Path, title: str = "") -> None:
     ax.set_title(title or f"{len(genome.nodes)} nodes, {len(genome.connections)} connections")
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
