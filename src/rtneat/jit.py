@@ -186,27 +186,63 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
     return wrap
 
 
+def argument_kind(value: Any) -> Any:
+    """What numba's type of `value` depends on, found in µs where `typeof` of a NamedTuple of a
+    hundred arrays takes ms: an array's dtype, dimensions, layout and flags; a NamedTuple's
+    class and its fields' kinds; any other value's Python type. Equal kinds give equal numba
+    types (the converse may fail: a numpy and a Python float are told apart, at worst a
+    needless re-typing)."""
+    import numpy as np  # here: `import rtneat.jit` (the command line's start) stays without numpy
+
+    if isinstance(value, np.ndarray):
+        flags = value.flags
+        return (value.dtype, value.ndim, flags.c_contiguous, flags.f_contiguous,
+                flags.writeable, flags.aligned)  # fmt: skip
+    if isinstance(value, tuple) and hasattr(value, "_fields"):
+        return (type(value), tuple(argument_kind(field) for field in value))
+    return type(value)
+
+
 class Compiled:
     """A compiled function called again and again with arguments of the same types (a driver's
     `Core`, its task): typed once, then called through its compiled entry point. Through the
     dispatcher numba re-derives the type of every argument on each call, milliseconds for a
     NamedTuple of a hundred arrays; the entry point only unboxes them (tens of µs).
-    `retype()` after the arguments' types may have changed."""
+
+    The entry point trusts its types: given others it reads memory wrongly or crashes. So each
+    call checks its arguments against those it was typed with: the same objects pass at once
+    (a NamedTuple and its arrays keep their types), others by `argument_kind`; a change of type
+    goes through the dispatcher again and types the entry anew. `retype()` says so ahead (after
+    the arguments' types may have changed)."""
 
     def __init__(self, fn: Callable[..., Any]) -> None:
         self.fn = fn
         self.entry: Callable[..., Any] | None = None
+        self._args: tuple[Any, ...] = ()  # the arguments of the last call, and their kinds
+        self._kinds: tuple[Any, ...] = ()
 
     def __call__(self, *args: Any) -> Any:
-        if self.entry is not None:
+        if self.entry is not None and self._same_types(args):
             return self.entry(*args)
+        self.entry = None
         result = self.fn(*args)  # compiles, or loads from the cache, and types the arguments
         overloads = getattr(self.fn, "overloads", None)
         if overloads is not None:
             signature = tuple(self.fn.typeof_pyval(a) for a in args)  # type: ignore[attr-defined]
             if signature in overloads:
                 self.entry = overloads[signature].entry_point
+                self._args, self._kinds = args, tuple(argument_kind(a) for a in args)
         return result
+
+    def _same_types(self, args: tuple[Any, ...]) -> bool:
+        if len(args) != len(self._args):
+            return False
+        for new, old, kind in zip(args, self._args, self._kinds, strict=True):
+            if new is not old and argument_kind(new) != kind:
+                return False
+        self._args = args  # the next call with these objects passes at once
+        return True
 
     def retype(self) -> None:
         self.entry = None
+        self._args = self._kinds = ()
