@@ -3,6 +3,7 @@ start-up loads only what a command uses (no Arcade outside the game's window).""
 
 from __future__ import annotations
 
+import ast
 import os
 import re
 import subprocess
@@ -21,10 +22,7 @@ LAYERS = [
 # Imports against the flow, each inside a function: a finished run draws its fitness plot in
 # `write_outputs`, so importing the runner (a sweep's workers, `rtneat resume`) loads no matplotlib.
 LAZY_UPWARD = {
-    ("experiments/runner.py", "analysis"),
-    # `rtneat.Genome`'s conveniences: load/save (io) and network() import when called.
-    ("genome/genome.py", "io"),
-    ("genome/genome.py", "network"),
+    ("experiments/runfiles.py", "analysis"),
 }
 WINDOW_ONLY = {"arcade", "pyglet"}  # the `viewer` extra and what it brings
 
@@ -55,6 +53,72 @@ def test_no_module_imports_a_later_layer():
                     continue
                 wrong.append(f"{module} imports rtneat.{name}")
     assert not wrong
+
+
+def module_imports(root: Path) -> dict[str, set[str]]:
+    """Every module below rtneat (the package root left out: it names its exports lazily) and
+    the rtneat modules it imports anywhere: at the top, in a function, for type checking."""
+    modules = {
+        ".".join(p.relative_to(root.parent).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in root.rglob("*.py")
+    }
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        targets: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                targets.update(alias.name for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                # `from package import module` is that module; anything else, its module's
+                subs = {f"{node.module}.{alias.name}" for alias in node.names} & modules.keys()
+                targets.update(subs or {node.module})
+        graph[name] = {t for t in targets if t in modules and t not in ("rtneat", name)}
+    graph.pop("rtneat", None)
+    return graph
+
+
+def import_circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected groups of more than one module (Tarjan): each holds a circle."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    circles: list[list[str]] = []
+
+    def visit(node: str) -> None:
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        for target in sorted(graph.get(node, ())):
+            if target not in index:
+                visit(target)
+                low[node] = min(low[node], low[target])
+            elif target in stack:
+                low[node] = min(low[node], index[target])
+        if low[node] == index[node]:
+            group = []
+            while True:
+                member = stack.pop()
+                group.append(member)
+                if member == node:
+                    break
+            if len(group) > 1:
+                circles.append(sorted(group))
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    return circles
+
+
+def test_the_circle_finder_finds_a_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert import_circles(graph) == [["a", "b", "c"]]
+    assert import_circles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_modules_import_each_other_in_a_circle():
+    """Within a layer too, and lazily too: a circle of imports is one piece of code in two
+    files (the runners' shared files, the tasks' registry, the genome's conveniences)."""
+    assert import_circles(module_imports(Path(rtneat.__file__).parent)) == []
 
 
 def test_the_headless_world_never_imports_arcade():

@@ -26,7 +26,7 @@ _EXPORTS = {
     "Population": "rtneat.tasks.realtime",
     "Replacement": "rtneat.tasks.realtime",
     "Task": "rtneat.tasks.python",
-    "Genome": "rtneat.genome.genome",
+    "Genome": "rtneat.io.jsonio",
     "Network": "rtneat.network.rownet",
     "Config": "rtneat.config",
     "RtneatError": "rtneat.errors",
@@ -68,7 +68,7 @@ if TYPE_CHECKING:
         RtneatError,
     )
     from rtneat.experiments.api import Result, evolve, load_config, run
-    from rtneat.genome.genome import Genome
+    from rtneat.io.jsonio import Genome
     from rtneat.network.rownet import Network
     from rtneat.tasks.python import Task
     from rtneat.tasks.realtime import Population, Replacement

@@ -13,7 +13,8 @@ from typing import Any
 import pytest
 
 from rtneat.errors import CheckpointError
-from rtneat.experiments.runner import METRICS_FIELDS, Run, run_experiment
+from rtneat.experiments.runfiles import METRICS_FIELDS
+from rtneat.experiments.runner import Run, run_experiment
 from rtneat.io.checkpoint import DIGEST, content_digest, seal, validate_checkpoint
 
 

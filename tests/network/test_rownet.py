@@ -22,7 +22,9 @@ def test_a_network_computes_what_the_phenotype_computes(seed: int, mode: Mode) -
     rows = np.random.default_rng(seed).uniform(-2, 2, size=(5, 3))
     for genome in genomes:
         want = compile_genome(genome).evaluate(rows)
-        np.testing.assert_allclose(genome.network().activate(rows), want, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            Network.from_genome(genome).activate(rows), want, rtol=1e-12, atol=1e-12
+        )
 
 
 @settings(max_examples=20, deadline=None)
@@ -34,7 +36,7 @@ def test_eq13_from_a_networks_outputs_is_the_truth_table_scorers_bit_for_bit(see
     table = TruthTable.from_rows(rows, [[e[0], 1 - e[0]] for e in expected])
     genomes, _ = population(seed, mode)
     for genome in genomes:
-        outputs = genome.network().activate(table.inputs)
+        outputs = Network.from_genome(genome).activate(table.inputs)
         total = 0.0
         for r in range(outputs.shape[0]):
             for j in range(outputs.shape[1]):
@@ -46,7 +48,7 @@ def test_eq13_from_a_networks_outputs_is_the_truth_table_scorers_bit_for_bit(see
 def test_a_recurrent_network_steps_as_the_population_evaluator_does() -> None:
     """Row i carries its own state from call to call, as agent i of a `PopulationNetwork`."""
     genomes, _ = population(3, "recurrent", mixed=True)
-    network = genomes[2].network()
+    network = Network.from_genome(genomes[2])
     batch = PopulationNetwork.from_genomes([genomes[2]] * 4, backend="numpy")
     rng = np.random.default_rng(0)
     for _ in range(6):
@@ -60,7 +62,7 @@ def test_a_recurrent_network_steps_as_the_population_evaluator_does() -> None:
 
 def test_one_row_in_gives_one_row_out_and_a_wrong_width_is_refused() -> None:
     genome = population(1)[0][0]
-    network = genome.network()
+    network = Network.from_genome(genome)
     assert (network.inputs, network.outputs) == (3, 2)
     np.testing.assert_array_equal(
         network.activate([0.5, 0.0, 1.0]), network.activate([[0.5, 0, 1]])[0]

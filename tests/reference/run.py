@@ -24,13 +24,9 @@ from reference.schedules import Schedule, make_schedule
 from rtneat import __version__
 from rtneat.config import Config, config_from_dict
 from rtneat.errors import CheckpointError, ConfigError
-from rtneat.experiments.runner import (
-    Reporter,
-    SilentReporter,
-    Summary,
-    interrupt_between_steps,
-    seed_streams,
-)
+from rtneat.experiments.runfiles import Reporter, SilentReporter, Summary
+from rtneat.experiments.runner import seed_streams
+from rtneat.interrupts import interrupt_between_steps
 from rtneat.io.jsonio import load_checkpoint
 
 

@@ -9,7 +9,7 @@ import pytest
 
 import rtneat
 from rtneat.errors import CheckpointError, ConfigError, FitnessError
-from rtneat.io.jsonio import genome_to_dict
+from rtneat.io.jsonio import genome_to_dict, save_checkpoint
 from rtneat.tasks.realtime import Replacement, replacement_rate
 
 M = 10  # minimum lifetime, in ticks
@@ -100,26 +100,103 @@ def test_the_schedule_runs_inside_tick_and_restarts_what_it_mutated() -> None:
     assert mutated > 0 and population.schedule_mutations == mutated
 
 
-def test_a_saved_population_continues_bit_for_bit(tmp_path) -> None:
-    straight = rtneat.Population(config(**{"schedule.kind": "explore"}), seed=3)
-    world = World(20)
-    expected = live(straight, world, 90)
+def acting(population: rtneat.Population, world: World, ticks: int) -> tuple[list, list]:
+    """`live`, also keeping every tick's actions."""
+    changes, actions = [], []
+    for _ in range(ticks):
+        acts = population.activate(world.observe())
+        actions.append(acts)
+        population.fitness[:] = world.step(acts)
+        changes.append(population.tick())
+        for change in changes[-1]:
+            world.restart(change.slot)
+    return changes, actions
 
-    first = rtneat.Population(config(**{"schedule.kind": "explore"}), seed=3)
+
+@pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
+def test_a_saved_population_continues_bit_for_bit(tmp_path, mode) -> None:
+    """N ticks, save, load, M more: the same replacements, actions, fitness, genomes and saved
+    state as N + M ticks straight; a recurrent brain's next step reads its last one, so its
+    cells are saved too."""
+    settings = {"schedule.kind": "explore", "network.mode": mode}
+    straight = rtneat.Population(config(**settings), seed=3)
+    world = World(20)
+    expected, expected_actions = acting(straight, world, 90)
+
+    first = rtneat.Population(config(**settings), seed=3)
     other = World(20)
-    got = live(first, other, 40)
+    got, actions = acting(first, other, 40)
     first.save(tmp_path / "population.json")
     resumed = rtneat.Population.load(tmp_path / "population.json")
-    got += live(resumed, other, 50)
+    assert resumed.state() == first.state()
+    more, more_actions = acting(resumed, other, 50)
+    got += more
+    actions += more_actions
 
     assert got == expected
+    for tick, (a, b) in enumerate(zip(actions, expected_actions, strict=True)):
+        np.testing.assert_array_equal(a, b, err_msg=f"tick {tick}")
+    np.testing.assert_array_equal(resumed.fitness, straight.fitness)
     np.testing.assert_array_equal(resumed.core.agents.fitness, straight.core.agents.fitness)
     np.testing.assert_array_equal(resumed.core.agents.age, straight.core.agents.age)
     for slot in range(20):
         assert genome_to_dict(resumed.genome(slot)) == genome_to_dict(straight.genome(slot))
-    x = world.observe()
-    np.testing.assert_array_equal(resumed.activate(x), straight.activate(x))
     assert genome_to_dict(resumed.best()) == genome_to_dict(straight.best())
+    assert resumed.state() == straight.state()
+    if mode == "recurrent":  # the saved cells matter: zeroed, the brains act otherwise
+        x = world.observe()
+        fresh = rtneat.Population.load(tmp_path / "population.json")
+        fresh.brains.reset_all()
+        assert not np.array_equal(
+            fresh.activate(x), rtneat.Population.load(tmp_path / "population.json").activate(x)
+        )
+
+
+def resealed(tmp_path, state: dict, name: str) -> object:
+    """`state` saved as a well-formed file (its digest matching), to test what it holds."""
+    path = tmp_path / name
+    save_checkpoint(path, state)
+    return path
+
+
+def test_a_damaged_or_inconsistent_saved_population_is_refused_in_one_line(tmp_path) -> None:
+    population = rtneat.Population(config(**{"network.mode": "recurrent"}), seed=5)
+    live(population, World(20), 30)
+    path = tmp_path / "population.json"
+    population.save(path)
+    text = path.read_text()
+    (tmp_path / "cut.json").write_text(text[: len(text) // 2])
+    (tmp_path / "edited.json").write_text(text.replace('"seed":5', '"seed":6'))
+    state = population.state()
+    cells = state["network_state"]
+    wrong = {
+        "fitness.json": {**state, "fitness": state["fitness"][:-1]},
+        "cells.json": {**state, "network_state": cells[:-1]},
+        "cell.json": {**state, "network_state": [cells[0][:1], *cells[1:]]},
+        "missing.json": {k: v for k, v in state.items() if k != "network_state"},
+        "dtype.json": {**state, "dtype": "int8"},
+        "inputs.json": {**state, "inputs": 1},
+        "age.json": {**state, "population": {**state["population"], "age": [-1] * 20}},
+    }
+    expected = {
+        "cut.json": "corrupt or truncated JSON",
+        "edited.json": "does not match its digest",
+        "fitness.json": "fitness: 19 values, but population.size is 20",
+        "cells.json": "network_state: 19 brains, but population.size is 20",
+        "cell.json": "slot 0: a recurrent state of shape",
+        "missing.json": "missing field 'network_state'",
+        "dtype.json": "dtype: 'int8' is not float64 or float32",
+        "inputs.json": "genomes of 2 inputs and 1 outputs, saved as 1 and 1",
+        "age.json": r"population.age\[0\]: -1 is not an integer",
+    }
+    for name, data in wrong.items():
+        resealed(tmp_path, data, name)
+    for name, message in expected.items():
+        with pytest.raises(CheckpointError, match=message) as caught:
+            rtneat.Population.load(tmp_path / name)
+        assert "\n" not in str(caught.value) and name in str(caught.value)
+    with pytest.raises(CheckpointError, match="not a saved Population"):
+        rtneat.Population.from_state([1, 2])  # type: ignore[arg-type]
 
 
 def test_bad_fitness_is_refused_naming_the_slot_and_a_transform_applies() -> None:
@@ -150,3 +227,18 @@ def test_what_is_not_a_world_of_ones_own_is_refused(tmp_path) -> None:
     assert run.out_dir is not None
     with pytest.raises(CheckpointError, match="not a saved Population"):
         rtneat.Population.load(tmp_path / "r" / "checkpoint.json")
+
+
+def test_the_genomes_it_hands_out_are_rtneat_genomes_with_their_conveniences(tmp_path) -> None:
+    """`rtneat.Genome` (io.jsonio) is the genome layer's edge form with its file and network;
+    a Population's genomes, their copies and loaded files are all one."""
+    population = rtneat.Population(config(), seed=0)
+    live(population, World(20), 5)
+    genome = population.best()
+    assert type(genome) is rtneat.Genome and type(genome.copy()) is rtneat.Genome
+    genome.save(tmp_path / "best.json")
+    loaded = rtneat.Genome.load(tmp_path / "best.json")
+    assert type(loaded) is rtneat.Genome
+    assert genome_to_dict(loaded) == genome_to_dict(genome)
+    x = np.array([[0.5, -0.25], [1.0, 0.0]])
+    np.testing.assert_array_equal(loaded.network().activate(x), genome.network().activate(x))

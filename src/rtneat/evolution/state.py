@@ -269,7 +269,9 @@ def load_core(core: Any, data: dict[str, Any], put: DictToRow) -> Any:
     core.agents.age[:] = np.array(data["age"], dtype=np.int64)
     core.agents.ticks[0] = int(data["ticks"])
     core.agents.reproductions[0] = int(data["reproductions"])
-    pop.fitness[:size] = core.agents.fitness
+    # The rows' own fitness stays each genome's (`put` wrote it): a replacement sets its
+    # parents' from the agents' before crossover reads it, so only the saved genomes show it,
+    # and a resumed run saves them as the run it continues would.
     spec = data["speciation"]
     listed = spec["species"]
     species = core.species

@@ -14,10 +14,10 @@ from typing import Any
 from rtneat.config import PYTHON_FITNESS_TASKS, Config, TaskConfig, validate
 from rtneat.errors import ConfigError
 from rtneat.experiments.runner import AnyRun, Reporter, run_experiment
-from rtneat.genome.genome import Genome
-from rtneat.io.jsonio import genome_from_dict
+from rtneat.io.jsonio import Genome, genome_from_dict
 from rtneat.network.rownet import Network
-from rtneat.tasks.python import STEADY_TASKS, FunctionTask, SteadyTask, as_task, function_name
+from rtneat.tasks.python import FunctionTask, SteadyTask, as_task, function_name
+from rtneat.tasks.registry import STEADY_TASKS
 
 
 @dataclass(frozen=True)

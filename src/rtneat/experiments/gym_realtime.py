@@ -20,32 +20,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from rtneat import __version__
 from rtneat.config import Config, config_from_dict, validate
-from rtneat.errors import CheckpointError, ConfigError
-from rtneat.experiments.runner import (
-    METRICS_FIELDS,
-    Reporter,
-    RunFiles,
-    SilentReporter,
-    Summary,
-)
+from rtneat.experiments.runfiles import RunFiles, crossed, read_checkpoint
 from rtneat.genome.genome import Genome
-from rtneat.interrupts import interrupt_between_steps
-from rtneat.io.checkpoint import check_checkpoint
+from rtneat.io.checkpoint import refused_as_corrupt
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint
 from rtneat.network.rownet import Network
 from rtneat.tasks.gym import RealtimeEpisodes, Verification, check_env, draw_seeds, solve_return
 from rtneat.tasks.python import transform_fitness
 from rtneat.tasks.realtime import Population
-from rtneat.tasks.steady_state import metrics_rows, new_metrics_log, record
 
 # The population's fields beside `Run`'s layout (`Population.state`).
 REALTIME_KEYS = ("kind", "inputs", "outputs", "dtype", "min_lifetime", "fitness",
@@ -129,37 +117,11 @@ class RealtimeGymRun(RunFiles):
     def solved(self) -> bool:
         return self._solved
 
-    def advance(self, budget: int, reporter: Reporter | None = None,
-                on_checkpoint: Callable[[], None] | None = None) -> None:  # fmt: skip
-        """Step every sub-env until `budget` replacements or a verified solver."""
-        reporter = reporter or SilentReporter()
-        every = self.config.run.checkpoint_every
-        reporter.start(budget, self.reproductions)
-        started = time.perf_counter()
-        with interrupt_between_steps() as interrupted:
-            try:
-                while self.reproductions < budget and not self._solved:
-                    if interrupted():
-                        raise KeyboardInterrupt
-                    before = self.reproductions
-                    self._tick()
-                    if self.reproductions == before:
-                        continue
-                    reporter.update(self.reproductions, self.best_fitness)
-                    if every and self._crossed(before, every) and on_checkpoint:
-                        self.wall_s += time.perf_counter() - started
-                        started = time.perf_counter()
-                        on_checkpoint()
-            finally:
-                self.wall_s += time.perf_counter() - started
-                reporter.update(self.reproductions, self.best_fitness)
-                reporter.finish()
-        if self.metrics[-1]["reproduction"] != self.reproductions:
-            self._record()
+    def _core(self) -> Any:
+        return self.population.core
 
-    def _crossed(self, before: int, every: int) -> bool:
-        """Whether the replacements of the last tick passed a multiple of `every`."""
-        return self.reproductions // every > before // every
+    def _step(self, budget: int) -> None:
+        self._tick()
 
     def _tick(self) -> None:
         world, population = self.world, self.population
@@ -183,26 +145,8 @@ class RealtimeGymRun(RunFiles):
         for change in population.tick():
             world.restart(change.slot)
         every = self.config.run.metrics_every
-        if self._crossed(before, every) or self._solved:
+        if crossed(before, self.reproductions, every) or self._solved:
             self._record()
-
-    def _record(self) -> None:
-        log = new_metrics_log(1)
-        record(self.population.core, log)
-        self.metrics.extend(metrics_rows(log))
-
-    def save_interrupted(self) -> None:
-        self.write_outputs()
-
-    def summary(self) -> Summary:
-        return Summary(
-            experiment=self.config.experiment.name,
-            seed=self.seed,
-            solved=self._solved,
-            reproductions=self.reproductions,
-            best_fitness=self.best_fitness,
-            wall_s=round(self.wall_s, 3),
-        )
 
     def summary_fields(self) -> dict[str, Any]:
         """summary.json's Gymnasium fields; an unsolved run's best genome is verified on the
@@ -224,14 +168,11 @@ class RealtimeGymRun(RunFiles):
         }
 
     # -- files -----------------------------------------------------------------------------
-    def checkpoint_state(self) -> dict[str, Any]:
+    def _own_state(self) -> dict[str, Any]:
         """`Run`'s checkpoint layout (so the same checks read it), the population's own
         fields under "realtime", and the world's episode records."""
         state = self.population.state()
         return {
-            "rtneat_version": __version__,
-            "config": self.config.to_dict(),
-            "seed": self.seed,
             "problem": {"registry": state.pop("registry")},
             "population": state.pop("population"),
             "schedule_rng": state.pop("schedule_rng"),
@@ -243,24 +184,19 @@ class RealtimeGymRun(RunFiles):
             "verifications": self.verification.count,
             "eval_mean_return": self.eval_mean_return,
             "solved": self._solved,
-            "best_fitness": self.best_fitness,
             "best_return": None if self.best_return == -math.inf else self.best_return,
-            "best_genome": self.best_genome,
-            "metrics": self.metrics,
-            "wall_s": self.wall_s,
         }
 
     @classmethod
     def from_checkpoint(cls, path: Path) -> RealtimeGymRun:
-        data = load_checkpoint(path)
-        check_checkpoint(path, data, METRICS_FIELDS)
-        try:
+        data = read_checkpoint(path)
+        with refused_as_corrupt(path):
             config = config_from_dict(data["config"])
             run = cls(config, int(data["seed"]), path.parent)
             state = {key: data[key] for key in ("config", "seed", "population", "schedule_rng",
                                                 "schedule")}  # fmt: skip
             state |= data["realtime"] | {"registry": data["problem"]["registry"]}
-            run.population = Population.from_state(state, where=path)
+            run.population = Population.from_state(state, where=path, fresh_brains=True)
             run.world.load_state(data["world"])
             run.verify_rng.bit_generator.state = data["verify_rng"]
             run.verification.env_steps = int(data["eval_env_steps"])
@@ -271,12 +207,5 @@ class RealtimeGymRun(RunFiles):
             best = data["best_return"]
             run.best_return = -math.inf if best is None else float(best)
             run.best = genome_from_dict(data["best_genome"])
-            run.metrics = list(data["metrics"])
-            run.wall_s = float(data["wall_s"])
-        except ConfigError as exc:
-            raise CheckpointError(f"{path}: the config inside is not valid ({exc})") from None
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-            raise CheckpointError(
-                f"{path}: checkpoint is incomplete or corrupt ({exc!r})"
-            ) from None
+            run._load_shared(data)
         return run

@@ -28,7 +28,8 @@ from rtneat.genome.genome import first_hidden_id, initial_genome, validate_genom
 from rtneat.genome.innovation import new_registry
 from rtneat.genome.store import get_genome, put_genome
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict
-from rtneat.tasks.python import STEADY_TASKS, Evaluator, SteadyTask
+from rtneat.tasks.python import Evaluator, SteadyTask
+from rtneat.tasks.registry import STEADY_TASKS
 from rtneat.tasks.truth_table import Table, TruthTable
 from rtneat.tasks.vector_agents import Circle
 

@@ -7,19 +7,14 @@ the same config and seed give byte-identical files; a resumed run continues bit 
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import math
-import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 
-from rtneat import __version__
 from rtneat.config import (
     PYTHON_FITNESS_TASKS,
     Config,
@@ -29,7 +24,7 @@ from rtneat.config import (
     validate,
     with_added_keys,
 )
-from rtneat.errors import CheckpointError, ConfigError, InvalidGenomeError
+from rtneat.errors import InvalidGenomeError
 from rtneat.evolution.state import (
     check_core,
     core_to_dict,
@@ -40,9 +35,13 @@ from rtneat.evolution.state import (
     with_model,
 )
 from rtneat.experiments.problems import Problem, make_problem
-from rtneat.interrupts import interrupt_between_steps
-from rtneat.io.checkpoint import check_checkpoint
-from rtneat.io.jsonio import atomic_path, load_checkpoint, save_checkpoint, write_json, write_text
+from rtneat.experiments.runfiles import (
+    RUN_FILES,
+    Reporter,
+    RunFiles,
+    read_checkpoint,
+)
+from rtneat.io.checkpoint import refused_as_corrupt
 from rtneat.io.rundir import RunDirectory
 from rtneat.jit import Compiled, debug_checks
 from rtneat.tasks.python import FunctionTask, SteadyTask
@@ -52,59 +51,11 @@ from rtneat.tasks.steady_state import (
     evolve,
     metrics_rows,
     new_metrics_log,
-    record,
     score_all,
 )
 
 if TYPE_CHECKING:
     from rtneat.experiments.gym_realtime import RealtimeGymRun
-
-METRICS_FIELDS = (
-    "reproduction",
-    "best_fitness",
-    "mean_fitness",
-    "species",
-    "threshold",
-    "best_nodes",
-    "best_connections",
-)
-RUN_FILES = (
-    "config.toml",
-    "metrics.csv",
-    "best.json",
-    "checkpoint.json",
-    "fitness.png",
-    "summary.json",
-)
-
-
-@dataclass(frozen=True)
-class Summary:
-    experiment: str
-    seed: int
-    solved: bool
-    reproductions: int
-    best_fitness: float
-    wall_s: float
-
-
-class Reporter(Protocol):
-    def start(self, total: int, done: int) -> None: ...
-
-    def update(self, done: int, best_fitness: float) -> None: ...
-
-    def finish(self) -> None: ...
-
-
-class SilentReporter:
-    def start(self, total: int, done: int) -> None:
-        pass
-
-    def update(self, done: int, best_fitness: float) -> None:
-        pass
-
-    def finish(self) -> None:
-        pass
 
 
 def seed_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
@@ -115,65 +66,6 @@ def seed_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator, n
         np.random.default_rng(evolution),
         np.random.default_rng(schedule),
     )
-
-
-def format_value(value: Any) -> str:
-    """Exact and stable text for a metric: floats by repr (round-trip), the rest by str."""
-    return repr(value) if isinstance(value, float) else str(value)
-
-
-class RunFiles:
-    """What every kind of run writes into its directory (`RUN_FILES`): the subclass gives
-    `config`, `out_dir`, `metrics`, `best_genome`, `checkpoint_state()`, `summary()` and
-    `summary_fields()` (the task's extra summary fields)."""
-
-    config: Config
-    out_dir: Path | None
-    metrics: list[dict[str, Any]]
-
-    @property
-    def best_genome(self) -> dict[str, Any]:
-        raise NotImplementedError
-
-    def checkpoint_state(self) -> dict[str, Any]:
-        raise NotImplementedError
-
-    def summary(self) -> Summary:
-        raise NotImplementedError
-
-    def summary_fields(self) -> dict[str, Any]:
-        return {}
-
-    def write_config(self) -> None:
-        assert self.out_dir is not None
-        write_text(self.out_dir / "config.toml", self.config.to_toml())
-
-    def write_checkpoint(self) -> None:
-        assert self.out_dir is not None
-        save_checkpoint(self.out_dir / "checkpoint.json", self.checkpoint_state())
-        self._write_metrics()
-
-    def _write_metrics(self) -> None:
-        assert self.out_dir is not None
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(METRICS_FIELDS)
-        for row in self.metrics:
-            writer.writerow([format_value(row[f]) for f in METRICS_FIELDS])
-        write_text(self.out_dir / "metrics.csv", buffer.getvalue())
-
-    def write_outputs(self) -> Summary:
-        """Checkpoint, metrics, best genome, plot and summary: everything a finished run leaves."""
-        from rtneat.analysis.plots import plot_fitness
-
-        assert self.out_dir is not None
-        self.write_checkpoint()
-        write_json(self.out_dir / "best.json", self.best_genome)
-        with atomic_path(self.out_dir / "fitness.png") as png:
-            plot_fitness(self.metrics, png, self.config.experiment.name)
-        summary = self.summary()
-        write_json(self.out_dir / "summary.json", asdict(summary) | self.summary_fields())
-        return summary
 
 
 class Run(RunFiles):
@@ -204,8 +96,6 @@ class Run(RunFiles):
         init_rng, evo_rng, self.schedule_rng = seed_streams(seed)
         self.core: Any = self.problem.build(init_rng, evo_rng, self.schedule_rng)
         self._best = np.array([-1.0])
-        # False once an exception inside a Python fitness left a replacement unfinished: the
-        # last checkpoint written is then the state to resume from.
         self.consistent = True
         if fresh:
             bad = score_all(self.core, self.problem.task, self._best)
@@ -252,42 +142,20 @@ class Run(RunFiles):
     def solved(self) -> bool:
         return self.best_fitness >= self.stop_fitness or self.problem.solved()
 
-    def advance(
-        self,
-        budget: int,
-        reporter: Reporter | None = None,
-        on_checkpoint: Callable[[], None] | None = None,
-    ) -> None:
-        """Evolve until `budget` reproductions or the stop fitness, whichever comes first.
+    def _core(self) -> Any:
+        return self.core
 
-        Compiled code runs up to 250 replacements a call (so progress shows and Ctrl-C is
-        answered within milliseconds), never past the next checkpoint.
-        """
-        reporter = reporter or SilentReporter()
+    def _watch(self, interrupted: Callable[[], bool]) -> None:
+        self.problem.watch(interrupted)  # a Python fitness stops the loop on Ctrl-C
+
+    def _step(self, budget: int) -> None:
+        """Compiled code runs up to 250 replacements a call (so progress shows and Ctrl-C is
+        answered within milliseconds), never past the next checkpoint."""
+        until = min(budget, self.reproductions + 250)
         every = self.config.run.checkpoint_every
-        reporter.start(budget, self.reproductions)
-        started = time.perf_counter()
-        with interrupt_between_steps() as interrupted:
-            self.problem.watch(interrupted)  # a Python fitness stops the loop on Ctrl-C
-            try:
-                while self.reproductions < budget and not self.solved:
-                    if interrupted():  # Ctrl-C lands between replacements, never inside one
-                        raise KeyboardInterrupt
-                    until = min(budget, self.reproductions + 250)
-                    if every:
-                        until = min(until, _next_multiple(self.reproductions, every))
-                    self._evolve(until)
-                    reporter.update(self.reproductions, self.best_fitness)
-                    if every and self.reproductions % every == 0 and on_checkpoint:
-                        self.wall_s += time.perf_counter() - started
-                        started = time.perf_counter()
-                        on_checkpoint()
-            finally:
-                self.wall_s += time.perf_counter() - started
-                reporter.update(self.reproductions, self.best_fitness)
-                reporter.finish()
-        if self.metrics[-1]["reproduction"] != self.reproductions:
-            self._record()
+        if every:
+            until = min(until, _next_multiple(self.reproductions, every))
+        self._evolve(until)
 
     def _evolve(self, until: int) -> None:
         if debug_checks():  # one replacement at a time, every row and species checked after it
@@ -317,52 +185,22 @@ class Run(RunFiles):
             raise InvalidGenomeError("the core bred a genome it cannot score")
         self.metrics.extend(metrics_rows(log))
 
-    def _record(self) -> None:
-        """A metrics row of the population as it is."""
-        log = new_metrics_log(1)
-        record(self.core, log)
-        self.metrics.extend(metrics_rows(log))
-
-    def save_interrupted(self) -> None:
-        """After Ctrl-C: write everything, unless the interrupt landed inside a Python fitness
-        mid-replacement; the directory then keeps its last checkpoint, which resumes exactly."""
-        if self.consistent:
-            self.write_outputs()
-
     def summary_fields(self) -> dict[str, Any]:
         return dict(self.problem.summary_fields())
 
-    def summary(self) -> Summary:
-        return Summary(
-            experiment=self.config.experiment.name,
-            seed=self.seed,
-            solved=self.solved,
-            reproductions=self.reproductions,
-            best_fitness=self.best_fitness,
-            wall_s=round(self.wall_s, 3),
-        )
-
     # -- files -----------------------------------------------------------------------------
-    def checkpoint_state(self) -> dict[str, Any]:
+    def _own_state(self) -> dict[str, Any]:
         return {
-            "rtneat_version": __version__,
-            "config": self.config.to_dict(),
-            "seed": self.seed,
             "problem": self.problem.state(self.core),
             "population": core_to_dict(self.core, self.problem.encode),
             "schedule_rng": self.schedule_rng.bit_generator.state,
             "schedule": model_state(self.core),
-            "best_fitness": self.best_fitness,
-            "best_genome": self.best_genome,
-            "metrics": self.metrics,
-            "wall_s": self.wall_s,
         }
 
     @classmethod
     def from_checkpoint(cls, path: Path) -> Run:
-        data = load_checkpoint(path)
-        check_checkpoint(path, data, METRICS_FIELDS)
-        try:
+        data = read_checkpoint(path)
+        with refused_as_corrupt(path):
             config = config_from_dict(with_added_keys(data["config"]))
             run = cls(config, int(data["seed"]), path.parent, fresh=False)
             problem = run.problem
@@ -373,18 +211,7 @@ class Run(RunFiles):
             run._best[0] = float(data["best_fitness"])
             core = put_best(core, data["best_genome"], problem.put)
             run.core = core
-            run.metrics = list(data["metrics"])
-            run.wall_s = float(data["wall_s"])
-        except ConfigError as exc:
-            raise CheckpointError(f"{path}: the config inside is not valid ({exc})") from None
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-            raise CheckpointError(
-                f"{path}: checkpoint is incomplete or corrupt ({exc!r})"
-            ) from None
-        except CheckpointError:
-            raise
-        except Exception as exc:  # an invalid genome inside, for instance
-            raise CheckpointError(f"{path}: checkpoint holds invalid data ({exc})") from None
+            run._load_shared(data)
         # The last metrics row may sit off the every-N grid (the end of a run); a continued run
         # would not have written it, so drop it to keep resumed files equal to straight runs.
         every = config.run.metrics_every

@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from pathlib import Path
-from typing import TYPE_CHECKING, Literal, Protocol
+from typing import Literal, Protocol
 
 import numpy as np
 
 from rtneat.errors import InvalidGenomeError
 from rtneat.genome import graph
 from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
-
-if TYPE_CHECKING:
-    from rtneat.network.rownet import Network
 
 
 class Marks(Protocol):
@@ -30,6 +26,9 @@ SOURCES = (NodeType.INPUT, NodeType.BIAS)
 
 class Genome:
     """Node genes in order (inputs, bias, outputs, then hidden) and connection genes by innovation.
+
+    The edge form the layers above build and read; `rtneat.Genome` (`io.jsonio.Genome`) is this
+    with a user's conveniences (its JSON file, its network), which live in the layers they need.
 
     Keying connections by innovation number also keys them by node pair, because the registry maps
     each pair to exactly one innovation: a genome cannot hold two genes for the same pair.
@@ -49,32 +48,9 @@ class Genome:
         self.mode = mode
         self.fitness = fitness
 
-    # The edge form's conveniences for users (`rtneat.Genome`): JSON files and the network
-    # live in later layers (io, network), imported when called.
-
-    @classmethod
-    def load(cls, path: str | Path) -> Genome:
-        """A genome from its JSON file (`best.json`); CheckpointError if it is not one."""
-        from rtneat.io.jsonio import load_genome
-
-        return load_genome(Path(path))
-
-    def save(self, path: str | Path) -> None:
-        """Write the genome as JSON (the format of `best.json`), atomically."""
-        from rtneat.io.jsonio import save_genome
-
-        save_genome(Path(path), self)
-
-    def network(self) -> Network:
-        """The genome's network: `network().activate(rows)`, `(n, inputs)` → `(n, outputs)`."""
-        from rtneat.network.rownet import Network
-
-        return Network.from_genome(self)
-
     def copy(self) -> Genome:
         """A copy that shares the immutable genes; mutating the copy never touches the original."""
-        copy = Genome(dict(self.nodes), dict(self.connections), self.mode, self.fitness)
-        return copy
+        return type(self)(dict(self.nodes), dict(self.connections), self.mode, self.fitness)
 
     @property
     def input_ids(self) -> list[int]:

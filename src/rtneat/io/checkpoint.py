@@ -14,11 +14,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from rtneat.config import MAX_COUNT, config_from_dict, read_toml, with_added_keys
+from rtneat.config import MAX_COUNT, Config, config_from_dict, read_toml, with_added_keys
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.genome.genome import first_hidden_id
 
@@ -100,15 +101,19 @@ def _fitness(value: Any, where: str) -> float:
     return float(value)
 
 
-def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
-    """Refuse an inconsistent checkpoint with one line naming the field (CheckpointError)."""
+def _config_inside(data: Any, what: str) -> Config:
     if not isinstance(data, dict):
-        raise CheckpointError("a checkpoint must be a JSON object")
+        raise CheckpointError(f"{what} must be a JSON object")
     raw_config = _field(data, "config", dict, "")
     try:
-        config = config_from_dict(with_added_keys(raw_config))
+        return config_from_dict(with_added_keys(raw_config))
     except ConfigError as exc:
         raise CheckpointError(f"the config inside is not valid ({exc})") from None
+
+
+def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
+    """Refuse an inconsistent checkpoint with one line naming the field (CheckpointError)."""
+    config = _config_inside(data, "a checkpoint")
     if data.get("experiment") != config.experiment.name:
         raise _fail("experiment", data.get("experiment"), "is not the config's experiment.name")
     size = config.population.size
@@ -119,6 +124,15 @@ def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
     _field(data, "schedule_rng", dict, "")
     _field(data, "schedule", dict, "")
     population = _field(data, "population", dict, "")
+    reproductions = validate_population(population, size)
+    _validate_problem(_field(data, "problem", dict, ""), config.task, population["genomes"])
+    _validate_metrics(_field(data, "metrics", list, ""), metrics_fields, reproductions)
+
+
+def validate_population(population: Any, size: int) -> int:
+    """The population part of a checkpoint (`evolution.state.core_to_dict`): one genome, raw
+    fitness ≥ 0 and age per agent, counters, every slot in exactly one species; its
+    reproductions."""
     _field(population, "rng", dict, "population")
     for key in ("genomes", "fitness", "age"):
         items = _field(population, key, list, "population")
@@ -137,8 +151,46 @@ def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
     if reproductions > ticks:
         raise _fail("population.reproductions", reproductions, f"is more than the {ticks} ticks")
     _validate_species(_field(population, "speciation", dict, "population"), size)
-    _validate_problem(_field(data, "problem", dict, ""), config.task, population["genomes"])
-    _validate_metrics(_field(data, "metrics", list, ""), metrics_fields, reproductions)
+    return reproductions
+
+
+def validate_saved_population(data: Any, *, network_state: bool = True) -> None:
+    """Refuse an inconsistent saved `rtneat.Population` (`Population.state`) with one line
+    naming the field (CheckpointError); the network state's shapes are checked on loading
+    (`network_state=False`: not read, the brains start afresh)."""
+    config = _config_inside(data, "a saved Population")
+    size = config.population.size
+    _count(_field(data, "seed", int, ""), "seed")
+    inputs = _count(_field(data, "inputs", int, ""), "inputs", 1)
+    outputs = _count(_field(data, "outputs", int, ""), "outputs", 1)
+    dtype = _field(data, "dtype", str, "")
+    if dtype not in ("float64", "float32"):
+        raise _fail("dtype", dtype, "is not float64 or float32")
+    _count(_field(data, "min_lifetime", int, ""), "min_lifetime")
+    _count(_field(data, "schedule_mutations", int, ""), "schedule_mutations")
+    _field(data, "schedule_rng", dict, "")
+    _field(data, "schedule", dict, "")
+    fitness = _field(data, "fitness", list, "")
+    if len(fitness) != size:
+        raise CheckpointError(f"fitness: {len(fitness)} values, but population.size is {size}")
+    for slot, value in enumerate(fitness):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise _fail(f"fitness[{slot}]", value, "is not a number")
+    population = _field(data, "population", dict, "")
+    validate_population(population, size)
+    _validate_registry(
+        _field(data, "registry", dict, ""), first_hidden_id(inputs, outputs), population["genomes"]
+    )
+    if not network_state:
+        return
+    state = _field(data, "network_state", (list, type(None)), "")
+    recurrent = config.network.mode == "recurrent"
+    if recurrent and not isinstance(state, list):
+        raise _fail("network_state", state, "is not a list of each recurrent brain's state")
+    if recurrent and len(state) != size:
+        raise CheckpointError(f"network_state: {len(state)} brains, but population.size is {size}")
+    if not recurrent and state is not None:
+        raise _fail("network_state", state, "is not null (the networks are feed-forward)")
 
 
 def _validate_species(speciation: dict[str, Any], size: int) -> None:
@@ -171,8 +223,13 @@ def _validate_problem(problem: dict[str, Any], task: Any, genomes: list[Any]) ->
     if task.type != "truth_table":
         return
     fixed = first_hidden_id(len(task.inputs[0]), len(task.outputs[0]))
-    registry = _field(problem, "registry", dict, "problem")
-    where = "problem.registry"
+    _validate_registry(_field(problem, "registry", dict, "problem"), fixed, genomes, "problem.")
+
+
+def _validate_registry(registry: dict[str, Any], fixed: int, genomes: list[Any],
+                       prefix: str = "") -> None:  # fmt: skip
+    """Innovation ids in range, and every genome's nodes below the registry's next node id."""
+    where = f"{prefix}registry"
     next_node = _count(_field(registry, "next_node", int, where), f"{where}.next_node", fixed)
     next_innovation = _count(
         _field(registry, "next_innovation", int, where), f"{where}.next_innovation"
@@ -226,3 +283,20 @@ def check_checkpoint(path: Path, data: dict[str, Any], metrics_fields: Sequence[
             f"{path}: its config does not match {beside} (another experiment's checkpoint, or "
             "an edited config); resume refuses to mix them"
         )
+
+
+@contextmanager
+def refused_as_corrupt(where: str | Path) -> Iterator[None]:
+    """Building a run or population from checkpoint data: whatever the data breaks on (a
+    missing key, a wrong type, an invalid genome or config) becomes one CheckpointError line
+    naming the file."""
+    try:
+        yield
+    except ConfigError as exc:
+        raise CheckpointError(f"{where}: the config inside is not valid ({exc})") from None
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise CheckpointError(f"{where}: checkpoint is incomplete or corrupt ({exc!r})") from None
+    except CheckpointError:
+        raise
+    except Exception as exc:  # an invalid genome inside, for instance
+        raise CheckpointError(f"{where}: checkpoint holds invalid data ({exc})") from None

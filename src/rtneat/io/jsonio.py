@@ -14,12 +14,16 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rtneat.errors import CheckpointError, InvalidGenomeError
+from rtneat.genome import genome as edge
 from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
-from rtneat.genome.genome import Genome, validate_genome
+from rtneat.genome.genome import validate_genome
 from rtneat.io.checkpoint import sealed_text, verify_digest
+
+if TYPE_CHECKING:
+    from rtneat.network.rownet import Network
 
 GENOME_FORMAT = "rtneat.genome"
 CHECKPOINT_FORMAT = "rtneat.checkpoint"
@@ -27,7 +31,37 @@ VERSION = 1
 TMP = ".tmp"
 
 
-def genome_to_dict(genome: Genome) -> dict[str, Any]:
+class Genome(edge.Genome):
+    """`rtneat.Genome`: the edge form (`genome.genome.Genome`) with a user's conveniences, its
+    JSON file and its network. They live here, in the layer of files (and the network's, below
+    it), so the genome layer imports neither. Every genome the public API hands out is one:
+    `genome_from_dict` and `Genome.load` make them, `Population.genome` and `Result.best` give
+    them, and `copy()` keeps the class."""
+
+    __slots__ = ()
+
+    @classmethod
+    def of(cls, genome: edge.Genome) -> Genome:
+        """`genome` (any edge-form genome) as an `rtneat.Genome`, sharing its immutable genes."""
+        return cls(dict(genome.nodes), dict(genome.connections), genome.mode, genome.fitness)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Genome:
+        """A genome from its JSON file (`best.json`); CheckpointError if it is not one."""
+        return load_genome(Path(path))
+
+    def save(self, path: str | Path) -> None:
+        """Write the genome as JSON (the format of `best.json`), atomically."""
+        save_genome(Path(path), self)
+
+    def network(self) -> Network:
+        """The genome's network: `network().activate(rows)`, `(n, inputs)` → `(n, outputs)`."""
+        from rtneat.network.rownet import Network
+
+        return Network.from_genome(self)
+
+
+def genome_to_dict(genome: edge.Genome) -> dict[str, Any]:
     return {
         "format": GENOME_FORMAT,
         "version": VERSION,
@@ -176,7 +210,7 @@ def read_json(path: Path, kind: str) -> Any:
         raise CheckpointError(f"{path}: not a valid {kind} file (nested too deeply)") from None
 
 
-def save_genome(path: Path, genome: Genome) -> None:
+def save_genome(path: Path, genome: edge.Genome) -> None:
     write_json(path, genome_to_dict(genome))
 
 

@@ -220,6 +220,20 @@ class NumbaBackend:
         self.values[:] = 0.0
         self.previous[:] = 0.0
 
+    def _slot_cells(self, slot: int) -> slice:
+        """The slot's program cells: inputs, bias, then its evaluated nodes (`row_program`)."""
+        start = int(self.cells.start[slot])
+        return slice(start, start + self.num_inputs + 1 + int(self.count[slot]))
+
+    def slot_state(self, slot: int) -> NDArray[np.floating]:
+        cells = self._slot_cells(slot)
+        return np.stack([self.values[cells], self.previous[cells]])
+
+    def set_slot_state(self, slot: int, state: NDArray[np.floating]) -> None:
+        cells = self._slot_cells(slot)
+        self.values[cells] = state[0]
+        self.previous[cells] = state[1]
+
     @property
     def num_connections(self) -> int:
         return int(self.edges.sum())

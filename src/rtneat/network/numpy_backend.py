@@ -342,6 +342,23 @@ class NumpyBackend:
             buffer[start : start + m] = 0.0
             buffer[brain.hidden] = 0.0
 
+    def _slot_cells(self, slot: int) -> list[int]:
+        """The slot's value cells: inputs, bias, outputs, then its hidden nodes' cells."""
+        k, m = self.num_inputs, self.num_outputs
+        inputs = range(self._input_start + slot * k, self._input_start + (slot + 1) * k)
+        outputs = range(self._output_start + slot * m, self._output_start + (slot + 1) * m)
+        bias = self._input_start + self.num_agents * k + slot
+        return [*inputs, bias, *outputs, *self._brains[slot].hidden]
+
+    def slot_state(self, slot: int) -> NDArray[np.floating]:
+        cells = self._slot_cells(slot)
+        return np.stack([self._values[cells], self._previous[cells]])
+
+    def set_slot_state(self, slot: int, state: NDArray[np.floating]) -> None:
+        cells = self._slot_cells(slot)
+        self._values[cells] = state[0]
+        self._previous[cells] = state[1]
+
     @property
     def num_connections(self) -> int:
         """Enabled connections of all agents together (the work of one `activate`)."""

@@ -50,6 +50,10 @@ class Backend(Protocol):
 
     def reset_all(self) -> None: ...
 
+    def slot_state(self, slot: int) -> NDArray[np.floating]: ...
+
+    def set_slot_state(self, slot: int, state: NDArray[np.floating]) -> None: ...
+
     @property
     def num_connections(self) -> int: ...
 
@@ -168,6 +172,24 @@ class PopulationNetwork:
     def reset_all(self) -> None:
         """Zero every agent's recurrent state."""
         self._backend.reset_all()
+
+    def slot_state(self, slot: int) -> NDArray[np.floating]:
+        """What one agent's next recurrent step depends on beside its inputs: a `(2, cells)`
+        copy of its value cells after the last step and the step before, in the backend's own
+        cell order (`PopulationNetwork.backend`: a state is put back only under the same
+        backend, into a slot holding the same genome)."""
+        return self._backend.slot_state(slot)
+
+    def set_slot_state(self, slot: int, state: NDArray[np.floating]) -> None:
+        """Put back a `slot_state` (of the same backend and genome): the agent then steps
+        bit for bit as the one it was taken from. ValueError if its shape does not fit."""
+        expected = self._backend.slot_state(slot).shape
+        values = np.asarray(state, dtype=self.dtype)
+        if values.shape != expected:
+            raise ValueError(
+                f"slot {slot}: a recurrent state of shape {values.shape}, its network has {expected}"
+            )
+        self._backend.set_slot_state(slot, values)
 
     @property
     def num_connections(self) -> int:

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from rtneat.errors import CheckpointError
-from rtneat.experiments.runner import METRICS_FIELDS
+from rtneat.experiments.runfiles import METRICS_FIELDS
 
 RESULTS_FILE = "results.sqlite"
 LOCK_TIMEOUT_S = 30.0

@@ -37,7 +37,7 @@ from rtneat.errors import ConfigError, FitnessError
 from rtneat.evolution.core import Core
 from rtneat.jit import jit, jit_enabled
 from rtneat.network.rownet import Network, code_cyclic, row_code
-from rtneat.tasks.steady_state import halted, score
+from rtneat.tasks.steady_state import halted, score, scored
 
 if jit_enabled():
     from numba import objmode
@@ -153,22 +153,6 @@ def function_task(config: Config, seeds: np.random.SeedSequence) -> SteadyTask:
     """`[task] type = "python"`: the function `task.fitness` names."""
     inputs, outputs = task_shape(config.task)
     return FunctionTask(load_function(config.task.fitness), inputs, outputs, config.task.fitness)
-
-
-# Task types scored in Python, by the factory that builds their task from the config and a
-# seed sequence of their own (the run's fourth stream, `SeedSequence(seed).spawn(4)[3]`).
-def gymnasium_task(config: Config, seeds: np.random.SeedSequence) -> SteadyTask:
-    """`[task] type = "gymnasium"`: episodes of the env `task.env_id` (`tasks.gym`, which
-    imports Gymnasium only when a run needs it)."""
-    from rtneat.tasks.gym import GymTask
-
-    return GymTask(config, seeds)
-
-
-STEADY_TASKS: dict[str, Callable[[Config, np.random.SeedSequence], SteadyTask]] = {
-    "python": function_task,
-    "gymnasium": gymnasium_task,
-}
 
 
 def as_task(fitness: Any, config: Config) -> SteadyTask:
@@ -347,11 +331,7 @@ def _score_python(core: Core, slot: int, task: PythonTask) -> bool:
     handle = task.handle[0]
     with objmode(value="float64"):
         value = call_evaluator(handle, slot, ints, floats)
-    if not value >= 0.0:
-        return False
-    core.agents.fitness[slot] = value
-    core.pop.fitness[slot] = value
-    return True
+    return scored(core, slot, value)
 
 
 @halted.register(PythonTask)

@@ -45,10 +45,18 @@ from rtneat.evolution.state import (
     with_model,
     with_registry,
 )
-from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
+from rtneat.genome.genome import Genome as EdgeGenome
+from rtneat.genome.genome import first_hidden_id, initial_genome
 from rtneat.genome.innovation import Registry, new_registry
 from rtneat.genome.store import get_genome, put_genome
-from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint, save_checkpoint
+from rtneat.io.checkpoint import refused_as_corrupt, validate_saved_population
+from rtneat.io.jsonio import (
+    Genome,
+    genome_from_dict,
+    genome_to_dict,
+    load_checkpoint,
+    save_checkpoint,
+)
 from rtneat.jit import Compiled
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks.python import check_scores
@@ -140,14 +148,14 @@ class Population:
         self._setup(config, seed, genomes, registry, streams, min_lifetime_ticks(config), dtype)
 
     @classmethod
-    def from_genomes(cls, config: Config, seed: int, genomes: list[Genome], registry: Registry,
+    def from_genomes(cls, config: Config, seed: int, genomes: list[EdgeGenome], registry: Registry,
                      streams: Streams, *, min_lifetime: int, dtype: DTypeLike) -> Population:  # fmt: skip
         """A population of `genomes` (a world's own initial brains, as the game's)."""
         population = cls.__new__(cls)
         population._setup(config, seed, genomes, registry, streams, min_lifetime, dtype)
         return population
 
-    def _setup(self, config: Config, seed: int, genomes: list[Genome], registry: Registry,
+    def _setup(self, config: Config, seed: int, genomes: list[EdgeGenome], registry: Registry,
                streams: Streams, min_lifetime: int, dtype: DTypeLike) -> None:  # fmt: skip
         if len(genomes) < 2:
             raise ConfigError(f"population.size: {len(genomes)} agents; rtNEAT needs at least 2")
@@ -225,7 +233,7 @@ class Population:
         `fitness` the raw fitness the last tick judged it by."""
         if not 0 <= slot < self.size:
             raise IndexError(f"slot {slot} is not in 0..{self.size - 1}")
-        genome = get_genome(self.core.pop, slot, self._mode)
+        genome = Genome.of(get_genome(self.core.pop, slot, self._mode))
         genome.fitness = float(self.core.agents.fitness[slot])
         return genome
 
@@ -286,7 +294,15 @@ class Population:
             "schedule": model_state(core),
             "fitness": self.fitness.tolist(),
             "schedule_mutations": self.schedule_mutations,
+            "network_state": self._network_state(),
         }
+
+    def _network_state(self) -> list[list[list[float]]] | None:
+        """Every recurrent brain's cells (`PopulationNetwork.slot_state`): a recurrent network's
+        next step reads the last one. None for feed-forward brains, which keep no state."""
+        if self._mode != "recurrent":
+            return None
+        return [self.brains.slot_state(slot).tolist() for slot in range(self.size)]
 
     @classmethod
     def load(cls, path: str | Path) -> Population:
@@ -295,14 +311,21 @@ class Population:
         return cls.from_state(load_checkpoint(where), where)
 
     @classmethod
-    def from_state(cls, data: dict[str, Any], where: str | Path = "population") -> Population:
-        """The population `state()` gave (`where` names its file in errors)."""
-        if data.get("kind") != CHECKPOINT_KIND:
+    def from_state(cls, data: dict[str, Any], where: str | Path = "population", *,
+                   fresh_brains: bool = False) -> Population:  # fmt: skip
+        """The population `state()` gave (`where` names its file in errors), checked whole
+        first: an inconsistent state is refused with one CheckpointError line. `fresh_brains`
+        starts every recurrent brain's state at zero instead (a world whose episodes restart)."""
+        if not isinstance(data, dict) or data.get("kind") != CHECKPOINT_KIND:
             raise CheckpointError(
                 f"{where}: a run's checkpoint, not a saved Population (continue it with "
                 "`rtneat resume`)"
             )
         try:
+            validate_saved_population(data, network_state=not fresh_brains)
+        except CheckpointError as exc:
+            raise CheckpointError(f"{where}: {exc}") from None
+        with refused_as_corrupt(where):
             config = config_from_dict(data["config"])
             population = cls.from_genomes(
                 config,
@@ -313,24 +336,20 @@ class Population:
                 min_lifetime=int(data["min_lifetime"]),
                 dtype=np.dtype(data["dtype"]),
             )
+            if (population.inputs, population.outputs) != (data["inputs"], data["outputs"]):
+                raise ValueError(
+                    f"genomes of {population.inputs} inputs and {population.outputs} outputs, "
+                    f"saved as {data['inputs']} and {data['outputs']}"
+                )
             core = with_registry(population.core, data["registry"])
             core = load_core(core, data["population"], population._put)
             core = with_model(core, data["schedule"])
             core.schedule_rng.bit_generator.state = data["schedule_rng"]
             population.core = core
-            fitness = np.array(data["fitness"], dtype=np.float64)
-            if fitness.shape != population.fitness.shape:
-                raise ValueError(f"{fitness.shape[0]} fitness values for {population.size} agents")
-            population.fitness[:] = fitness
+            population.fitness[:] = np.array(data["fitness"], dtype=np.float64)
             population.schedule_mutations = int(data["schedule_mutations"])
-        except ConfigError as exc:
-            raise CheckpointError(f"{where}: the config inside is not valid ({exc})") from None
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-            raise CheckpointError(f"{where}: incomplete or corrupt ({exc!r})") from None
-        except CheckpointError:
-            raise
-        except Exception as exc:  # an invalid genome inside, for instance
-            raise CheckpointError(f"{where}: holds invalid data ({exc})") from None
+            for slot, cells in enumerate([] if fresh_brains else data["network_state"] or []):
+                population.brains.set_slot_state(slot, np.array(cells, dtype=np.float64))
         return population
 
     def _encode(self, store: Any, row: int) -> dict[str, Any]:

@@ -36,6 +36,17 @@ def score(core: Any, slot: int, task: Any) -> bool:  # type: ignore[empty-body]
     store's); False if the genome cannot be scored."""
 
 
+@jit(inline=True)
+def scored(core: Any, slot: int, value: float) -> bool:
+    """What every `score` ends with: `value` becomes the slot's fitness (its agent's and its
+    row's) when it is a number ≥ 0; False (the genome cannot be scored) when not, NaN too."""
+    if not value >= 0.0:
+        return False
+    core.agents.fitness[slot] = value
+    core.pop.fitness[slot] = value
+    return True
+
+
 @generic()
 def halted(task: Any) -> bool:  # type: ignore[empty-body]
     """Whether the task asks the loop to stop after the replacement in progress (a Python

@@ -18,7 +18,7 @@ from rtneat.genome.store import GenomeStore, new_store, put_genome
 from rtneat.jit import jit
 from rtneat.network.phenotype import Phenotype
 from rtneat.network.rownet import net_values, row_net
-from rtneat.tasks.steady_state import halted, score
+from rtneat.tasks.steady_state import halted, score, scored
 
 WRONG_SHAPE = -1.0  # what `row_fitness` returns instead of a fitness (fitness is never negative)
 CYCLIC = -2.0
@@ -131,11 +131,7 @@ class Table(NamedTuple):
 def _score_table(core: Core, slot: int, table: Table) -> bool:
     """Eq. 13 of the slot's genome into the agent's fitness; False if it cannot be scored."""
     value = row_fitness(core.pop, slot, table.inputs, table.expected, core.params.recurrent)
-    if value < 0.0:
-        return False
-    core.agents.fitness[slot] = value
-    core.pop.fitness[slot] = value
-    return True
+    return scored(core, slot, value)
 
 
 @halted.register(Table)

@@ -7,7 +7,7 @@ from typing import NamedTuple
 
 from rtneat.evolution.vector_agents import VectorCore
 from rtneat.jit import jit
-from rtneat.tasks.steady_state import halted, score
+from rtneat.tasks.steady_state import halted, score, scored
 
 
 class Circle(NamedTuple):
@@ -27,9 +27,7 @@ def circle_edge_fitness(x: float, y: float, radius: float) -> float:
 def _score_circle(core: VectorCore, slot: int, circle: Circle) -> bool:
     value = circle_edge_fitness(core.pop.position[slot, 0], core.pop.position[slot, 1],
                                 circle.radius)  # fmt: skip
-    core.agents.fitness[slot] = value
-    core.pop.fitness[slot] = value
-    return True
+    return scored(core, slot, value)
 
 
 @halted.register(Circle)
