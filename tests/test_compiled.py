@@ -36,3 +36,8 @@ def test_a_compiled_entry_follows_its_arguments_when_their_types_change() -> Non
     assert call(same) == call(same) == 8.0
     assert argument_kind(same) == argument_kind(Pair(np.zeros(3), np.zeros(2)))
     assert argument_kind(same) != argument_kind(Pair(np.zeros(3), np.zeros((1, 2))))
+    assert argument_kind(np.zeros(4)[1:]) == argument_kind(np.zeros(3))  # a view: same type
+    frozen = np.zeros(3)
+    frozen.setflags(write=False)
+    assert argument_kind(frozen) != argument_kind(np.zeros(3))
+    assert argument_kind(np.zeros((2, 3)).T) != argument_kind(np.zeros((3, 2)))

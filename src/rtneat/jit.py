@@ -186,6 +186,9 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
     return wrap
 
 
+_TYPED_FLAGS = 0x1 | 0x2 | 0x100 | 0x400  # numpy's flag bits numba's array types depend on
+
+
 def argument_kind(value: Any) -> Any:
     """What numba's type of `value` depends on, found in µs where `typeof` of a NamedTuple of a
     hundred arrays takes ms: an array's dtype, dimensions, layout and flags; a NamedTuple's
@@ -194,10 +197,8 @@ def argument_kind(value: Any) -> Any:
     needless re-typing)."""
     import numpy as np  # here: `import rtneat.jit` (the command line's start) stays without numpy
 
-    if isinstance(value, np.ndarray):
-        flags = value.flags
-        return (value.dtype, value.ndim, flags.c_contiguous, flags.f_contiguous,
-                flags.writeable, flags.aligned)  # fmt: skip
+    if isinstance(value, np.ndarray):  # flags C and F contiguous, aligned, writeable (not OWNDATA)
+        return (value.dtype, value.ndim, value.flags.num & _TYPED_FLAGS)
     if isinstance(value, tuple) and hasattr(value, "_fields"):
         return (type(value), tuple(argument_kind(field) for field in value))
     return type(value)
