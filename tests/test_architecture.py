@@ -13,7 +13,7 @@ from pathlib import Path
 import rtneat
 
 LAYERS = [
-    "errors", "jit", "interrupts", "config", "genome", "mutation", "network", "evolution", "io", "game",
+    "version", "errors", "jit", "interrupts", "config", "genome", "mutation", "network", "evolution", "io", "game",
     "tasks", "experiments", "sweeps", "analysis", "game.viewer", "cli",
 ]  # fmt: skip
 # game/ (world, objectives, render, session) sits below tasks/, whose game session evolves in it;

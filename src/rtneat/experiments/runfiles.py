@@ -18,12 +18,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from rtneat import __version__
 from rtneat.config import Config
 from rtneat.interrupts import interrupt_between_steps
 from rtneat.io.checkpoint import check_checkpoint
 from rtneat.io.jsonio import atomic_path, load_checkpoint, save_checkpoint, write_json, write_text
 from rtneat.tasks.steady_state import metrics_rows, new_metrics_log, record
+from rtneat.version import __version__
 
 METRICS_FIELDS = (
     "reproduction",

@@ -12,9 +12,9 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 from urllib.parse import urlsplit
 
-from rtneat import __version__
 from rtneat.errors import ConfigError
 from rtneat.sweeps.sweep import SweepError, SweepTask, execute_run
+from rtneat.version import __version__
 
 INSTALL_HINT = "install it with `pip install 'rtneat[dask]'`"
 

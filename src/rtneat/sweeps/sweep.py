@@ -20,13 +20,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from rtneat import __version__
 from rtneat.config import MAX_COUNT, config_from_dict
 from rtneat.errors import ConfigError, RtneatError
 from rtneat.experiments.problems import check_task
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import run_experiment
 from rtneat.sweeps.results import RESULTS_FILE, ResultsDB, RunKey
+from rtneat.version import __version__
 
 
 class SweepError(RtneatError):

@@ -30,7 +30,6 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from rtneat import __version__
 from rtneat.config import Config, config_from_dict, task_shape
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.evolution.core import replace_due, schedule, tick_ages
@@ -60,6 +59,7 @@ from rtneat.io.jsonio import (
 from rtneat.jit import Compiled
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks.python import check_scores
+from rtneat.version import __version__
 
 CHECKPOINT_KIND = "population"
 
