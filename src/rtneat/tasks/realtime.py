@@ -295,6 +295,8 @@ class Population:
             "fitness": self.fitness.tolist(),
             "schedule_mutations": self.schedule_mutations,
             "network_state": self._network_state(),
+            # Each backend keeps a brain's cells in its own order: they load only under it.
+            "network_backend": self.brains.backend if self._mode == "recurrent" else None,
         }
 
     def _network_state(self) -> list[list[list[float]]] | None:
@@ -348,7 +350,15 @@ class Population:
             population.core = core
             population.fitness[:] = np.array(data["fitness"], dtype=np.float64)
             population.schedule_mutations = int(data["schedule_mutations"])
-            for slot, cells in enumerate([] if fresh_brains else data["network_state"] or []):
+            cells_of = [] if fresh_brains else data["network_state"] or []
+            saved = data.get("network_backend") if cells_of else population.brains.backend
+            if saved != population.brains.backend:
+                raise CheckpointError(
+                    f"{where}: its recurrent brains' cells are in the {saved!r} backend's order, "
+                    f"this process runs the {population.brains.backend!r} one (RTNEAT_NO_JIT "
+                    "picks numpy): load it as it was saved"
+                )
+            for slot, cells in enumerate(cells_of):
                 population.brains.set_slot_state(slot, np.array(cells, dtype=np.float64))
         return population
 
