@@ -265,6 +265,11 @@ class EdaConfig:
     structure: bool = _setting(
         True, None, "add and remove connections by existence probability scaled by power"
     )
+    gate: float = _probability_setting(
+        1.0,
+        "each agent in the range is EDA-mutated with this probability at a replacement (1: every "
+        "one, every time, as specified; table 3's mutate_weight_prob 0.05 is another reading)",
+    )
 
 
 @dataclass(frozen=True)
@@ -410,6 +415,7 @@ ADDED_KEYS: dict[str, dict[str, Any]] = {
     "mutation": _ADDED_MUTATION_KEYS,
     "explore_mutation": _ADDED_MUTATION_KEYS,
     "exploit_mutation": _ADDED_MUTATION_KEYS,
+    "eda": {"gate": 1.0},
     "task": {
         "fitness": "",
         "fitness_transform": "none",

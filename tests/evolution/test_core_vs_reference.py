@@ -38,6 +38,8 @@ CASES: dict[str, tuple[str, list[str], int]] = {
         HEAVY,
     ),
     "xor3-eda-0-10-weights-only": ("xor3-eda-0-10", ["eda.structure=false"], SCHEDULED),
+    "xor3-eda-gated-20-60": ("xor3-eda-gated-20-60", [], SCHEDULED),
+    "xor3-eda-0-10-gated-half": ("xor3-eda-0-10", ["eda.gate=0.5"], SCHEDULED),
     # rtneat's tuned defaults saturate sigmoids until a fitness of exactly 1.0 is reached, often
     # within the budget: a stop fitness above 1 keeps the whole run.
     "xor3-tuned": ("xor3-tuned", ["run.stop_fitness=1.5"], CHEAP),

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from helpers import TABLE_2, TABLE_3
 from reference.eda import EDAMutator
@@ -46,6 +48,9 @@ SCHEDULE_EXPERIMENTS = {
     "xor3-eda-0-10": ("eda", None, [0.0, 0.1]),
     "xor3-eda-10-30": ("eda", None, [0.1, 0.3]),
     "xor3-eda-20-60": ("eda", None, [0.2, 0.6]),
+    "xor3-eda-gated-0-10": ("eda", None, [0.0, 0.1]),
+    "xor3-eda-gated-10-30": ("eda", None, [0.1, 0.3]),
+    "xor3-eda-gated-20-60": ("eda", None, [0.2, 0.6]),
 }
 
 
@@ -205,6 +210,44 @@ def test_eda_schedule_builds_its_model_from_the_top_20_percent():
     schedule(core)
     assert model_to_dict(core.model) == expected.to_dict()
     assert core.model.genomes[0] == 10
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.05, 0.3, 0.7, 1.0]))
+def test_a_gated_eda_pass_mutates_only_agents_of_its_range_in_rank_order(seed, gate):
+    """`eda.gate`: the slots changed are a subsequence of the range's, in rank order, each
+    once; every other genome is left exactly; gate 0 changes none, and gate 1 changes what the
+    ungated pass changes, identically (it draws nothing for the gate)."""
+    cores = []
+    for g in (gate, 1.0):
+        core = xor3_core(50, seed=1 + seed % 7, kind="eda", exploit_range=[0.2, 0.6])
+        core = core._replace(passes=core.passes._replace(eda_gate=np.full(2, g)))
+        by_rank = set_ranking(core, np.random.default_rng(seed))
+        core.schedule_rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+        cores.append(core)
+    before = genomes(cores[0])
+    changed = schedule(cores[0]).tolist()
+    ungated = schedule(cores[1]).tolist()
+    in_range = by_rank[10:30]
+    assert len(set(changed)) == len(changed)
+    assert changed == [s for s in in_range if s in changed]
+    after = genomes(cores[0])
+    assert all(after[s] == before[s] for s in range(50) if s not in changed)
+    if gate == 0.0:
+        assert changed == []
+    if gate == 1.0:
+        assert changed == ungated and after == genomes(cores[1])
+
+
+def test_the_gated_eda_experiments_are_the_thesiss_eda_ones_with_table_3s_probability():
+    for rank_range in ("0-10", "10-30", "20-60"):
+        gated, plain = (
+            load_experiment(f"xor3-eda-gated-{rank_range}"),
+            load_experiment(f"xor3-eda-{rank_range}"),
+        )
+        assert plain.eda.gate == 1.0 and gated.eda.gate == TABLE_3.mutate_weight_prob == 0.05
+        same = dataclasses.replace(gated, experiment=plain.experiment, eda=plain.eda)
+        assert same == plain
 
 
 def test_incremental_eda_schedule_accumulates_its_model_across_replacements():

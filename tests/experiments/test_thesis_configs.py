@@ -48,6 +48,10 @@ PINNED = {
     "xor3-eda-0-10": "15f30fbecc1e4046",
     "xor3-eda-10-30": "07ab828f8a74a5ba",
     "xor3-eda-20-60": "958965b23339c456",
+    # Readings of §4.4 (issue 14, item 5): the EDA ones gated per agent by table 3's 0.05.
+    "xor3-eda-gated-0-10": "a52426b689784171",
+    "xor3-eda-gated-10-30": "b2d2dd3af79be382",
+    "xor3-eda-gated-20-60": "b61ffc8658458d1e",
     "xor3-exploit-0-10": "2486a59055cfb26d",
     "xor3-exploit-10-30": "b5c6ddfaedbf2ee9",
     "xor3-exploit-20-60": "408abbe30aa3b9ca",

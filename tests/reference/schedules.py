@@ -34,6 +34,9 @@ class SchedulePass:
     name: str
     positions: Callable[[int], range]
     mutator: Mutator
+    # Each selected agent is mutated with this probability (one draw of the schedule's
+    # Generator before its mutation; none at 1): `eda.gate`.
+    gate: float = 1.0
 
 
 @dataclass
@@ -62,7 +65,11 @@ class Schedule:
         for p in self.passes:
             slots = select_slots(order, p.positions(loop.size), protected)
             self.last[p.name] = slots
-            changed.extend(s for s in slots if p.mutator.mutate(loop.genomes[s], rng))
+            for s in slots:
+                if p.gate < 1.0 and rng.random() >= p.gate:
+                    continue
+                if p.mutator.mutate(loop.genomes[s], rng):
+                    changed.append(s)
         return changed
 
     def model_size(self, size: int) -> int:
@@ -109,7 +116,7 @@ def make_schedule(config: Config, registry: InnovationRegistry | None) -> Schedu
         return Schedule([exploit, explore], s.protect_young)
     eda = EDAMutator(config.eda.power, config.eda.structure)
     return Schedule(
-        [SchedulePass("eda", exploit_positions, eda)],
+        [SchedulePass("eda", exploit_positions, eda, config.eda.gate)],
         s.protect_young,
         eda=eda,
         model_fraction=config.eda.model_fraction,

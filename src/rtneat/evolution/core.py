@@ -89,6 +89,7 @@ class SchedulePasses(NamedTuple):
     mutation: tuple[MutationParams, MutationParams]
     eda_power: np.ndarray
     eda_structure: np.ndarray
+    eda_gate: np.ndarray
     protect_young: bool
     model_size: int
     model_reset: bool
@@ -404,7 +405,9 @@ def schedule(core: Core) -> Any:
     """The mutation schedule after a replacement (SPEC §5, thesis §5.1.2–5.1.5): rank by f'
     once, build the EDA model from the top when a pass is EDA, then each pass mutates the
     slots at its rank positions in rank order, skipping agents younger than m when
-    `protect_young`. The slots changed, in order (a slot twice if two passes changed it)."""
+    `protect_young`, and an EDA pass's agents each with probability `eda_gate` (one draw of
+    the schedule's Generator an agent, none at 1). The slots changed, in order (a slot twice
+    if two passes changed it)."""
     passes, pop, rng, model, registry = (
         core.passes,
         core.pop,
@@ -428,6 +431,9 @@ def schedule(core: Core) -> Any:
             if passes.protect_young and age[slot] < m:
                 continue
             if passes.kind[p] == EDA_PASS:
+                gate = passes.eda_gate[p]
+                if gate < 1.0 and rng.random() >= gate:
+                    continue  # gated: this agent is left alone this time (1: no draw at all)
                 done = eda_mutate_row(pop, slot, model, passes.eda_power[p],
                                       passes.eda_structure[p], recurrent, rng)  # fmt: skip
             else:

@@ -106,6 +106,7 @@ def schedule_passes(config: Config, size: int) -> SchedulePasses:
         (mutation[0], mutation[1]),
         np.full(MAX_PASSES, float(config.eda.power)),
         np.full(MAX_PASSES, bool(config.eda.structure)),
+        np.full(MAX_PASSES, float(config.eda.gate)),
         bool(s.protect_young),
         max(1, rank_cut(config.eda.model_fraction, size)) if s.kind == "eda" else 0,
         bool(config.eda.reset),
