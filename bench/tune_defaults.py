@@ -47,7 +47,9 @@ PEER = ("xor2-connected",)
 # Disjoint seed ranges: tuning never sees a reported seed.
 SEARCH_SEEDS, SEARCH_FIRST = 4, 1001
 REFINE_SEEDS, REFINE_FIRST = 8, 2001
-REPORT_SEEDS, REPORT_FIRST = 20, 1
+# Seeds 1–20 reported e05 and then f-species3 (round 4's choice); round 5's choice is reported on
+# seeds no tuning run and no earlier report used.
+REPORT_SEEDS, REPORT_FIRST = 20, 21
 SEARCH_RANDOM = 30  # random configurations, besides the two anchors
 REFINE_TOP = 5
 SPACE_SEED = 14  # the random search's Generator (issue 14)
@@ -114,6 +116,42 @@ SPACE3: dict[str, list[Any]] = {
 SEARCH3_RANDOM = 16
 ROUNDS = (("c", SPACE, SEARCH_RANDOM), ("d", SPACE2, SEARCH2_RANDOM), ("e", SPACE3, SEARCH3_RANDOM))
 KEYS = list(SPACE2)  # every key a round searched
+
+# Round 4, written after the report on e05 (a later session): XOR2 from an empty start missed its
+# target (17/20 on the reported seeds, each unsolved run stuck at 0.8420). One-factor changes from
+# e05 aimed at the causes the stuck runs show (`XOR2_ROUND`), each on XOR2 over 30 fresh tuning
+# seeds; the best few then on every development task over 10 more (`stage_check`).
+XOR2_SEEDS, XOR2_FIRST = 30, 3001
+CHECK_SEEDS, CHECK_FIRST = 10, 3101
+CHECK_TOP = 3
+XOR2_ROUND: dict[str, dict[str, Any]] = {
+    "f-e05": {},
+    "f-species3": {"population.target_species": 3},
+    "f-species4": {"population.target_species": 4},
+    "f-bound3": {"mutation.weight_bound": 3.0},
+    "f-unbounded": {"mutation.weight_bound": 0.0},
+    "f-perturb2": {"mutation.perturb_weight_dev": 2.0},
+    "f-node0.3": {"mutation.add_node_prob": 0.3},
+    "f-survival0.4": {"population.survival_threshold": 0.4},
+    "f-lifetime12": {"population.min_lifetime": 12.0},
+    "f-crossover0": {"population.crossover_prob": 0.0},
+}
+
+# Round 5, written after f-species3 (round 4's choice) was reported on seeds 1–20: XOR2 20/20,
+# median 777.5, but XOR3's median 1593 missed its 1500 (e05: 1096). f-species3 with one more
+# change each, aimed at XOR3's speed, on XOR2 and XOR3 over fresh tuning seeds. The rule, fixed
+# before these ran: among those that solve every run of both, the lowest XOR3 median whose XOR2
+# median is at most 1000; f-species3 if none beats it. The report then moves to seeds 21–40,
+# which no tuning run and no earlier report used.
+ROUND5_SEEDS, ROUND5_FIRST = 20, 3201
+ROUND5_TASKS = ("xor2", "xor3")
+ROUND5: dict[str, dict[str, Any]] = {
+    "g-species3": {},
+    "g-lifetime12": {"population.min_lifetime": 12.0},
+    "g-survival0.1": {"population.survival_threshold": 0.1},
+    "g-perturb3": {"mutation.perturb_weight_dev": 3.0},
+    "g-node0.2": {"mutation.add_node_prob": 0.2},
+}
 
 # The thesis's values of every searched key (table 2, §5.1); "thesis" in every table.
 THESIS: dict[str, Any] = {
@@ -267,18 +305,101 @@ def stage_refine(workers: int) -> None:
     )
     write_csv(DOCS / "refine.csv", tried_rows("refine", configs, groups))
     chosen = [label for label, _ in ranked(DOCS / "refine.csv") if label != "thesis"][0]
+    write_chosen("refine", chosen, everything[chosen])
+
+
+def write_chosen(stage: str, label: str, values: dict[str, Any]) -> None:
     lines = [
-        f"# The configuration chosen by bench/tune_defaults.py refine: {chosen}",
+        f"# The configuration chosen by bench/tune_defaults.py {stage}: {label}",
         "# (Config's defaults)",
         "",
     ]
     sections: dict[str, dict[str, Any]] = {}
-    for key, value in everything[chosen].items():
+    for key, value in values.items():
         section, name = key.split(".")
         sections.setdefault(section, {})[name] = value
     import tomli_w
 
     (DOCS / "chosen.toml").write_text("\n".join(lines) + tomli_w.dumps(sections), encoding="utf-8")
+
+
+def xor2_round() -> dict[str, dict[str, Any]]:
+    """Round 4's configurations: e05 (the first defaults) with each one-factor change."""
+    e05 = candidates()["e05"]
+    return {label: {**e05, **change} for label, change in XOR2_ROUND.items()}
+
+
+def xor2_rows(configs: dict[str, dict[str, Any]], groups: dict[str, Group]) -> list[dict[str, Any]]:
+    rows = []
+    for label in configs:
+        s = describe(groups[f"xor2.{label}"])
+        change = XOR2_ROUND.get(label, {})
+        rows.append({"stage": "xor2", "configuration": label,
+                     "change from e05": " ".join(f"{k}={json.dumps(v)}" for k, v in change.items()),
+                     "xor2 solved": f"{s.solved}/{s.runs}", "xor2 median": s.median_to_solve,
+                     "xor2 cost": round(cost(groups[f"xor2.{label}"]), 4)})  # fmt: skip
+    return rows
+
+
+def stage_xor2(workers: int) -> None:
+    configs = xor2_round()
+    paths = write_configs("xor2", dict(configs), ("xor2",))
+    groups = sweep("xor2", paths, XOR2_SEEDS, XOR2_FIRST, workers)
+    write_csv(DOCS / "xor2-round.csv", xor2_rows(configs, groups))
+
+
+def stage_check(workers: int) -> None:
+    """The best `CHECK_TOP` of round 4 (by XOR2 solved, then cost) and e05 on every development
+    task over fresh seeds. The choice puts the targets first (the score, a mean cost, does not
+    weigh a missed rate; e05 had the best score and missed XOR2's): the best score among those
+    that solved every XOR2 run of round 4 and of the check and every XOR3 run of the check; e05
+    if none did."""
+    everything = candidates()
+    with (DOCS / "xor2-round.csv").open(encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    solved = {r["configuration"]: int(r["xor2 solved"].split("/")[0]) for r in rows}
+    best = sorted((r for r in rows if r["configuration"] != "f-e05"),
+                  key=lambda r: (-solved[r["configuration"]], float(r["xor2 cost"])))  # fmt: skip
+    round4 = xor2_round()
+    configs = {"e05": everything["e05"]}
+    configs.update({r["configuration"]: round4[r["configuration"]] for r in best[:CHECK_TOP]})
+    groups = sweep(
+        "check", write_configs("check", dict(configs), DEV), CHECK_SEEDS, CHECK_FIRST, workers
+    )
+    write_csv(DOCS / "check.csv", tried_rows("check", configs, groups))
+
+    def all_solved(task: str, label: str) -> bool:
+        return all(r.solved for r in groups[f"{task}.{label}"].runs)
+
+    passing = [label for label in configs if label != "e05" and solved[label] == XOR2_SEEDS
+               and all_solved("xor2", label) and all_solved("xor3", label)]  # fmt: skip
+    choice = min(passing, key=lambda label: score(groups, label, DEV), default="e05")
+    write_chosen("check", choice, configs[choice])
+
+
+def stage_round5(workers: int) -> None:
+    base = xor2_round()["f-species3"]
+    configs = {label: {**base, **change} for label, change in ROUND5.items()}
+    paths = write_configs("round5", dict(configs), ROUND5_TASKS)
+    groups = sweep("round5", paths, ROUND5_SEEDS, ROUND5_FIRST, workers)
+    rows, passing = [], []
+    for label, change in ROUND5.items():
+        row: dict[str, Any] = {"stage": "round5", "configuration": label,
+                               "change from f-species3": " ".join(
+                                   f"{k}={json.dumps(v)}" for k, v in change.items())}  # fmt: skip
+        found = {task: describe(groups[f"{task}.{label}"]) for task in ROUND5_TASKS}
+        for task, s in found.items():
+            row[f"{task} solved"] = f"{s.solved}/{s.runs}"
+            row[f"{task} median"] = s.median_to_solve
+        rows.append(row)
+        if (
+            all(s.solved == s.runs for s in found.values())
+            and found["xor2"].median_to_solve <= 1000
+        ):
+            passing.append((found["xor3"].median_to_solve, label))
+    write_csv(DOCS / "round5.csv", rows)
+    choice = min(passing, default=(0.0, "g-species3"))[1]
+    write_chosen("round5", choice, configs[choice])
 
 
 def chosen() -> dict[str, Any]:
@@ -388,6 +509,9 @@ def render(groups: dict[str, Group]) -> str:
     runs = sum(len(g.runs) for g in groups.values())
     searched = len(candidates()) * len(DEV) * SEARCH_SEEDS
     refined = (REFINE_TOP + 1) * len(DEV) * REFINE_SEEDS
+    xor2_runs = len(XOR2_ROUND) * XOR2_SEEDS
+    checked = (CHECK_TOP + 1) * len(DEV) * CHECK_SEEDS
+    fifth = len(ROUND5) * len(ROUND5_TASKS) * ROUND5_SEEDS
     return f"""# rtneat's defaults against the thesis's parameters
 
 Generated by `python bench/tune_defaults.py report` (`make defaults`) from {runs} runs over seeds
@@ -407,11 +531,14 @@ Peers' figures, the same protocol:
 
 ## The defaults' unsolved runs
 
-Their last metrics row. On XOR2 a best fitness of 0.8420 is three rows of four exact and one
-wholly wrong (the mean of exp(−e²) with e = 1): a saturated network (β = 4.9, weights up to ±8)
-that the whole population has converged on (mean fitness the same), with only the 2 target
-species to hold anything else. The adder2 runs (16 rows, 3 outputs) end short of 0.98 with large
-genomes: the budget at |P| = 50, for the thesis's parameters too.
+Their last metrics row. e05's 3 unsolved XOR2 runs (seeds 8, 12, 18 of 1–20) all ended at a
+best fitness of 0.8420: three rows of four exact and one wholly wrong (the mean of exp(−e²) with
+e = 1), a saturated network (β = 4.9, weights up to ±8; seed 8's best had 4 of its 38 enabled
+weights at the bound and most beyond ±2) that the whole population had converged on (mean
+fitness the same), with only the 2 target species to hold anything else. On such a plateau no
+small change moves fitness; only another species' line can. Hence round 4's one-factor changes,
+of which only more target species solved every run. The adder2 runs (16 rows, 3 outputs) end
+short of 0.98 with large genomes: the budget at |P| = 50, for the thesis's parameters too.
 
 {misses(groups)}
 
@@ -426,10 +553,32 @@ genomes: the budget at |P| = 50, for the thesis's parameters too.
   rounds' results (a key a round does not draw keeps the thesis's value):
 {round_lines()}
 - Refine: the best {REFINE_TOP} of the search and the thesis's parameters again, over fresh seeds
-  {REFINE_FIRST}–{REFINE_FIRST + REFINE_SEEDS - 1} (`refine.csv`). The best there became the defaults (`chosen.toml`).
+  {REFINE_FIRST}–{REFINE_FIRST + REFINE_SEEDS - 1} (`refine.csv`). The best there, e05, became the first defaults; reported
+  on seeds 1–20 it met XOR3's target but solved XOR2 17/20, its 3 unsolved runs all stuck at
+  0.8420 with 2 species.
+- Round 4 (`xor2-round.csv`), written after that report: e05 and {len(XOR2_ROUND) - 1} one-factor changes of it aimed
+  at what the stuck runs show (more target species, the weight bound, smaller steps, more new
+  nodes, a wider parent pool, a longer minimum lifetime, no crossover), on XOR2 alone over fresh
+  seeds {XOR2_FIRST}–{XOR2_FIRST + XOR2_SEEDS - 1}.
+- Check (`check.csv`): the best {CHECK_TOP} of round 4 (XOR2 solved, then cost) and e05 on every development
+  task over seeds {CHECK_FIRST}–{CHECK_FIRST + CHECK_SEEDS - 1}. The choice (`chosen.toml`) puts the targets first: the best
+  score among those that solved every XOR2 run of round 4 and the check and every XOR3 run of
+  the check (e05 had the best score, 0.2719 against 0.2766, and missed XOR2's rate; this rule
+  was written after the check's results, because the score, a mean cost, does not weigh a
+  missed rate).
+- f-species3, reported on seeds 1–20: XOR2 20/20, median 777.5 [694.5, 936]; XOR3 20/20 but
+  median 1593 [1045.5, 1865], over its 1500.
+- Round 5 (`round5.csv`), written after that report: f-species3 and {len(ROUND5) - 1} one-factor changes of it
+  aimed at XOR3's speed, on XOR2 and XOR3 over fresh seeds {ROUND5_FIRST}–{ROUND5_FIRST + ROUND5_SEEDS - 1}. The rule, fixed
+  before they ran: of those that solve every run of both, the lowest XOR3 median whose XOR2
+  median is at most 1000 (f-species3 if none beats it). This report is on seeds
+  {REPORT_FIRST}–{REPORT_FIRST + REPORT_SEEDS - 1}, which no tuning run and neither earlier report used.
 - Score (lower is better): the mean over the development tasks of mean(reproductions to solve) /
   budget, an unsolved run counting 1.
-- Budget: {searched} search runs, {refined} refine runs, {runs} reported runs; |P| = 50 throughout.
+- Budget: {searched} search runs, {refined} refine runs, {xor2_runs} round-4 runs, {checked} check runs,
+  {fifth} round-5 runs, {runs} reported runs (of this report; e05 and f-species3 had 280 each, the same
+  way, on seeds 1–20);
+  |P| = 50 throughout.
 - The thesis's values of the searched keys: {thesis}. Every other key is `Config`'s default,
   the thesis's value for each (speciation's "auto" intervals are its 5 at |P| = 50).
 
@@ -443,14 +592,20 @@ thesis's parameters on xor3; only same-task rows compare meaningfully).
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("stage", choices=["search", "refine", "report", "all"])
+    parser.add_argument(
+        "stage", choices=["search", "refine", "xor2", "check", "round5", "report", "all"]
+    )
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    stages = ["search", "refine", "report"] if args.stage == "all" else [args.stage]
+    stages = (
+        ["search", "refine", "xor2", "check", "round5", "report"]
+        if args.stage == "all"
+        else [args.stage]
+    )
+    run = {"search": stage_search, "refine": stage_refine, "xor2": stage_xor2,
+           "check": stage_check, "round5": stage_round5, "report": stage_report}  # fmt: skip
     for stage in stages:
-        {"search": stage_search, "refine": stage_refine, "report": stage_report}[stage](
-            args.workers
-        )
+        run[stage](args.workers)
 
 
 if __name__ == "__main__":

@@ -111,13 +111,13 @@ class RunConfig:
 class PopulationConfig:
     size: int = _setting(50, _count(2), "|P|, the number of agents")
     target_species: int = _setting(
-        2, _count(1), "species count the dynamic threshold aims at (tuned; the thesis: 5)"
+        3, _count(1), "species count the dynamic threshold aims at (tuned; the thesis: 5)"
     )
     min_lifetime: float = _setting(
-        6.0,
+        12.0,
         _between(0, MAX_COUNT),
         "m: reproductions (truth tables, vectors, gymnasium steady), simulated seconds (game) "
-        "or env steps (gymnasium realtime) (tuned; thesis: 12)",
+        "or env steps (gymnasium realtime) (tuned: the thesis's 12 too)",
     )
     ineligible_fraction: float = _setting(0.25, _positive_fraction, "I of eq. 11")
     initial_connections: Literal["none", "full"] = _setting("full")
