@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SEED ?= 1
 
-.PHONY: demo test fuzz bench bench-gym lint clean results defaults
+.PHONY: demo test fuzz bench bench-gym lint clean results defaults eda
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -73,3 +73,9 @@ results: $(VENV)/.installed
 defaults: $(VENV)/.installed
 	$(BIN)/python bench/tune_defaults.py all
 	@echo "docs/results/defaults/report.md"
+
+# The thesis's EDA question (issue 14, item 5): readings of §4.4 (EDA gated per agent by table 3's
+# probability, weights only, power 0.1) on XOR3 against the baseline: writes docs/results/eda/.
+eda: $(VENV)/.installed
+	$(BIN)/python bench/eda_readings.py
+	@echo "docs/results/eda/report.md"
