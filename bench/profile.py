@@ -26,16 +26,16 @@ import numpy as np
 
 from rtneat.evolution.core import (
     breed,
-    choose_parents,
+    choose_parents_scan,
     has_room,
-    parent_species,
-    worst_eligible,
+    parent_species_scan,
+    worst_eligible_scan,
 )
 from rtneat.evolution.speciation import assign, remove, respeciate
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import Run, warm_up_core
 from rtneat.game.world import World
-from rtneat.jit import jit
+from rtneat.jit import Compiled, jit
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks import game as game_module
 from rtneat.tasks.steady_state import score
@@ -92,14 +92,14 @@ class Timers:
 @jit
 def time_worst_eligible(core: Any, task: Any, n: int, sink: Any) -> int:
     for _ in range(n):
-        sink[0] += worst_eligible(core.agents, core.species, core.params)
+        sink[0] += worst_eligible_scan(core.agents, core.species, core.params)
     return n
 
 
 @jit
 def time_parent_species(core: Any, task: Any, n: int, sink: Any) -> int:
     for _ in range(n):
-        sink[0] += parent_species(core.species, core.agents.fitness, core.rng)
+        sink[0] += parent_species_scan(core.species, core.agents.fitness, core.rng)
     return n
 
 
@@ -108,7 +108,8 @@ def time_parents(core: Any, task: Any, n: int, sink: Any) -> int:
     count = core.species.count[0]
     for i in range(n):
         sid = core.species.ids[i % count]
-        sink[0] += choose_parents(sid, core.species, core.agents.fitness, core.params, core.rng)[0]
+        fitness = core.agents.fitness
+        sink[0] += choose_parents_scan(sid, core.species, fitness, core.params, core.rng)[0]
     return n
 
 
@@ -118,8 +119,8 @@ def parent_table(core: Any, rows: int) -> Any:
     two slots a row, -1 where there is no second."""
     table = np.full((rows, 2), -1, dtype=np.int64)
     for i in range(rows):
-        sid = parent_species(core.species, core.agents.fitness, core.rng)
-        parents = choose_parents(sid, core.species, core.agents.fitness, core.params, core.rng)
+        sid = parent_species_scan(core.species, core.agents.fitness, core.rng)
+        parents = choose_parents_scan(sid, core.species, core.agents.fitness, core.params, core.rng)
         table[i, : parents.shape[0]] = parents
     return table
 
@@ -169,20 +170,26 @@ def time_score(core: Any, task: Any, n: int, sink: Any) -> int:
 
 def seconds_a_call(run: Run, part: Callable[..., int], calls: int, extra: Any) -> float:
     """Best of three timings of `calls` calls of `part` on the run's core (after one call that
-    compiles or loads it), growing the core whenever the part stops for room."""
+    compiles or loads it), growing the core whenever the part stops for room. The part is
+    called through its compiled entry point (`Compiled`): through the dispatcher each call
+    would first type the core, milliseconds, which spread over the calls added several µs to
+    every part."""
     task = run.problem.task
+    call = Compiled(part)
 
     def batch(n: int) -> float:
         done, took = 0, 0.0
         while done < n:
             start = time.perf_counter()
-            done += part(run.core, task, n - done, extra)
+            done += call(run.core, task, n - done, extra)
             took += time.perf_counter() - start
             if done < n:
                 run.core = run.problem.grow(run.core)
+                call.retype()
+                call(run.core, task, 0, extra)  # typed again, outside the timing
         return took / n
 
-    batch(1)
+    call(run.core, task, 0, extra)
     return min(batch(calls) for _ in range(3))
 
 

@@ -1,14 +1,25 @@
 """The tick's species order (`evolution.species_order`) answers every replacement's questions as
-a pass over the whole population would: the worst eligible agent (eq. 10, ties to the lower
-slot), each species' fitness summed in slot order (eq. 12) and each rank of its parent pool, while
-replacements within one tick remove agents and add unscored children."""
+a pass over the whole population would, and as the steady state's passes (`*_scan`) do: the
+worst eligible agent (eq. 10, ties to the lower slot), each species' fitness summed in slot
+order (eq. 12) and each rank of its parent pool, while replacements within one tick remove
+agents and add unscored children."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from rtneat.evolution.core import _bisect, parent_species, replace, tick_ages, worst_eligible
+from rtneat.evolution.core import (
+    _bisect,
+    choose_parents,
+    choose_parents_scan,
+    parent_species,
+    parent_species_scan,
+    replace,
+    tick_ages,
+    worst_eligible,
+    worst_eligible_scan,
+)
 from rtneat.evolution.species_order import (
     MERGE_SORT_BELOW,
     best_first,
@@ -72,6 +83,12 @@ def check_answers(core) -> None:
     for seed in range(5):
         drawn = parent_species(species, fitness, np.random.default_rng(seed))
         assert drawn == expected_parent_species(core, np.random.default_rng(seed))
+        assert parent_species_scan(species, fitness, np.random.default_rng(seed)) == drawn
+        sid = int(species.ids[seed % int(species.count[0])])
+        params = core.params
+        ordered = choose_parents(sid, species, fitness, params, np.random.default_rng(seed))
+        scanned = choose_parents_scan(sid, species, fitness, params, np.random.default_rng(seed))
+        assert scanned.tolist() == ordered.tolist()
     for k in range(int(species.count[0])):
         sid = int(species.ids[k])
         assert species_sum(species, fitness, sid) == expected_sum(core, sid)
@@ -93,6 +110,7 @@ def test_the_order_answers_as_a_pass_over_the_population_through_a_tick(size, se
         for _ in range(size // 4):  # replacements within the tick
             want = expected_worst(core)
             assert worst_eligible(core.agents, core.species, core.params) == want
+            assert worst_eligible_scan(core.agents, core.species, core.params) == want
             check_answers(core)
             if want < 0:
                 break
@@ -115,6 +133,7 @@ def test_equal_quotients_of_different_fitness_go_to_the_lower_slot() -> None:
     core.agents.fitness[:] = fitness
     tick_ages(core)
     assert worst_eligible(core.agents, core.species, core.params) == members[0]
+    assert worst_eligible_scan(core.agents, core.species, core.params) == members[0]
     assert expected_worst(core) == members[0]
 
 

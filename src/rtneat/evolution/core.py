@@ -230,18 +230,97 @@ def _bisect(means: Any, total: float, u: float, margin: float) -> int:
 def choose_parents(sid: int, species: SpeciesState, fitness: Any, params: LoopParams,
                    rng: Any) -> Any:  # fmt: skip
     """One or two parents from the species' top `survival_threshold` by raw fitness: the
-    members sorted best first, ties by slot, at the ranks drawn (the second, with probability
-    `crossover_prob`, a different rank). (From the tick's species order.)"""
-    keep = max(1, math.ceil(params.survival_threshold * species.members[sid]))
+    members sorted best first, ties by slot, at the ranks drawn (`parent_ranks`). (From the
+    tick's species order.)"""
+    first, second = parent_ranks(species.members[sid], params, rng)
+    parents = np.empty(1 if second < 0 else 2, dtype=np.int64)
+    parents[0] = member_at(species, fitness, sid, first)
+    if second >= 0:
+        parents[1] = member_at(species, fitness, sid, second)
+    return parents
+
+
+@jit(inline=True)
+def parent_ranks(members: int, params: LoopParams, rng: Any) -> tuple[int, int]:
+    """The ranks of the parents in a species of `members`: one drawn from its top
+    `survival_threshold`, and with probability `crossover_prob` a second, different one
+    (-1: none)."""
+    keep = max(1, math.ceil(params.survival_threshold * members))
     i = rng.integers(0, keep)
-    ranks = [i]
     if keep >= 2 and rng.random() < params.crossover_prob:
         j = rng.integers(0, keep - 1)
-        ranks.append(j if j < i else j + 1)
-    parents = np.empty(len(ranks), dtype=np.int64)
-    for n, r in enumerate(ranks):
-        parents[n] = member_at(species, fitness, sid, r)
+        return i, (j if j < i else j + 1)
+    return i, -1
+
+
+# -- the same choices by one pass over the slots ------------------------------------------
+# Steady state replaces once a tick, so a species order built for it would be used once: these
+# read the population directly, as the definitions say, and give the same answers.
+
+
+@jit
+def worst_eligible_scan(agents: Agents, species: SpeciesState, params: LoopParams) -> int:
+    """`worst_eligible` by one pass over the slots: the first slot of the lowest f / |species|
+    among the agents alive at least m ticks; -1 if none is."""
+    fitness, age, of, members = agents.fitness, agents.age, species.of, species.members
+    best, found = np.inf, -1
+    for slot in range(fitness.shape[0]):
+        if age[slot] >= params.min_lifetime:
+            value = fitness[slot] / members[of[slot]]
+            if found < 0 or value < best:
+                best, found = value, slot
+    return found
+
+
+@jit
+def parent_species_scan(species: SpeciesState, fitness: Any, rng: Any) -> int:
+    """`parent_species` (eq. 12) from exact sums, each species' fitness added up in slot order
+    by one pass over the slots."""
+    count, of, pos = species.count[0], species.of, species.pos
+    sums = np.zeros(count)
+    sizes = np.empty(count, dtype=np.int64)
+    for k in range(count):
+        sizes[k] = species.members[species.ids[k]]
+    for slot in range(of.shape[0]):
+        if of[slot] >= 0:
+            sums[pos[of[slot]]] += fitness[slot]
+    means = sums / sizes
+    total = numpy_sum(means)
+    if not total > 0:
+        return species.ids[rng.integers(0, count)]
+    return species.ids[_bisect(means, total, rng.random(), -1.0)]
+
+
+@jit
+def choose_parents_scan(sid: int, species: SpeciesState, fitness: Any, params: LoopParams,
+                        rng: Any) -> Any:  # fmt: skip
+    """`choose_parents` from the species' members gathered in slot order and ranked there."""
+    first, second = parent_ranks(species.members[sid], params, rng)
+    members = np.empty(species.members[sid], dtype=np.int64)
+    n = 0
+    for slot in range(species.of.shape[0]):
+        if species.of[slot] == sid:
+            members[n] = slot
+            n += 1
+    parents = np.empty(1 if second < 0 else 2, dtype=np.int64)
+    parents[0] = _ranked(members, fitness, first)
+    if second >= 0:
+        parents[1] = _ranked(members, fitness, second)
     return parents
+
+
+@jit(inline=True)
+def _ranked(members: Any, fitness: Any, rank: int) -> int:
+    """The member (slots ascending) at `rank` by raw fitness, best first, ties to the lower
+    slot: the one with exactly `rank` members ahead of it."""
+    for m in members:
+        ahead = 0
+        for other in members:
+            if fitness[other] > fitness[m] or (fitness[other] == fitness[m] and other < m):
+                ahead += 1
+        if ahead == rank:
+            return m
+    return -1
 
 
 # -- what a kind of genome gives the loop -------------------------------------------------
@@ -352,15 +431,31 @@ def tick_ages(core: Any) -> None:
 @jit
 def replace(core: Any) -> int:
     """One rtNEAT replacement (thesis §2.9 steps 1–6): the freed slot, now holding the unscored
-    child (fitness 0, age 0), or -1 when no agent is old enough."""
+    child (fitness 0, age 0), or -1 when no agent is old enough. Its choices come from the
+    tick's species order, built once for all the tick's replacements (real time)."""
+    return _replace(core, True)
+
+
+@jit
+def _replace(core: Any, ordered: bool) -> int:
+    """`replace`, its choices from the tick's species order (`ordered`) or by passes over the
+    slots (`worst_eligible_scan`...): the same answers."""
     pop, species, agents, params, rng = core.pop, core.species, core.agents, core.params, core.rng
-    slot = worst_eligible(agents, species, params)
+    if ordered:
+        slot = worst_eligible(agents, species, params)
+    else:
+        forget_order(species.order)  # none is kept: removals and children need not be noted
+        slot = worst_eligible_scan(agents, species, params)
     if slot < 0:
         return -1
     fitness = agents.fitness
     remove(slot, species)
-    sid = parent_species(species, fitness, rng)
-    parents = choose_parents(sid, species, fitness, params, rng)
+    if ordered:
+        sid = parent_species(species, fitness, rng)
+        parents = choose_parents(sid, species, fitness, params, rng)
+    else:
+        sid = parent_species_scan(species, fitness, rng)
+        parents = choose_parents_scan(sid, species, fitness, params, rng)
     for p in parents:
         pop.fitness[p] = fitness[p]
     breed(core, parents, slot)
@@ -382,9 +477,10 @@ def replace(core: Any) -> int:
 
 @jit
 def reproduce(core: Any) -> int:
-    """Steady state (fitness known at birth, as in XOR): one tick is one replacement."""
+    """Steady state (fitness known at birth, as in XOR): one tick is one replacement, its
+    choices made by passes over the slots (a species order would be built for one use)."""
     tick_ages(core)
-    return replace(core)
+    return _replace(core, False)
 
 
 @jit

@@ -193,6 +193,22 @@ def respeciate(pop: Any, species: SpeciesState, params: Any, dense: Any,
             existing -= 1
         else:
             k += 1
-    for k in range(species.count[0]):
-        pool = np.flatnonzero(of == species.ids[k])
-        copy_genome(pop, pool[rng.integers(0, pool.shape[0])], species.reps, k)
+    for k in range(species.count[0]):  # a representative drawn from the species' slots
+        copy_genome(pop, _nth_member(of, species.ids[k], rng), species.reps, k)
+
+
+@jit(inline=True)
+def _nth_member(of: Any, sid: int, rng: Any) -> int:
+    """A slot of species `sid` drawn uniformly: the drawn index among its slots in slot order
+    (as `np.flatnonzero(of == sid)[rng.integers(0, n)]`, without the array)."""
+    n = 0
+    for slot in range(of.shape[0]):
+        if of[slot] == sid:
+            n += 1
+    drawn = rng.integers(0, n)
+    for slot in range(of.shape[0]):
+        if of[slot] == sid:
+            if drawn == 0:
+                return slot
+            drawn -= 1
+    return -1

@@ -13,12 +13,23 @@ import numpy as np
 
 from rtneat.jit import jit
 
+SCAN_BELOW = 32  # fewer node ids are searched one by one; more through a sorted copy
+
 
 @jit
 def positions(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
     """The position in `ids` (distinct node ids) of each of `values` (all present)."""
-    order = np.argsort(ids)
-    return order[np.searchsorted(ids[order], values)]
+    m = ids.shape[0]
+    if m >= SCAN_BELOW:
+        order = np.argsort(ids)
+        return order[np.searchsorted(ids[order], values)]
+    found = np.empty(values.shape[0], dtype=np.int64)
+    for i in range(values.shape[0]):
+        k = 0
+        while k < m - 1 and ids[k] != values[i]:
+            k += 1
+        found[i] = k
+    return found
 
 
 @jit
@@ -28,7 +39,8 @@ def adjacency(sp: np.ndarray, dp: np.ndarray, m: int) -> tuple[np.ndarray, np.nd
     starts = np.zeros(m + 1, dtype=np.int64)
     for a in sp:
         starts[a + 1] += 1
-    starts = np.cumsum(starts)
+    for k in range(m):
+        starts[k + 1] += starts[k]
     fill = starts[:-1].copy()
     following = np.empty(sp.shape[0], dtype=np.int64)
     for e in range(sp.shape[0]):
@@ -91,7 +103,8 @@ def ancestors(sp: np.ndarray, dp: np.ndarray, m: int) -> np.ndarray:
         k = stack[top]
         for j in range(starts[k], starts[k + 1]):
             b = following[j]
-            ancestors[b] |= ancestors[k]
+            for a in range(m):  # a loop: `ancestors[b] |= ancestors[k]` copies the row first
+                ancestors[b, a] |= ancestors[k, a]
             ancestors[b, k] = True
             indegree[b] -= 1
             if indegree[b] == 0:

@@ -103,8 +103,9 @@ def _dict_to_arrays(typed: Any) -> tuple[np.ndarray, np.ndarray]:
 def connection_innovation(registry: Registry, a: int, b: int) -> int:
     """The pair's innovation number, assigned at its first appearance in the run."""
     key = a * PAIR_BASE + b
-    if key in registry.connections:
-        return registry.connections[key]
+    known = registry.connections.get(key, -1)  # one lookup, not `in` then `[]`
+    if known >= 0:
+        return known
     innovation = registry.next_innovation[0]
     registry.connections[key] = innovation
     registry.next_innovation[0] = innovation + 1
@@ -121,8 +122,9 @@ def split_node(registry: Registry, a: int, b: int, taken: np.ndarray) -> int:
         registry.splits[key] = node
         return node
     node = registry.splits[key]
-    if np.any(taken == node):
-        return fresh_node(registry)
+    for held in taken:
+        if held == node:
+            return fresh_node(registry)
     return node
 
 

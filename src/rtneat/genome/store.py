@@ -166,19 +166,25 @@ def store_of(genomes: list[Genome], spare: int = 0) -> GenomeStore:
 # -- row operations, compiled ------------------------------------------------------------
 
 
+# Rows are copied and sorted by explicit loops: a slice assignment between rows of one array
+# makes a temporary copy first (numba cannot rule out overlap), and argsort allocates; both
+# cost more than the copy itself for genomes of tens of genes.
+
+
 @jit
 def copy_row(source: GenomeStore, row: int, target: GenomeStore, to: int) -> None:
     """Row `to` of store `target` becomes a copy of row `row` of `source` (fitness included)."""
     n = source.conn_count[row]
     target.conn_count[to] = n
-    target.inn[to, :n] = source.inn[row, :n]
-    target.src[to, :n] = source.src[row, :n]
-    target.dst[to, :n] = source.dst[row, :n]
-    target.weight[to, :n] = source.weight[row, :n]
-    target.enabled[to, :n] = source.enabled[row, :n]
-    target.sorted_inn[to, :n] = source.sorted_inn[row, :n]
-    target.sorted_weight[to, :n] = source.sorted_weight[row, :n]
-    target.rank[to, :n] = source.rank[row, :n]
+    for g in range(n):
+        target.inn[to, g] = source.inn[row, g]
+        target.src[to, g] = source.src[row, g]
+        target.dst[to, g] = source.dst[row, g]
+        target.weight[to, g] = source.weight[row, g]
+        target.enabled[to, g] = source.enabled[row, g]
+        target.sorted_inn[to, g] = source.sorted_inn[row, g]
+        target.sorted_weight[to, g] = source.sorted_weight[row, g]
+        target.rank[to, g] = source.rank[row, g]
     copy_nodes(source, row, target, to)
     target.fitness[to] = source.fitness[row]
 
@@ -187,23 +193,35 @@ def copy_row(source: GenomeStore, row: int, target: GenomeStore, to: int) -> Non
 def copy_nodes(source: GenomeStore, row: int, target: GenomeStore, to: int) -> None:
     m = source.node_count[row]
     target.node_count[to] = m
-    target.node_id[to, :m] = source.node_id[row, :m]
-    target.node_type[to, :m] = source.node_type[row, :m]
-    target.node_act[to, :m] = source.node_act[row, :m]
-    target.node_resp[to, :m] = source.node_resp[row, :m]
+    for k in range(m):
+        target.node_id[to, k] = source.node_id[row, k]
+        target.node_type[to, k] = source.node_type[row, k]
+        target.node_act[to, k] = source.node_act[row, k]
+        target.node_resp[to, k] = source.node_resp[row, k]
 
 
 @jit
 def sort_row(store: GenomeStore, row: int) -> None:
-    """Recompute the row's eq. 9 view (`sorted_inn`, `sorted_weight`, `rank`) after a change."""
+    """Recompute the row's eq. 9 view (`sorted_inn`, `sorted_weight`, `rank`) after a change:
+    an insertion sort of the genes by innovation (distinct within a genome), fast on rows
+    that are nearly in order already, as most children are."""
     n = store.conn_count[row]
-    inn = store.inn[row, :n]
-    order = np.argsort(inn)
+    inn, weight = store.inn[row], store.weight[row]
+    sorted_inn, sorted_weight = store.sorted_inn[row], store.sorted_weight[row]
+    gene = np.empty(n, dtype=np.int64)  # the gene at each sorted position
+    for g in range(n):
+        value = inn[g]
+        k = g
+        while k > 0 and sorted_inn[k - 1] > value:
+            sorted_inn[k] = sorted_inn[k - 1]
+            sorted_weight[k] = sorted_weight[k - 1]
+            gene[k] = gene[k - 1]
+            k -= 1
+        sorted_inn[k] = value
+        sorted_weight[k] = weight[g]
+        gene[k] = g
     for k in range(n):
-        g = order[k]
-        store.sorted_inn[row, k] = inn[g]
-        store.sorted_weight[row, k] = store.weight[row, g]
-        store.rank[row, g] = k
+        store.rank[row, gene[k]] = k
 
 
 @jit(inline=True)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rtneat.genome.graph import adjacency, gene_back_edges, positions, topological_order
+from rtneat.genome.graph import gene_back_edges, positions, topological_order
 from rtneat.genome.store import BIAS, INPUT, OUTPUT, GenomeStore, new_store, put_genome
 from rtneat.jit import Compiled, jit
 from rtneat.network.kernels import activate, bounded
@@ -50,20 +50,50 @@ class RowNet(NamedTuple):
 
 
 @jit
-def _incoming(dst: np.ndarray, count: int) -> Any:
-    """Each node's edges by target: node n's are `placed[start[n]:start[n + 1]]`, in edge
-    order (`graph.adjacency` of targets to edge indices)."""
-    return adjacency(dst, np.arange(dst.shape[0]), count)
+def _by_target(sp: np.ndarray, dp: np.ndarray, weight: np.ndarray, count: int) -> Any:
+    """Edges `sp[e] → dp[e]` (weight `weight[e]`) grouped by target, each group in edge
+    order: node n's are `src[start[n]:start[n + 1]]`, `w[...]` (`graph.adjacency` of the
+    targets, a counting sort)."""
+    start = np.zeros(count + 1, dtype=np.int64)
+    for e in range(dp.shape[0]):
+        start[dp[e] + 1] += 1
+    for n in range(count):
+        start[n + 1] += start[n]
+    fill = start[:-1].copy()
+    src = np.empty(dp.shape[0], dtype=np.int64)
+    w = np.empty(dp.shape[0], dtype=np.float64)
+    for e in range(dp.shape[0]):
+        j = fill[dp[e]]
+        src[j], w[j] = sp[e], weight[e]
+        fill[dp[e]] += 1
+    return start, src, w
+
+
+@jit(inline=True)
+def _nodes_of(kinds: np.ndarray, code: int) -> np.ndarray:
+    """The positions of the nodes of one type, in node order."""
+    n = 0
+    for t in kinds:
+        if t == code:
+            n += 1
+    found = np.empty(n, dtype=np.int64)
+    n = 0
+    for k in range(kinds.shape[0]):
+        if kinds[k] == code:
+            found[n] = k
+            n += 1
+    return found
 
 
 @jit
 def row_net(store: GenomeStore, row: int, recurrent: bool) -> RowNet:
     """The network of the genome in `row`: enabled genes only; in recurrent mode the back
-    edges (`graph.gene_back_edges`) apart, so the forward part always has an order."""
+    edges (`graph.gene_back_edges`) apart, so the forward part always has an order. (Built
+    with few arrays: a child is laid out at every birth.)"""
     total_genes, count = store.conn_count[row], store.node_count[row]
     genes = slice(0, total_genes)
     src_ids, dst_ids = store.src[row, genes], store.dst[row, genes]
-    enabled = store.enabled[row, genes]
+    enabled, weight = store.enabled[row, genes], store.weight[row, genes]
     back = (
         gene_back_edges(store.inn[row, genes], src_ids, dst_ids, enabled)
         if recurrent
@@ -72,31 +102,46 @@ def row_net(store: GenomeStore, row: int, recurrent: bool) -> RowNet:
     ids = store.node_id[row, :count]
     kinds = store.node_type[row, :count]
     sp, dp = positions(ids, src_ids), positions(ids, dst_ids)
-    forward = np.flatnonzero(enabled & ~back)  # gene order
-    backward = np.flatnonzero(enabled & back)
-    in_start, incoming = _incoming(dp[forward], count)
-    back_start, back_in = _incoming(dp[backward], count)
-    order = topological_order(sp[forward], dp[forward], count)
+    forwards = backs = 0
+    for g in range(total_genes):
+        if enabled[g] and back[g]:
+            backs += 1
+        elif enabled[g]:
+            forwards += 1
+    # The forward and the back edges (node positions, weights), each in gene order.
+    fsp, fdp = np.empty(forwards, np.int64), np.empty(forwards, np.int64)
+    bsp, bdp = np.empty(backs, np.int64), np.empty(backs, np.int64)
+    fw, bw = np.empty(forwards), np.empty(backs)
+    f = b = 0
+    for g in range(total_genes):
+        if enabled[g] and not back[g]:
+            fsp[f], fdp[f], fw[f] = sp[g], dp[g], weight[g]
+            f += 1
+        elif enabled[g]:
+            bsp[b], bdp[b], bw[b] = sp[g], dp[g], weight[g]
+            b += 1
+    in_start, in_src, in_weight = _by_target(fsp, fdp, fw, count)
+    back_start, back_src, back_weight = _by_target(bsp, bdp, bw, count)
+    order = topological_order(fsp, fdp, count)
     evaluated = np.empty(order.shape[0], dtype=np.int64)
     k = 0
     for n in order:
         if kinds[n] != INPUT and kinds[n] != BIAS:
             evaluated[k] = n
             k += 1
-    weight = store.weight[row, genes]
     return RowNet(
         evaluated[:k],
         in_start,
-        sp[forward][incoming],
-        weight[forward][incoming],
+        in_src,
+        in_weight,
         back_start,
-        sp[backward][back_in],
-        weight[backward][back_in],
+        back_src,
+        back_weight,
         store.node_act[row, :count].copy(),
         store.node_resp[row, :count].copy(),
-        np.flatnonzero(kinds == INPUT),
-        np.flatnonzero(kinds == OUTPUT),
-        np.flatnonzero(kinds == BIAS),
+        _nodes_of(kinds, INPUT),
+        _nodes_of(kinds, OUTPUT),
+        _nodes_of(kinds, BIAS),
         order.shape[0] != count,
     )
 
