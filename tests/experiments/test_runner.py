@@ -10,6 +10,7 @@ from rtneat.errors import CheckpointError
 from rtneat.experiments.registry import load_experiment
 from rtneat.experiments.runner import Run, run_experiment
 from rtneat.io.checkpoint import seal
+from rtneat.io.jsonio import genome_from_dict
 
 
 def test_the_same_seed_gives_byte_identical_metrics_and_best(tmp_path, tiny_config):
@@ -82,7 +83,9 @@ def test_a_stopped_and_resumed_run_equals_one_run_straight_through(
         ).read_bytes()
 
 
-def test_a_run_resumed_from_a_mid_run_checkpoint_continues_bit_for_bit(tmp_path, tiny_config):
+def stopped_at_40(tmp_path, tiny_config) -> tuple[Run, Run]:
+    """A 100-reproduction run straight through, and the same run stopped at 40, its checkpoint
+    written in `tmp_path`."""
     config = tiny_config.replace(
         run=tiny_config.run.__class__(reproductions=100, stop_fitness=2.0, checkpoint_every=40)
     )
@@ -91,10 +94,39 @@ def test_a_run_resumed_from_a_mid_run_checkpoint_continues_bit_for_bit(tmp_path,
     partial.write_config()
     partial.advance(40)
     partial.write_checkpoint()
+    return straight, partial
+
+
+def test_a_run_resumed_from_a_mid_run_checkpoint_continues_bit_for_bit(tmp_path, tiny_config):
+    straight, _ = stopped_at_40(tmp_path, tiny_config)
     resumed = Run.from_checkpoint(tmp_path / "checkpoint.json")
     resumed.advance(100)
     assert resumed.metrics == straight.metrics
     assert resumed.core.agents.fitness.tolist() == straight.core.agents.fitness.tolist()
+
+
+def test_checkpoints_hold_genomes_in_columns_and_older_ones_in_rows_still_resume(
+    tmp_path, tiny_config
+):
+    """A checkpoint writes each genome as columns (genome version 2); one whose genomes are
+    rows (version 1, as rtneat wrote them before) resumes the same, bit for bit."""
+    straight, partial = stopped_at_40(tmp_path, tiny_config)
+    path = tmp_path / "checkpoint.json"
+    data = json.loads(path.read_text())
+    population = data["population"]
+    assert {genome["version"] for genome in population["genomes"]} == {2}
+    rows = partial.genomes
+    assert [genome_from_dict(g) for g in population["genomes"]] == [
+        genome_from_dict(g) for g in rows
+    ]
+    population["genomes"] = rows
+    for k, species in enumerate(population["speciation"]["species"]):
+        species["representative"] = partial.problem.encode(partial.core.species.reps, k)
+    path.write_text(json.dumps(seal(data)))
+    resumed = Run.from_checkpoint(path)
+    resumed.advance(100)
+    assert resumed.metrics == straight.metrics
+    assert resumed.genomes == straight.genomes
 
 
 def test_a_stop_fitness_above_any_reachable_fitness_runs_the_whole_budget(tiny_config):

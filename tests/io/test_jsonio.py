@@ -8,11 +8,18 @@ import pytest
 
 from helpers import store_holding
 from rtneat.config import MutationConfig
-from rtneat.errors import CheckpointError
+from rtneat.errors import CheckpointError, InvalidGenomeError
 from rtneat.genome import initial_genome, new_registry
 from rtneat.genome.genome import first_hidden_id
 from rtneat.genome.store import get_genome
-from rtneat.io.jsonio import genome_to_dict, load_checkpoint, load_genome, save_genome
+from rtneat.io.jsonio import (
+    genome_from_dict,
+    genome_to_dict,
+    load_checkpoint,
+    load_genome,
+    row_to_columns,
+    save_genome,
+)
 from rtneat.mutation.neat import add_node, mutation_params
 
 
@@ -24,6 +31,33 @@ def genome(rng):
     assert add_node(store, 0, registry, rng, mutation_params(MutationConfig(), 0, 1.0, False))
     store.fitness[0] = 0.75
     return get_genome(store, 0)
+
+
+def test_a_genome_in_columns_is_the_same_genome_as_in_rows(genome):
+    columns = row_to_columns(store_holding([genome]), 0, genome.mode)
+    assert columns["version"] == 2
+    assert list(columns["nodes"]) == ["id", "type", "activation", "response"]
+    rows = genome_to_dict(genome)
+    for key in ("nodes", "connections"):
+        table = columns[key]
+        assert [
+            dict(zip(table, v, strict=True)) for v in zip(*table.values(), strict=True)
+        ] == rows[key]
+    loaded = genome_from_dict(columns)
+    assert loaded == genome
+    assert list(loaded.connections.items()) == list(genome.connections.items())  # in order
+
+
+def test_columns_of_different_lengths_are_refused_naming_the_field(genome):
+    columns = row_to_columns(store_holding([genome]), 0, genome.mode)
+    columns["connections"]["weight"].pop()
+    unequal = r"connections\.weight: \d+ entries, but connections\.innovation has \d+"
+    with pytest.raises(InvalidGenomeError, match=unequal):
+        genome_from_dict(columns)
+    columns = row_to_columns(store_holding([genome]), 0, genome.mode)
+    del columns["nodes"]["response"]
+    with pytest.raises(InvalidGenomeError, match="missing field 'response'"):
+        genome_from_dict(columns)
 
 
 def test_a_genome_file_round_trips_exactly(tmp_path, genome):

@@ -27,7 +27,7 @@ from rtneat.evolution.vector_agents import point_to_dict, put_point
 from rtneat.genome.genome import first_hidden_id, initial_genome, validate_genome
 from rtneat.genome.innovation import new_registry
 from rtneat.genome.store import get_genome, put_genome
-from rtneat.io.jsonio import genome_from_dict, genome_to_dict
+from rtneat.io.jsonio import genome_from_dict, genome_to_dict, row_to_columns
 from rtneat.tasks.python import STEADY_TASKS, Evaluator, SteadyTask
 from rtneat.tasks.truth_table import Table, TruthTable
 from rtneat.tasks.vector_agents import Circle
@@ -42,6 +42,10 @@ class Problem(Protocol):
     def grow(self, core: Any) -> Any: ...
 
     def encode(self, store: Any, row: int) -> dict[str, Any]: ...
+
+    def encode_state(self, store: Any, row: int) -> dict[str, Any]:
+        """A row as checkpoints hold it (`put` reads it back, as it reads `encode`'s)."""
+        ...
 
     def put(self, store: Any, row: int, data: dict[str, Any]) -> Any: ...
 
@@ -120,6 +124,9 @@ class NetworkProblem(CompiledTask):
 
     def encode(self, store: Any, row: int) -> dict[str, Any]:
         return genome_to_dict(get_genome(store, row, self.mode))
+
+    def encode_state(self, store: Any, row: int) -> dict[str, Any]:
+        return row_to_columns(store, row, self.mode)
 
     def put(self, store: Any, row: int, data: dict[str, Any]) -> Any:
         return put_genome(store, row, genome_from_dict(data))
@@ -209,6 +216,9 @@ class VectorAgentProblem(CompiledTask):
         return grow_species(core)
 
     def encode(self, store: Any, row: int) -> dict[str, Any]:
+        return point_to_dict(store, row)
+
+    def encode_state(self, store: Any, row: int) -> dict[str, Any]:
         return point_to_dict(store, row)
 
     def put(self, store: Any, row: int, data: dict[str, Any]) -> Any:

@@ -349,7 +349,7 @@ class Run(RunFiles):
             "config": self.config.to_dict(),
             "seed": self.seed,
             "problem": self.problem.state(self.core),
-            "population": core_to_dict(self.core, self.problem.encode),
+            "population": core_to_dict(self.core, self.problem.encode_state),
             "schedule_rng": self.schedule_rng.bit_generator.state,
             "schedule": model_state(self.core),
             "best_fitness": self.best_fitness,

@@ -186,12 +186,23 @@ def _validate_problem(problem: dict[str, Any], task: Any, genomes: list[Any]) ->
                 _count(value, at, 0, next_node - 1)
             _count(entry[2], at, fixed if key == "splits" else 0, top - 1)
     for slot, genome in enumerate(genomes):
-        for node in genome.get("nodes", []) if isinstance(genome, dict) else []:
-            node_id = node.get("id") if isinstance(node, dict) else None
+        for node_id in _node_ids(genome):
             if isinstance(node_id, int) and node_id >= next_node:
                 raise _fail(
                     f"population.genomes[{slot}] node", node_id, f"is not below {where}.next_node"
                 )
+
+
+def _node_ids(genome: Any) -> list[Any]:
+    """A genome's node ids as written, in rows (version 1) or columns (version 2); what is
+    not an id is left to the genome's own validation."""
+    nodes = genome.get("nodes") if isinstance(genome, dict) else None
+    if isinstance(nodes, dict):
+        ids = nodes.get("id")
+        return ids if isinstance(ids, list) else []
+    if isinstance(nodes, list):
+        return [node.get("id") for node in nodes if isinstance(node, dict)]
+    return []
 
 
 def _validate_metrics(rows: list[Any], fields: Sequence[str], reproductions: int) -> None:

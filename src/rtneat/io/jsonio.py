@@ -1,4 +1,10 @@
-"""Versioned JSON files: genomes (`rtneat.genome` v1) and checkpoints (`rtneat.checkpoint` v1).
+"""Versioned JSON files: genomes (`rtneat.genome`) and checkpoints (`rtneat.checkpoint` v1).
+
+A genome is written one of two ways, and both load: version 1, a list of node genes and a list
+of connection genes, one object each (genome files, `best.json`); version 2, the same fields
+as columns, one list per field (the genomes inside checkpoints, written from a store's row
+without building a `Genome`: a checkpoint holds every agent's genome and is written every
+`checkpoint_every` reproductions, and columns are several times faster to write).
 
 Loading checks the format tag, the version, the schema and the genome invariants, and refuses a
 bad or truncated file with one line naming the file and the problem. Writes are atomic (a temp
@@ -19,11 +25,15 @@ from typing import Any
 from rtneat.errors import CheckpointError, InvalidGenomeError
 from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome, validate_genome
+from rtneat.genome.store import ACTIVATION_NAMES, NODE_TYPES, GenomeStore
 from rtneat.io.checkpoint import sealed_text, verify_digest
 
 GENOME_FORMAT = "rtneat.genome"
 CHECKPOINT_FORMAT = "rtneat.checkpoint"
 VERSION = 1
+COLUMNS = 2  # a genome's version in columns
+NODE_FIELDS = ("id", "type", "activation", "response")
+CONNECTION_FIELDS = ("innovation", "in", "out", "weight", "enabled")
 TMP = ".tmp"
 
 
@@ -50,6 +60,50 @@ def genome_to_dict(genome: Genome) -> dict[str, Any]:
     }
 
 
+def row_to_columns(store: GenomeStore, row: int, mode: str) -> dict[str, Any]:
+    """The genome in a store's row in its column form (version 2): the content of
+    `genome_to_dict(get_genome(store, row, mode))`, one list per field."""
+    n, m = int(store.conn_count[row]), int(store.node_count[row])
+    fitness = float(store.fitness[row])
+    return {
+        "format": GENOME_FORMAT,
+        "version": COLUMNS,
+        "mode": mode,
+        "nodes": {
+            "id": store.node_id[row, :m].tolist(),
+            "type": [str(NODE_TYPES[t]) for t in store.node_type[row, :m].tolist()],
+            "activation": [ACTIVATION_NAMES[a] for a in store.node_act[row, :m].tolist()],
+            "response": store.node_resp[row, :m].tolist(),
+        },
+        "connections": {
+            "innovation": store.inn[row, :n].tolist(),
+            "in": store.src[row, :n].tolist(),
+            "out": store.dst[row, :n].tolist(),
+            "weight": store.weight[row, :n].tolist(),
+            "enabled": store.enabled[row, :n].tolist(),
+        },
+        "fitness": None if math.isnan(fitness) else fitness,
+    }
+
+
+def _columns_to_rows(data: dict[str, Any]) -> dict[str, Any]:
+    """A version 2 genome (columns) as version 1 (rows), for the one parser and validator."""
+    rows = {**data, "version": VERSION}
+    for key, fields in (("nodes", NODE_FIELDS), ("connections", CONNECTION_FIELDS)):
+        table = _require(data, key, dict, "genome")
+        columns = [_require(table, name, list, key) for name in fields]
+        for name, column in zip(fields, columns, strict=True):
+            if len(column) != len(columns[0]):
+                raise InvalidGenomeError(
+                    f"{key}.{name}: {len(column)} entries, but {key}.{fields[0]} has"
+                    f" {len(columns[0])}"
+                )
+        rows[key] = [
+            dict(zip(fields, values, strict=True)) for values in zip(*columns, strict=True)
+        ]
+    return rows
+
+
 def _require(data: Any, key: str, kinds: type | tuple[type, ...], where: str) -> Any:
     if not isinstance(data, dict) or key not in data:
         raise InvalidGenomeError(f"{where}: missing field {key!r}")
@@ -69,8 +123,12 @@ def genome_from_dict(data: Any) -> Genome:
         raise InvalidGenomeError("a genome must be a JSON object")
     if data.get("format") != GENOME_FORMAT:
         raise InvalidGenomeError(f"format is {data.get('format')!r}, expected {GENOME_FORMAT!r}")
+    if data.get("version") == COLUMNS:
+        data = _columns_to_rows(data)
     if data.get("version") != VERSION:
-        raise InvalidGenomeError(f"version {data.get('version')!r} is not supported (expected 1)")
+        raise InvalidGenomeError(
+            f"version {data.get('version')!r} is not supported (expected 1, or 2: columns)"
+        )
     mode = _require(data, "mode", str, "genome")
     nodes: dict[int, NodeGene] = {}
     for i, item in enumerate(_require(data, "nodes", list, "genome")):
