@@ -5,14 +5,16 @@
   replacements with K = 5 at |P| = 50 (the config) and K scaled with |P| (same re-speciations
   per agent turnover) at 5,000.
 - XOR3 marginal cost: the slope of wall time between a 1,000- and a 6,000-reproduction run
-  (|P| = 50, stop fitness unreachable), against neat-python 2.0's own generational NEAT on XOR3
+  (|P| = 50, stop fitness unreachable, run directory and checkpoints written), against neat-python 2.0's own generational NEAT on XOR3
   (pop 50), slope between 20 and 120 generations, per evaluation.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import tempfile
 import time
+from pathlib import Path
 
 from rtneat.config import Config
 from rtneat.experiments.registry import load_experiment
@@ -50,10 +52,14 @@ def replacement_seconds(
 
 
 def xor3_run_seconds(reproductions: int, seed: int) -> float:
+    """A whole run as `rtneat run` makes it, its run directory written (a checkpoint every
+    `checkpoint_every` = 1,000 reproductions, metrics, the best genome, the plot), so the
+    slope includes each reproduction's share of the checkpoints."""
     config = _xor3_config(50, reproductions)
-    start = time.perf_counter()
-    run_experiment(config, seed)
-    return time.perf_counter() - start
+    with tempfile.TemporaryDirectory(prefix="rtneat-bench-") as tmp:
+        start = time.perf_counter()
+        run_experiment(config, seed, Path(tmp) / "run")
+        return time.perf_counter() - start
 
 
 def xor3_marginal_seconds(repeats: int, seeds: tuple[int, ...] = (1, 2, 3)) -> float:

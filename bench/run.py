@@ -321,9 +321,12 @@ def xor3_marginal(ctx: Context) -> list[Row]:
     seeds = (1,) if ctx.quick else (1, 2, 3)
     ours = xor3_marginal_seconds(repeats, seeds)
     neat = neat_python_marginal_seconds(repeats, seeds)
-    ctx.notes.append(
-        "XOR3 target: rtneat µs/replacement ≤ half neat-python's µs/evaluation (ratio ≥ 2)"
-    )
+    if neat is not None:
+        ctx.notes.append(
+            f"XOR3 marginal: rtneat / neat-python = {ours / neat:.2f} (target ≤ 0.5: rtneat's"
+            " µs/replacement, checkpoints included, at most half neat-python's µs/evaluation;"
+            " the table's ratio is its inverse, target ≥ 2)"
+        )
     return [
         Row(
             "XOR3 |P|=50 marginal: µs/replacement",
