@@ -11,6 +11,7 @@ import pytest
 
 from rtneat.config import Config
 from rtneat.experiments.registry import load_experiment
+from rtneat.io.jsonio import genome_from_dict, genome_to_dict
 
 
 @pytest.fixture
@@ -30,10 +31,23 @@ def tiny_config() -> Config:
 
 
 def checkpoint_text(run: Any) -> str:
-    """A run's checkpoint as canonical JSON, without its wall time: equal text, equal runs."""
+    """A run's checkpoint as canonical JSON, without its wall time, every genome in rows (the
+    core writes columns, the reference rows): equal text, equal runs."""
     data = dict(run.checkpoint_state())
     del data["wall_s"]
+    population = data["population"]
+    population["genomes"] = [as_rows(g) for g in population["genomes"]]
+    for species in population["speciation"]["species"]:
+        species["representative"] = as_rows(species["representative"])
     return json.dumps(data, sort_keys=True)
+
+
+def as_rows(genome: Any) -> Any:
+    """A genome's JSON form in rows (version 1), whichever it was written in; a vector agent's
+    point as it is."""
+    if isinstance(genome, dict) and genome.get("format") == "rtneat.genome":
+        return genome_to_dict(genome_from_dict(genome))
+    return genome
 
 
 @pytest.fixture
