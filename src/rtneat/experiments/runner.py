@@ -192,7 +192,7 @@ class Run(RunFiles):
     def _own_state(self) -> dict[str, Any]:
         return {
             "problem": self.problem.state(self.core),
-            "population": core_to_dict(self.core, self.problem.encode),
+            "population": core_to_dict(self.core, self.problem.encode_state),
             "schedule_rng": self.schedule_rng.bit_generator.state,
             "schedule": model_state(self.core),
         }
