@@ -87,19 +87,22 @@ PARTS = ("brains", "world", "fitness and ages", "replacements", "swaps and sched
 
 
 def timed_step(game: EvolvingGame, spent: dict[str, float]) -> None:
-    """`EvolvingGame.step` part by part, with each part's time added to `spent`."""
-    world = game.world
+    """`EvolvingGame.step` part by part (as it and `Population.tick` run them), with each
+    part's time added to `spent`."""
+    world, population = game.world, game.population
     clock = time.perf_counter
     t0 = clock()
-    actions = game.brains.activate(world.observe())
+    actions = population.activate(world.observe())
     t1 = clock()
     world.step(actions)
     t2 = clock()
-    due = game._judge()
+    population.fitness[:] = world.lifetime_fitness()
+    due = population._judge()
     t3 = clock()
-    replaced = game._replace(due)
+    replaced = population._replace(due)
     t4 = clock()
-    game._swap_brains(replaced)
+    for change in population._swap_brains(replaced):
+        world.respawn_brain(change.slot)
     t5 = clock()
     times = ((t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5))
     for part, (start, end) in zip(PARTS, times, strict=True):

@@ -38,6 +38,7 @@ from rtneat.game.world import World
 from rtneat.jit import Compiled, jit
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks import game as game_module
+from rtneat.tasks.realtime import Population
 from rtneat.tasks.steady_state import score
 
 GAME_PARTS = [
@@ -45,10 +46,12 @@ GAME_PARTS = [
     (PopulationNetwork, "set_row"),
     (World, "observe"),
     (World, "step"),
-    (game_module.EvolvingGame, "_judge"),
-    (game_module.EvolvingGame, "_replace"),
-    (game_module.EvolvingGame, "_swap_brain"),
-    (game_module.EvolvingGame, "_apply_schedule"),
+    (World, "lifetime_fitness"),
+    (World, "respawn_brain"),
+    (Population, "_judge"),
+    (Population, "_replace"),
+    (Population, "_swap_brains"),
+    (Population, "_apply_schedule"),
 ]
 
 

@@ -221,6 +221,8 @@ def fitness_problem(task: TaskConfig, slot: int, score: Any, raw: float) -> str 
 def check_scores(task: TaskConfig, scores: NDArray[np.float64]) -> NDArray[np.float64]:
     """The raw fitness of every slot's score, or FitnessError naming the first bad slot."""
     raw = transform_array(task, scores)
+    if np.isfinite(np.sum(scores)) and np.min(raw, initial=0.0) >= 0.0:
+        return raw  # (two reductions, no temporaries: a NaN or infinity makes the sum one)
     bad = ~(np.isfinite(scores) & (raw >= 0.0))
     if bad.any():
         slot = int(np.flatnonzero(bad)[0])

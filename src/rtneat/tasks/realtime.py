@@ -214,19 +214,7 @@ class Population:
     def tick(self) -> list[Replacement]:
         """One tick: the fitness written so far judged, every agent a tick older, eq. 11's
         replacements due now (and after each, the schedule); the brains that changed."""
-        agents = self.core.agents
-        agents.fitness[:] = check_scores(self.config.task, self.fitness)
-        self._tick_ages(self.core)
-        tick = int(agents.ticks[0])
-        due = math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
-        changes: list[Replacement] = []
-        for slot in self._replace(due):
-            self.brains.set_row(slot, self.core.pop, slot)
-            changes.append(Replacement(slot, "replaced"))
-            changes += self._apply_schedule()
-        for change in changes:
-            self.fitness[change.slot] = 0.0
-        return changes
+        return self._swap_brains(self._replace(self._judge()))
 
     def genome(self, slot: int) -> Genome:
         """The genome of the agent in `slot` (a copy: changing it changes nothing here), its
@@ -243,6 +231,27 @@ class Population:
         return self.genome(int(np.argmax(self.core.agents.fitness)))
 
     # -- the loop ---------------------------------------------------------------------------
+
+    def _judge(self) -> int:
+        """The fitness written so far judged, every agent a tick older: the replacements eq. 11
+        makes due at this tick."""
+        agents = self.core.agents
+        agents.fitness[:] = check_scores(self.config.task, self.fitness)
+        self._tick_ages(self.core)
+        tick = int(agents.ticks[0])
+        return math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
+
+    def _swap_brains(self, replaced: list[int]) -> list[Replacement]:
+        """The children's brains swapped in, each followed by its schedule's; every changed
+        agent's fitness restarts at 0."""
+        changes: list[Replacement] = []
+        for slot in replaced:
+            self.brains.set_row(slot, self.core.pop, slot)
+            changes.append(Replacement(slot, "replaced"))
+            changes += self._apply_schedule()
+        for change in changes:
+            self.fitness[change.slot] = 0.0
+        return changes
 
     def _replace(self, due: int) -> list[int]:
         """`due` replacements of eq. 11 (the store grown first when a child might not fit);
