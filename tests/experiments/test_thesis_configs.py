@@ -16,10 +16,10 @@ from rtneat.experiments.registry import load_experiment, shipped
 ROOT = Path(__file__).resolve().parents[2]
 
 # rtneat's own experiments, on its tuned defaults; every other shipped experiment is the thesis's.
-OWN = {"xor2-tuned", "xor3-tuned"}
+OWN = {"xor2-tuned", "xor3-tuned", "gym-cartpole"}
 # rtneat's experiments whose figures (README Results) were measured with the settings they state:
 # they state every key of the sections they use, so no default moves them.
-MEASURED = {"gym-cartpole", "gym-cartpole-realtime", "gym-lunarlander-continuous"}
+MEASURED = {"gym-cartpole-realtime", "gym-lunarlander-continuous"}
 MEASURED_SECTIONS = ("population", "speciation", "mutation", "network")
 
 # The sections whose defaults are rtneat's own, so a thesis TOML states each of their keys.
@@ -123,10 +123,10 @@ def test_configs_defaults_are_the_tuned_ones_published_in_docs_results_defaults(
 
 
 @pytest.mark.parametrize("name", sorted(OWN))
-def test_rtneats_own_experiments_state_only_their_task_budget_and_start(name):
+def test_rtneats_own_experiments_state_only_their_task_budget_start_and_size(name):
     stated = tomllib.loads(shipped()[name].read_text(encoding="utf-8"))
     assert set(stated) == {"experiment", "run", "population", "task"}
-    assert set(stated["population"]) == {"initial_connections"}
+    assert set(stated["population"]) <= {"initial_connections", "size"}
 
 
 @pytest.mark.parametrize("name", sorted(MEASURED))
