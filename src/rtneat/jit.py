@@ -121,7 +121,7 @@ def announce_compiling(work: Callable[[], None], say: Callable[[str], None]) -> 
 
     def watch() -> None:
         if not done.wait(0.5):
-            say("compiling rtneat's core for this machine, once (about a minute on 2 cores)...")
+            say("compiling rtneat's core for this machine, once (a few minutes on 2 cores)...")
             done.wait()
             say(
                 f"compiled in {time.perf_counter() - started:.0f} s; later runs load it from the cache"
