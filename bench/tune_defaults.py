@@ -529,6 +529,10 @@ Targets (issue 14):
 Peers' figures, the same protocol:
 {peers}
 
+CartPole-v1 (`gym-cartpole`, the defaults with |P| = 150) was not in the search: it was checked
+on development seeds 101–110, then run on seeds 1–10 beside neat-python 2.0 by
+`python bench/gym_cartpole.py --seeds 10 --no-realtime`; its figures are in `cartpole.md`.
+
 ## The defaults' unsolved runs
 
 Their last metrics row. e05's 3 unsolved XOR2 runs (seeds 8, 12, 18 of 1–20) all ended at a
