@@ -313,15 +313,9 @@ def choose_parents_scan(sid: int, species: SpeciesState, fitness: Any, params: L
 @jit(inline=True)
 def _ranked(members: Any, fitness: Any, rank: int) -> int:
     """The member (slots ascending) at `rank` by raw fitness, best first, ties to the lower
-    slot: the one with exactly `rank` members ahead of it."""
-    for m in members:
-        ahead = 0
-        for other in members:
-            if fitness[other] > fitness[m] or (fitness[other] == fitness[m] and other < m):
-                ahead += 1
-        if ahead == rank:
-            return m
-    return -1
+    slot (a stable sort of the members' −f: O(k log k), where counting each member's rivals
+    was O(k²) and took milliseconds for a species of thousands)."""
+    return members[np.argsort(-fitness[members], kind="mergesort")[rank]]
 
 
 # -- what a kind of genome gives the loop -------------------------------------------------
