@@ -56,18 +56,9 @@ def prepare(config: Config) -> None:
     """Compile the core for this kind of run, or load it from the cache; on a first run on this
     machine (minutes on two cores) one line says so, and another how long it took."""
     from rtneat.experiments.runner import warm_up_core
-    from rtneat.jit import announce_compiling, cache_dir
+    from rtneat.jit import announce_compiling
 
-    kind = f"{config.task.type}-{config.network.mode}-{config.schedule.kind}"
-    stamp = cache_dir() / f"ready-{kind}"  # this kind of run compiled before, at this version
-    if stamp.exists():
-        warm_up_core(config)
-        return
     announce_compiling(lambda: warm_up_core(config), note)
-    try:
-        stamp.touch()
-    except OSError:
-        pass  # a read-only cache: numba's own, or none
 
 
 def import_in_background(module: str) -> None:

@@ -9,7 +9,6 @@ argument types it gets, and numba's cache (`cache_dir`) keeps it for later proce
 from __future__ import annotations
 
 import functools
-import hashlib
 import inspect
 import os
 import threading
@@ -34,19 +33,12 @@ def debug_checks() -> bool:
 
 
 def cache_dir() -> Path:
-    """Where numba keeps the compiled core: one folder per content of rtneat's sources (and
-    debug mode), so a change to any module, a callee included, never loads a stale caller
-    (numba checks only the caller's own file). `RTNEAT_CACHE_DIR` moves it."""
-    package = Path(__file__).parent
-    digest = hashlib.sha256()
-    for path in sorted(package.rglob("*.py")):
-        digest.update(path.relative_to(package).as_posix().encode())
-        digest.update(path.read_bytes())
-    tag = digest.hexdigest()[:16] + ("-debug" if debug_checks() else "")
-    base = os.environ.get("RTNEAT_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache", "rtneat"
-    )
-    return Path(base) / "numba" / tag
+    """Where numba keeps the compiled core (`RTNEAT_CACHE_DIR` moves it): a folder per module,
+    named by its code and the code it reaches (`compile_cache`), so an edit never loads a stale
+    caller and an edit outside the compiled modules recompiles nothing."""
+    from rtneat.compile_cache import cache_root
+
+    return cache_root(debug_checks())
 
 
 _CACHE_SET = False
@@ -81,13 +73,10 @@ def _use_cache_dir() -> None:
     numba = numba_module()
 
     if os.environ.get("NUMBA_CACHE_DIR"):
-        return  # the user's choice
-    folder = cache_dir()
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return  # not writable: numba's default (beside the sources, or none)
-    numba.config.CACHE_DIR = str(folder)
+        return  # the user's choice: numba's own locator, by source file
+    from rtneat.compile_cache import install
+
+    install(numba, debug_checks())
 
 
 def jit(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
