@@ -8,12 +8,12 @@ argument types it gets, and numba's cache (`cache_dir`) keeps it for later proce
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import inspect
 import os
-import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -102,32 +102,46 @@ def jit(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
     )(fn)
 
 
-def announce_compiling(work: Callable[[], None], say: Callable[[str], None]) -> None:
-    """Run `work` (which compiles or loads the core); if it takes longer than a cache load
-    (half a second), say once that this machine is compiling, and then how long it took."""
-    done = threading.Event()
-    started = time.perf_counter()
+_NOTICES = 0  # notices open (nested ones stay silent)
 
-    def watch() -> None:
-        if not done.wait(0.5):
-            say("compiling rtneat's core for this machine, once (a few minutes on 2 cores)...")
-            done.wait()
-            say(
-                f"compiled in {time.perf_counter() - started:.0f} s; later runs load it from the cache"
-            )
 
-    watcher = threading.Thread(target=watch, daemon=True)
-    watcher.start()
+@contextlib.contextmanager
+def compile_notice(say: Callable[[str], None]) -> Iterator[None]:
+    """While the block runs: as soon as numba starts compiling (not loading from its cache),
+    say so in one line, and at the end how long it took. Silent when everything was cached."""
+    global _NOTICES
+    if _NOTICES:  # an outer notice speaks for this block too
+        yield
+        return
+    numba_module()
+    from numba.core import event
+
+    started: list[float] = []
+
+    class Notice(event.Listener):
+        def on_start(self, ev: Any) -> None:
+            if not started:
+                started.append(time.perf_counter())
+                say("compiling rtneat's core for this kind of run, once on this machine...")
+
+        def on_end(self, ev: Any) -> None:
+            pass
+
+    _NOTICES += 1
     try:
-        work()
+        with event.install_listener("numba:compile", Notice()):
+            yield
     finally:
-        done.set()
-        watcher.join(timeout=1.0)
+        _NOTICES -= 1
+    if started:
+        say(
+            f"compiled in {time.perf_counter() - started[0]:.1f} s; later runs load it from the cache"
+        )
 
 
 def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
     """A core operation whose implementation is chosen by the type of argument `on` (a
-    NamedTuple: a genome store, a core, a task), in compiled code (a numba overload, resolved
+    struct or a NamedTuple: a genome store, a core, a task), in compiled code (a numba overload, resolved
     at compile time) and in plain Python alike. Each kind registers its implementation with
     `@operation.register(TheNamedTuple)` over a `@jit` function of the same parameters; so a
     loop written once over the policy runs on every kind of genome and task."""
@@ -156,7 +170,9 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
             adapters: dict[type, Any] = {}
 
             def typing(*args: Any) -> Any:
-                cls = getattr(args[on], "instance_class", None)
+                from rtneat.structs import struct_class
+
+                cls = struct_class(args[on]) or getattr(args[on], "instance_class", None)
                 if cls not in impls:
                     return None
                 if cls not in adapters:
@@ -188,6 +204,8 @@ def argument_kind(value: Any) -> Any:
 
     if isinstance(value, np.ndarray):  # flags C and F contiguous, aligned, writeable (not OWNDATA)
         return (value.dtype, value.ndim, value.flags.num & _TYPED_FLAGS)
+    if hasattr(value, "_numba_type_"):  # a struct: its type, kept beside it
+        return value._numba_type_
     if isinstance(value, tuple) and hasattr(value, "_fields"):
         return (type(value), tuple(argument_kind(field) for field in value))
     return type(value)

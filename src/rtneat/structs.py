@@ -90,7 +90,7 @@ if jit_enabled():
             values = _bind(cls, args, kwargs)
             self = cls._make(*values)
             object.__getattribute__(self, "__dict__").update(zip(cls._fields, values, strict=True))
-            return self  # type: ignore[no-any-return]
+            return self
 
         def __getattr__(self, name: str) -> Any:
             # Only a struct that compiled code made and returned lacks the values.

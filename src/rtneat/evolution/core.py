@@ -44,9 +44,11 @@ from rtneat.genome.store import GenomeStore, copy_row, sort_row
 from rtneat.jit import generic, jit
 from rtneat.mutation.eda import EdaModel, eda_mutate_row, model_add, model_reset
 from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, MutationParams, mutate_row
+from rtneat.structs import Struct, struct
 
 
-class Agents(NamedTuple):
+@struct
+class Agents(Struct):
     """Per slot: raw fitness (the task writes it) and age in ticks since the last birth; the
     tick and reproduction counters (`ticks[0]`, `reproductions[0]`)."""
 
@@ -79,7 +81,8 @@ NO_PASS, NEAT_PASS, EDA_PASS = 0, 1, 2
 MAX_PASSES = 2  # combined: exploit then explore; unused passes are NO_PASS (one type for all)
 
 
-class SchedulePasses(NamedTuple):
+@struct
+class SchedulePasses(Struct):
     """A schedule as compiled code runs it: pass p mutates rank positions
     `start[p]:stop[p]` (0 = best by f') with its `kind`'s mutator."""
 
@@ -95,7 +98,8 @@ class SchedulePasses(NamedTuple):
     model_reset: bool
 
 
-class RowBounds(NamedTuple):
+@struct
+class RowBounds(Struct):
     """At least the most genes and nodes any slot's genome has: exact when tick `tick[0]`
     began (`has_room` measures them once a tick), raised by each child and schedule mutation
     since; -1: to be measured."""
@@ -109,7 +113,8 @@ def new_bounds() -> RowBounds:
     return RowBounds(np.full(1, -1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.int64))
 
 
-class Core(NamedTuple):
+@struct
+class Core(Struct):
     """A population: genomes in `pop` (slot i in row i, row |P| kept for the task's best
     genome), species, agents, the innovation registry, `dense` (NaN but while a
     representative's weights are scattered into it for eq. 9, one entry per innovation), the

@@ -14,7 +14,7 @@ extinct); `of[slot]` the id of each slot's species (-1 while a slot is being rep
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -27,9 +27,11 @@ from rtneat.evolution.species_order import (
 from rtneat.genome.distance import clear_weights, dense_distance, scatter_weights
 from rtneat.genome.store import GenomeStore, copy_row
 from rtneat.jit import generic, jit
+from rtneat.structs import Struct, struct
 
 
-class SpeciesState(NamedTuple):
+@struct
+class SpeciesState(Struct):
     """The species of a population (see the module's docstring); `count[0]` alive,
     `next_id[0]` the next id to found, `threshold[0]` δt."""
 
@@ -37,7 +39,7 @@ class SpeciesState(NamedTuple):
     ids: np.ndarray
     pos: np.ndarray
     of: np.ndarray
-    count: np.ndarray  # type: ignore[assignment]  # a field, not tuple.count
+    count: np.ndarray
     next_id: np.ndarray
     threshold: np.ndarray
     members: np.ndarray

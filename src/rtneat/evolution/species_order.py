@@ -23,18 +23,20 @@ A task that writes fitness or ages without a tick passing calls `forget_order`.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from rtneat.jit import jit
+from rtneat.structs import Struct, struct
 
 NOT_BUILT = -1
 MERGE_SORT_BELOW = 512  # smaller populations are ranked by a merge sort; larger by a radix sort
 EPSILON = 2.0**-52  # twice the unit roundoff of float64: the error bounds' unit
 
 
-class SpeciesOrder(NamedTuple):
+@struct
+class SpeciesOrder(Struct):
     """The tick's order of every species alive when it was built (list li = `list_of[id]`).
 
     - `desc[desc_start[li]:desc_start[li + 1]]`: all members, the best raw fitness first, ties to

@@ -23,9 +23,11 @@ from rtneat.evolution.speciation import (
     rep_distance,
 )
 from rtneat.jit import jit
+from rtneat.structs import Struct, struct
 
 
-class VectorStore(NamedTuple):
+@struct
+class VectorStore(Struct):
     """Points, one per row: `position[r]` (x, y) and `fitness[r]` (NaN: none)."""
 
     position: np.ndarray
@@ -45,7 +47,8 @@ class Jump(NamedTuple):
     blend: float
 
 
-class VectorCore(NamedTuple):
+@struct
+class VectorCore(Struct):
     """A population of vector agents, as `evolution.core.Core` is one of networks."""
 
     pop: VectorStore

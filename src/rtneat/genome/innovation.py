@@ -8,11 +8,12 @@ already holds that id, see `split_node`). Two numba typed dicts keyed by `a * PA
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from rtneat.jit import Compiled, jit, numba_module
+from rtneat.structs import Struct, struct
 
 numba = numba_module()
 types = numba.types
@@ -22,7 +23,8 @@ Dict = numba.typed.Dict
 PAIR_BASE = 2**32
 
 
-class Registry(NamedTuple):
+@struct
+class Registry(Struct):
     """The run-wide innovation registry (historical marking, thesis §4.5.1, Stanley 2002 §3.2):
     the same node pair gets the same innovation and the same split the same node id in every
     genome of the run. `next_node[0]`, `next_innovation[0]`: the next ids to hand out."""

@@ -12,13 +12,12 @@ fitness as a float, NaN for None.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from rtneat.genome.genes import ACTIVATIONS, ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome
 from rtneat.jit import jit
+from rtneat.structs import Struct, struct
 
 NODE_CODES = {NodeType.INPUT: 0, NodeType.BIAS: 1, NodeType.OUTPUT: 2, NodeType.HIDDEN: 3}
 NODE_TYPES = {code: node_type for node_type, code in NODE_CODES.items()}
@@ -27,7 +26,8 @@ ACTIVATION_CODES = {name: code for code, name in enumerate(ACTIVATIONS)}
 ACTIVATION_NAMES = {code: name for name, code in ACTIVATION_CODES.items()}
 
 
-class GenomeStore(NamedTuple):
+@struct
+class GenomeStore(Struct):
     """Per row r: `conn_count[r]` genes in `inn, src, dst, weight, enabled[r, :conn_count[r]]`,
     `node_count[r]` nodes in `node_id, node_type, node_act, node_resp[r, :node_count[r]]`,
     `fitness[r]`, and eq. 9's view of the genes: innovations and weights sorted by innovation

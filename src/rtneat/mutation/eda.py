@@ -13,21 +13,23 @@ exists whether enabled or disabled, and σ is the population deviation (ddof 0).
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from rtneat.genome.store import GenomeStore, find
 from rtneat.jit import jit
 from rtneat.mutation.neat import free_pairs, keep_genes
+from rtneat.structs import Struct, struct
 
 
-class EdaModel(NamedTuple):
+@struct
+class EdaModel(Struct):
     """Per innovation i: `count[i]`, `mean[i]`, `m2[i]`, the pair `src[i]` → `dst[i]`; the first
     `seen[0]` entries of `order` are the innovations seen, first-seen first; `genomes[0]` the
     genomes added."""
 
-    count: np.ndarray  # type: ignore[assignment]  # a field, not tuple.count
+    count: np.ndarray
     mean: np.ndarray
     m2: np.ndarray
     src: np.ndarray

@@ -27,7 +27,7 @@ import weakref
 from collections.abc import Callable
 from contextlib import nullcontext
 from pathlib import Path
-from typing import Any, NamedTuple, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +37,7 @@ from rtneat.errors import ConfigError, FitnessError
 from rtneat.evolution.core import Core
 from rtneat.jit import jit, jit_enabled
 from rtneat.network.rownet import Network, code_cyclic, row_code
+from rtneat.structs import Struct, struct
 from rtneat.tasks.steady_state import halted, score, scored
 
 if jit_enabled():
@@ -234,7 +235,8 @@ def check_scores(task: TaskConfig, scores: NDArray[np.float64]) -> NDArray[np.fl
 # -- the callback --------------------------------------------------------------------------
 
 
-class PythonTask(NamedTuple):
+@struct
+class PythonTask(Struct):
     """A Python task as compiled code sees it: the key of its `Evaluator` and a flag the
     evaluator raises to stop the loop after the replacement in progress."""
 

@@ -9,7 +9,7 @@ A task may ask the loop to stop between two replacements (`halted`): the Python 
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -22,6 +22,7 @@ from rtneat.evolution.core import (
 )
 from rtneat.evolution.speciation import copy_genome
 from rtneat.jit import generic, jit
+from rtneat.structs import Struct, struct
 
 # Why `evolve` returned.
 DONE = 0  # the reproduction count reached `until`, or the best fitness reached `stop`
@@ -54,7 +55,8 @@ def halted(task: Any) -> bool:  # type: ignore[empty-body]
     tasks."""
 
 
-class MetricsLog(NamedTuple):
+@struct
+class MetricsLog(Struct):
     """Metrics rows as `evolve` appends them (the runner's `METRICS_FIELDS`), `count[0]` so
     far; each column has room for every row of the call."""
 
@@ -65,7 +67,7 @@ class MetricsLog(NamedTuple):
     threshold: np.ndarray
     best_nodes: np.ndarray
     best_connections: np.ndarray
-    count: np.ndarray  # type: ignore[assignment]  # a field, not tuple.count
+    count: np.ndarray
 
 
 def new_metrics_log(rows: int) -> MetricsLog:

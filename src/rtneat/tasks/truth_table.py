@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import product
-from typing import NamedTuple, NoReturn
+from typing import NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +18,7 @@ from rtneat.genome.store import GenomeStore, new_store, put_genome
 from rtneat.jit import jit
 from rtneat.network.phenotype import Phenotype
 from rtneat.network.rownet import net_values, row_net
+from rtneat.structs import Struct, struct
 from rtneat.tasks.steady_state import halted, score, scored
 
 WRONG_SHAPE = -1.0  # what `row_fitness` returns instead of a fitness (fitness is never negative)
@@ -119,7 +120,8 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
 # -- the truth table as a steady-state task of the core ---------------------------------------
 
 
-class Table(NamedTuple):
+@struct
+class Table(Struct):
     """A truth table as compiled code reads it: `inputs[rows, k]`, `expected[rows, m]`."""
 
     inputs: np.ndarray
