@@ -6,6 +6,7 @@ The public API (README "Use it from Python"):
 - `evolve(config, fitness, *, seed=0, out=None, progress=True) -> Result`: steady state
 - `run(config, *, seed=0, out=None) -> Result`: the config's own task, as `rtneat run`
 - `Population(config, *, seed=0)`: real time, for a world of one's own
+- `compile(kinds=None)`: compile the core ahead of time (`rtneat compile`)
 - `Genome`, `Network`, `Task`, `Replacement`, and the errors a user can act on.
 
 Names load on first use, so `import rtneat` (and the `rtneat` command) stays quick.
@@ -22,6 +23,7 @@ _EXPORTS = {
     "load_config": "rtneat.experiments.api",
     "evolve": "rtneat.experiments.api",
     "run": "rtneat.experiments.api",
+    "compile": "rtneat.experiments.api",
     "Result": "rtneat.experiments.api",
     "Population": "rtneat.tasks.realtime",
     "Replacement": "rtneat.tasks.realtime",
@@ -52,6 +54,7 @@ __all__ = [
     "RtneatError",
     "Task",
     "__version__",
+    "compile",
     "evolve",
     "load_config",
     "run",
@@ -67,7 +70,7 @@ if TYPE_CHECKING:
         OutputError,
         RtneatError,
     )
-    from rtneat.experiments.api import Result, evolve, load_config, run
+    from rtneat.experiments.api import Result, compile, evolve, load_config, run
     from rtneat.io.jsonio import Genome
     from rtneat.network.rownet import Network
     from rtneat.tasks.python import Task

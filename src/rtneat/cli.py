@@ -53,12 +53,11 @@ def note(message: str) -> None:
 
 
 def prepare(config: Config) -> None:
-    """Compile the core for this kind of run, or load it from the cache; on a first run on this
-    machine (minutes on two cores) one line says so, and another how long it took."""
-    from rtneat.experiments.runner import warm_up_core
-    from rtneat.jit import announce_compiling
+    """Compile the core for this kind of run, or load it from the cache; when it compiles, one
+    line says so, and another how long it took (`experiments.compiling`)."""
+    from rtneat.experiments.compiling import prepare as prepare_kind
 
-    announce_compiling(lambda: warm_up_core(config), note)
+    prepare_kind(config, note)
 
 
 def import_in_background(module: str) -> None:
@@ -137,6 +136,24 @@ def list_experiments() -> None:
     width = max(map(len, items))
     for name, description in items.items():
         typer.echo(f"{name:<{width}}  {description}")
+
+
+@app.command("compile")
+@environment_errors
+def compile_core(
+    kinds: Annotated[
+        Optional[list[str]],  # noqa: UP045 - typer needs Optional here
+        typer.Argument(
+            help="Kinds of run: truth-table, recurrent, schedules, eda, python, vector-agents, "
+            "gymnasium, gymnasium-realtime, game (all by default).",
+            show_default=False,
+        ),
+    ] = None,
+) -> None:
+    """Compile the core ahead of time, so that runs of these kinds start at once."""
+    from rtneat.experiments.compiling import compile_kinds
+
+    compile_kinds(kinds or None, note)
 
 
 @app.command()
@@ -498,7 +515,8 @@ def game(
         _check_gif_memory(config, ticks or 0, gif_every)
     if headless:
         check_output_dir(out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}", "--out")
-    else:
+    prepare(config)
+    if not headless:
         session = EvolvingGame(config, seed=seed, num_agents=agents)
     if headless:
         _run_game_headless(config, seed, agents, ticks or 0, out_dir, gif, gif_every)

@@ -66,14 +66,14 @@ def _analyse(path: Path) -> dict[str, Any]:
         elif isinstance(node, ast.Import):
             imports.update(a.name for a in node.names if a.name.startswith("rtneat"))
     registers = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
-            target = node.func.value
-            if node.func.attr == "register" and isinstance(target, ast.Name):
+    for found in ast.walk(tree):
+        if isinstance(found, ast.Call) and isinstance(found.func, ast.Attribute):
+            target = found.func.value
+            if found.func.attr == "register" and isinstance(target, ast.Name):
                 if target.id in imported_from:
                     registers.add(imported_from[target.id])
-        if isinstance(node, ast.FunctionDef | ast.ClassDef | ast.AsyncFunctionDef | ast.Module):
-            body = node.body
+        if isinstance(found, ast.FunctionDef | ast.ClassDef | ast.AsyncFunctionDef | ast.Module):
+            body = found.body
             if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
                 body[0].value.value = ""  # docstrings are not code
     return {
@@ -117,15 +117,17 @@ def _modules() -> dict[str, dict[str, Any]]:
     return modules
 
 
-@functools.cache
-def module_digest(name: str) -> str:
-    """The digest of module `name`'s code and of every compiled module it can reach."""
+def reach(name: str) -> set[str]:
+    """The modules whose code compiled code of module `name` may hold: those it imports at its
+    top level, transitively, and the modules that register implementations of the generic
+    operations of any of them."""
     modules = _modules()
     extended_by: dict[str, set[str]] = {}
     for other, module in modules.items():
         for target in module["registers"]:
             extended_by.setdefault(target, set()).add(other)
-    seen, todo = set(), [name]
+    seen: set[str] = set()
+    todo = [name]
     while todo:
         current = todo.pop()
         if current in seen or current not in modules:
@@ -133,8 +135,15 @@ def module_digest(name: str) -> str:
         seen.add(current)
         todo.extend(modules[current]["imports"])
         todo.extend(extended_by.get(current, ()))
+    return seen
+
+
+@functools.cache
+def module_digest(name: str) -> str:
+    """The digest of module `name`'s code and of the compiled modules in its `reach`."""
+    modules = _modules()
     digest = hashlib.sha256()
-    for reached in sorted(seen):
+    for reached in sorted(reach(name)):
         if modules[reached]["compiled"] or reached == name:
             digest.update(f"{reached}:{modules[reached]['digest']}\n".encode())
     return digest.hexdigest()[:16]
@@ -147,8 +156,9 @@ def install(numba: Any, debug: bool) -> None:
 
     root = cache_root(debug)
 
-    class ModuleDigestLocator(caching._CacheLocator):  # type: ignore[misc]
+    class ModuleDigestLocator(caching._CacheLocator):
         def __init__(self, py_func: Any, py_file: str) -> None:
+            self._py_file = py_file  # numba names it in its warnings
             self._name = _module_name(Path(py_file).resolve())
             code = py_func.__code__
             self._code = hashlib.sha256(

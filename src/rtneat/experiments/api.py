@@ -6,13 +6,14 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from rtneat.config import PYTHON_FITNESS_TASKS, Config, TaskConfig, validate
 from rtneat.errors import ConfigError
+from rtneat.experiments.compiling import compile_kinds, prepare
 from rtneat.experiments.runner import AnyRun, Reporter, run_experiment
 from rtneat.io.jsonio import Genome, genome_from_dict
 from rtneat.network.rownet import Network
@@ -69,6 +70,7 @@ def evolve(
     """
     task = _task_for(config, fitness)
     config = _as_python_config(config, task, fitness)
+    prepare(config)
     reporter = _reporter(config, seed, progress)
     target = None if out is None else Path(out)
     run = run_experiment(config, seed, target, reporter, overwrite=overwrite, task=task)
@@ -87,8 +89,16 @@ def run(config: Config, *, seed: int = 0, out: str | Path | None = None,
             "or rtneat.Population"
         )
     target = None if out is None else Path(out)
+    prepare(config)
     reporter = _reporter(config, seed, progress)
     return _result(run_experiment(config, seed, target, reporter, overwrite=overwrite), target)
+
+
+def compile(kinds: Sequence[str] | None = None) -> list[str]:  # noqa: A001 - the API's name
+    """Compile the core ahead of any run for `kinds` of run (`rtneat compile --help` lists them;
+    all by default), so that later runs load it from the cache; says so on stderr. Returns the
+    kinds prepared."""
+    return compile_kinds(kinds)
 
 
 def _task_for(config: Config, fitness: Any) -> SteadyTask:

@@ -18,7 +18,6 @@ very same trajectories.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -33,7 +32,7 @@ from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint
 from rtneat.network.rownet import Network
 from rtneat.tasks.gym import RealtimeEpisodes, Verification, check_env, draw_seeds, solve_return
 from rtneat.tasks.python import transform_fitness
-from rtneat.tasks.realtime import Population
+from rtneat.tasks.realtime import Population, prepare_population
 
 # The population's fields beside `Run`'s layout (`Population.state`).
 REALTIME_KEYS = ("kind", "inputs", "outputs", "dtype", "min_lifetime", "fitness",
@@ -51,21 +50,8 @@ def realtime_checkpoint(path: Path) -> bool:
 
 
 def warm_up_realtime(config: Config) -> None:
-    """Compile (or load) what a real-time run calls: a tiny population ticked past its first
-    replacements, its fitness set from Python as the run sets it (no env is made)."""
-    from rtneat.config import TaskConfig
-
-    small = config.replace(
-        population=dataclasses.replace(
-            config.population, size=4, target_species=1, min_lifetime=1.0
-        ),
-        task=TaskConfig(type="python", inputs=1, outputs=1),
-    )
-    population = Population(small, seed=0)
-    for _ in range(4):
-        population.activate(np.zeros((4, 1)))
-        population.fitness[:] = 0.5
-        population.tick()
+    """Compile (or load) what a real-time run calls (no env is made)."""
+    prepare_population(config)
 
 
 class RealtimeGymRun(RunFiles):

@@ -225,6 +225,17 @@ class GameSummary:
     mean_fitness: float
 
 
+def warm_up_game(config: Config) -> None:
+    """Compile (or load) what a game of `config` calls: four agents ticked past their first
+    replacements (the same types as any game of this config's modes)."""
+    small = config.replace(
+        population=dataclasses.replace(config.population, size=4, target_species=1),
+    )
+    game = EvolvingGame(small, seed=0)
+    for _ in range(2 * min_lifetime_ticks(small) + 4):
+        game.step()
+
+
 def metrics_row(game: EvolvingGame) -> dict[str, Any]:
     stats = game.stats()
     return {

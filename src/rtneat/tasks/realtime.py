@@ -21,7 +21,9 @@ the schedules and the world (`Streams`): the world's stream is the caller's.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import sys
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -30,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from rtneat.config import Config, config_from_dict, task_shape
+from rtneat.config import Config, TaskConfig, config_from_dict, task_shape
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.evolution.core import replace_due, schedule, tick_ages
 from rtneat.evolution.state import (
@@ -56,7 +58,7 @@ from rtneat.io.jsonio import (
     load_checkpoint,
     save_checkpoint,
 )
-from rtneat.jit import Compiled
+from rtneat.jit import Compiled, compile_notice
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks.python import check_scores
 from rtneat.version import __version__
@@ -102,6 +104,31 @@ def replacement_rate(size: int, ineligible_fraction: float, min_lifetime: int) -
     if min_lifetime <= 0:
         return Fraction(1)
     return Fraction(size) * Fraction(ineligible_fraction) / Fraction(min_lifetime)
+
+
+_PREPARED: set[tuple[str, ...]] = set()
+
+
+def prepare_population(config: Config, dtype: DTypeLike = np.float64) -> None:
+    """Compile (or load) what a `Population` of `config`'s modes calls, once a process: a tiny
+    population ticked past its first replacements, its fitness set from Python as a world sets
+    it. When it compiles, one line on stderr says so, and another how long it took."""
+    key = (config.network.mode, config.schedule.kind, np.dtype(dtype).str)
+    if key in _PREPARED:
+        return
+    _PREPARED.add(key)
+    small = config.replace(
+        population=dataclasses.replace(
+            config.population, size=4, target_species=1, min_lifetime=1.0
+        ),
+        task=TaskConfig(type="python", inputs=1, outputs=1),
+    )
+    with compile_notice(lambda line: print(line, file=sys.stderr, flush=True)):
+        population = Population(small, seed=0, dtype=dtype)
+        for _ in range(4):
+            population.activate(np.zeros((4, 1)))
+            population.fitness[:] = 0.5
+            population.tick()
 
 
 class Population:
@@ -159,6 +186,7 @@ class Population:
                streams: Streams, min_lifetime: int, dtype: DTypeLike) -> None:  # fmt: skip
         if len(genomes) < 2:
             raise ConfigError(f"population.size: {len(genomes)} agents; rtNEAT needs at least 2")
+        prepare_population(config, dtype)
         self.config = config
         self.seed = seed
         self.streams = streams
