@@ -34,6 +34,7 @@ METRICS_FIELDS = (
     "best_nodes",
     "best_connections",
 )
+CHECKPOINT_GAP = 19  # evolve at least 19 times a checkpoint's writing time before the next one
 RUN_FILES = (
     "config.toml",
     "metrics.csv",
@@ -166,12 +167,15 @@ class RunFiles:
         on_checkpoint: Callable[[], None] | None = None,
     ) -> None:
         """Evolve until `budget` reproductions or a solve, whichever comes first, with progress,
-        a checkpoint each `run.checkpoint_every` reproductions, and Ctrl-C answered between
-        steps (never inside a replacement)."""
+        a checkpoint each `run.checkpoint_every` reproductions (skipped while the last one's
+        writing time is more than 5 % of the time since: a long run of a fast task would
+        otherwise spend a third of its time writing), and Ctrl-C answered between steps
+        (never inside a replacement)."""
         reporter = reporter or SilentReporter()
         every = self.config.run.checkpoint_every
         reporter.start(budget, self.reproductions)
-        started = time.perf_counter()
+        started = written = time.perf_counter()
+        cost = 0.0  # the last checkpoint's time: the next waits CHECKPOINT_GAP times as long
         with interrupt_between_steps() as interrupted:
             self._watch(interrupted)
             try:
@@ -184,9 +188,12 @@ class RunFiles:
                         continue
                     reporter.update(self.reproductions, self.best_fitness)
                     if every and crossed(before, self.reproductions, every) and on_checkpoint:
-                        self.wall_s += time.perf_counter() - started
-                        started = time.perf_counter()
-                        on_checkpoint()
+                        now = time.perf_counter()
+                        if now - written >= CHECKPOINT_GAP * cost:
+                            self.wall_s += now - started
+                            on_checkpoint()
+                            written = started = time.perf_counter()
+                            cost = written - now
             finally:
                 self.wall_s += time.perf_counter() - started
                 reporter.update(self.reproductions, self.best_fitness)
