@@ -17,7 +17,6 @@ if PROGRAM:
 import functools
 import importlib
 import os
-import shutil
 import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, NoReturn, Optional, ParamSpec
@@ -95,7 +94,8 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
             fail(str(exc))
         except OSError as exc:
             where = f"{exc.filename}: " if exc.filename else ""
-            fail(f"{where}{exc.strerror or exc}")
+            notes = "".join(f"; {n}" for n in getattr(exc, "__notes__", ()))
+            fail(f"{where}{exc.strerror or exc}{notes}")
         except MemoryError:
             fail("out of memory (use a smaller population.size or --agents)")
         except RecursionError:
@@ -174,7 +174,6 @@ def run(
             f"{target} already holds a run ({', '.join(existing)}); "
             f"continue it with `rtneat resume {target}`, or pass --overwrite or another --out"
         )
-    created = not target.exists()
     import_in_background("rtneat.analysis.plots")  # for the plot at the end
     prepare(config)
     try:
@@ -197,10 +196,6 @@ def run(
     except KeyboardInterrupt:
         note(f"interrupted: what was done is saved in {target}; continue: rtneat resume {target}")
         raise typer.Exit(130) from None
-    except (RtneatError, OSError):
-        if created:
-            shutil.rmtree(target, ignore_errors=True)
-        raise
     typer.echo(_summary_line(result.summary(), target))
 
 
@@ -543,9 +538,10 @@ def _run_game_headless(
             "replaced in this run"
         )
     recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
-    created = not target.exists()
     try:
-        with locked(target):  # one writer; temp files a killed game left are removed
+        # One writer; temp files a killed game left are removed; a game that fails leaves no
+        # directory it created (and only one it created and holds the lock of).
+        with locked(target, discard_on_failure=True):
             run_ = run_headless(
                 config,
                 seed=seed,
@@ -559,10 +555,6 @@ def _run_game_headless(
         saved = f" and {gif}" if recorder is not None and recorder.frames else ""
         note(f"interrupted: metrics, summary and the final frame are written to {target}{saved}")
         raise typer.Exit(130) from None
-    except BaseException:
-        if created:  # a game that failed leaves no directory
-            shutil.rmtree(target, ignore_errors=True)
-        raise
     typer.echo(_game_summary_line(run_.summary(), target))
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 import rtneat
-from rtneat.errors import OutputError
+from rtneat.errors import FitnessError, OutputError
 from rtneat.experiments.runner import EarlierRunKept, Run, run_experiment
 from rtneat.io.jsonio import atomic_path, is_temp_name, write_text
 from rtneat.io.rundir import RunDirectory, exchange, locked
@@ -85,6 +85,81 @@ def test_a_fresh_run_that_fails_leaves_no_directory(tmp_path, tiny_config, monke
     with pytest.raises(Boom):
         run_experiment(tiny_config, 1, out)
     assert not out.exists()
+
+
+def test_a_fresh_run_that_fails_after_a_checkpoint_keeps_it_and_says_how_to_continue(
+    tmp_path, tiny_config, monkeypatch
+):
+    out = tmp_path / "fresh"
+    straight = run_experiment(tiny_config, 1, tmp_path / "straight")
+    failing_at(monkeypatch, 60, FitnessError)  # checkpoint_every is 50
+    with pytest.raises(FitnessError) as caught:
+        run_experiment(tiny_config, 1, out)
+    message = str(caught.value)
+    assert "failed at 60" in message and f"continue: rtneat resume {out}" in message
+    assert "\n" not in message
+    assert json.loads((out / "checkpoint.json").read_text())["population"]
+    assert not (out / "summary.json").exists()
+    monkeypatch.undo()
+    resumed = Run.from_checkpoint(out / "checkpoint.json")
+    assert resumed.reproductions == 50
+    resumed.advance(tiny_config.run.reproductions)
+    assert resumed.best_genome == straight.best_genome
+
+
+def test_a_failure_of_another_kind_after_a_checkpoint_keeps_the_run_too(
+    tmp_path, tiny_config, monkeypatch
+):
+    out = tmp_path / "fresh"
+    failing_at(monkeypatch, 60)
+    with pytest.raises(Boom) as caught:
+        run_experiment(tiny_config, 1, out)
+    assert any("rtneat resume" in note for note in caught.value.__notes__)
+    assert (out / "checkpoint.json").is_file() and (out / "config.toml").is_file()
+
+
+def test_a_run_refused_the_lock_of_a_directory_it_saw_new_does_not_remove_it(
+    tmp_path, monkeypatch
+):
+    """Two `rtneat run --out D` on a new D: the one refused the lock touches nothing."""
+    from contextlib import ExitStack
+
+    from typer.testing import CliRunner
+
+    from rtneat.cli import app
+
+    out = tmp_path / "new"
+    enter = RunDirectory.__enter__
+    with ExitStack() as other_run:
+
+        def racing(self: RunDirectory) -> RunDirectory:
+            # The other run creates D and takes its lock after this one checked D was new.
+            other_run.enter_context(locked(out))
+            (out / "config.toml").write_text("the other run's")
+            return enter(self)
+
+        monkeypatch.setattr(RunDirectory, "__enter__", racing)
+        result = CliRunner().invoke(
+            app, ["run", "xor2-connected", "--out", str(out), "--quiet",
+                  "--set", "run.reproductions=20", "--set", "population.size=12"],
+        )  # fmt: skip
+        assert result.exit_code == 2, result.output
+        assert "another rtneat process is writing" in result.output
+        assert (out / "config.toml").read_text() == "the other run's"
+
+
+def test_a_game_refused_the_lock_does_not_remove_the_directory(tmp_path):
+    out = tmp_path / "game"
+    with locked(out):
+        (out / "metrics.csv").write_text("the other game's")
+        with pytest.raises(OutputError):
+            with locked(out, discard_on_failure=True):
+                pass
+        assert (out / "metrics.csv").read_text() == "the other game's"
+    with pytest.raises(Boom):
+        with locked(tmp_path / "mine", discard_on_failure=True):
+            raise Boom
+    assert not (tmp_path / "mine").exists()  # created and locked by this call: removed
 
 
 def test_a_second_writer_of_the_same_directory_is_refused(tmp_path):

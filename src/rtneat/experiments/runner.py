@@ -24,7 +24,7 @@ from rtneat.config import (
     validate,
     with_added_keys,
 )
-from rtneat.errors import InvalidGenomeError
+from rtneat.errors import InvalidGenomeError, RtneatError
 from rtneat.evolution.state import (
     check_core,
     core_to_dict,
@@ -297,10 +297,12 @@ def run_experiment(
     hint = f"continue it with `rtneat resume {out_dir}`, or pass --overwrite or another --out"
     with RunDirectory(out_dir, RUN_FILES, overwrite, hint) as directory:
         run.out_dir = directory.working
+        saved_at: list[int] = []  # the reproductions of the checkpoints written in `out_dir`
 
         def checkpoint() -> None:
             run.write_checkpoint()
             run.out_dir = directory.commit()
+            saved_at.append(run.reproductions)
 
         try:
             run.write_config()
@@ -311,10 +313,28 @@ def run_experiment(
                 raise EarlierRunKept from None
             run.save_interrupted()  # what was done is saved and resumable
             raise
-        except BaseException:
-            if directory.staging is None and directory.created:
-                directory.discard()
-            raise
+        except Exception as exc:
+            if not saved_at:  # nothing but the initial state: the config and seed remake it
+                if directory.staging is None and directory.created:
+                    directory.discard()
+                raise
+            # Work is saved: never removed by a failure, and the error says how to continue.
+            raise _with_resume_hint(exc, out_dir, saved_at[-1]) from exc
         run.write_outputs()
         run.out_dir = directory.commit()
     return run
+
+
+def _with_resume_hint(exc: Exception, out_dir: Path, reproductions: int) -> Exception:
+    """`exc` (an RtneatError: the same kind, so one line still) saying where the run is kept."""
+    hint = (
+        f"{out_dir} keeps the checkpoint of reproduction {reproductions}; "
+        f"continue: rtneat resume {out_dir}"
+    )
+    if isinstance(exc, RtneatError):
+        try:
+            return type(exc)(f"{exc}; {hint}")
+        except TypeError:  # a subclass built from other arguments
+            pass
+    exc.add_note(hint)
+    return exc

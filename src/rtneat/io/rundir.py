@@ -39,10 +39,22 @@ def remove_stale_temps(directory: Path) -> list[Path]:
     return removed
 
 
+def make_directory(directory: Path) -> bool:
+    """Create `directory` (and its parents); whether this call created it. Atomic: of two
+    processes creating the same new directory, exactly one is told it created it."""
+    try:
+        directory.mkdir(parents=True)
+    except FileExistsError:
+        return False
+    return True
+
+
 @contextmanager
-def locked(directory: Path) -> Iterator[None]:
-    """Hold the directory's write lock (creating the directory), or refuse in one line."""
-    directory.mkdir(parents=True, exist_ok=True)
+def locked(directory: Path, discard_on_failure: bool = False) -> Iterator[None]:
+    """Hold the directory's write lock (creating the directory), or refuse in one line,
+    touching nothing. With `discard_on_failure`, an exception (not Ctrl-C) removes the
+    directory, only when this call created it and holds its lock."""
+    created = make_directory(directory)
     fd = _acquire(directory)
     if fd is None:
         raise OutputError(
@@ -52,6 +64,10 @@ def locked(directory: Path) -> Iterator[None]:
     try:
         remove_stale_temps(directory)
         yield
+    except Exception:
+        if created and discard_on_failure:
+            shutil.rmtree(directory, ignore_errors=True)  # still locked: nobody else writes it
+        raise
     finally:
         os.close(fd)
 
@@ -101,8 +117,7 @@ class RunDirectory:
         return self.staging or self.target
 
     def __enter__(self) -> RunDirectory:
-        self.created = not self.target.exists()
-        self.target.mkdir(parents=True, exist_ok=True)
+        self.created = make_directory(self.target)
         try:
             self._lock(self.target)
             remove_stale_temps(self.target)
@@ -148,11 +163,12 @@ class RunDirectory:
         return self.target
 
     def discard(self) -> None:
-        """Forget the new run: remove the staging directory, or a target this run created."""
+        """Forget the new run: remove the staging directory, or a target this run created and
+        holds the lock of (a run refused the lock never gets here: `__enter__` raised)."""
         if self.staging is not None:
             shutil.rmtree(self.staging, ignore_errors=True)
             self.staging = None
-        elif self.created:
+        elif self.created and self._locks:
             shutil.rmtree(self.target, ignore_errors=True)
 
     def __exit__(
