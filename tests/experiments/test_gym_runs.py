@@ -206,3 +206,19 @@ def test_a_realtime_checkpoint_keeps_the_population_bit_for_bit_and_restarts_epi
     assert back.world.current.tolist() == [0.0] * 10  # the episodes in progress restart
     back.advance(30)
     assert back.reproductions == 30
+
+
+def test_a_realtime_run_of_several_replacements_a_step_resumes(tmp_path):
+    """m < |P|·I (4 replacements an env step): what the run saved, `rtneat resume` reads."""
+    out = tmp_path / "run"
+    settings = ["population.size=16", "population.min_lifetime=1.0", "task.solve_return=1e9",
+                "run.reproductions=100", "run.checkpoint_every=40"]  # fmt: skip
+    args = [a for setting in settings for a in ("--set", setting)]
+    first = CliRunner().invoke(app, ["run", "gym-cartpole-realtime", "--out", str(out), "--quiet",
+                                     *args])  # fmt: skip
+    assert first.exit_code == 0, first.output
+    saved = json.loads((out / "checkpoint.json").read_text())["population"]
+    assert saved["reproductions"] > saved["ticks"]  # several replacements an env step
+    result = CliRunner().invoke(app, ["resume", str(out), "--reproductions", "200", "--quiet"])
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "summary.json").read_text())["reproductions"] == 200

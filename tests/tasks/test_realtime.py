@@ -152,6 +152,27 @@ def test_a_saved_population_continues_bit_for_bit(tmp_path, mode) -> None:
         )
 
 
+def test_a_population_making_several_replacements_a_tick_loads_what_it_saved(tmp_path) -> None:
+    """m < |P|·I (eq. 11's n < 1): 2.5 replacements a tick, saved and loaded, then bit for bit."""
+    settings = {"population.min_lifetime": 2.0}
+    assert replacement_rate(20, 0.25, 2) == 2.5
+    straight = rtneat.Population(config(**settings), seed=5)
+    expected, _ = acting(straight, World(20), 30)
+    first = rtneat.Population(config(**settings), seed=5)
+    world = World(20)
+    got, _ = acting(first, world, 12)
+    assert first.reproductions > first.ticks  # several a tick
+    first.save(tmp_path / "population.json")
+    resumed = rtneat.Population.load(tmp_path / "population.json")
+    more, _ = acting(resumed, world, 18)
+    assert got + more == expected
+    assert resumed.state() == straight.state()
+    too_many = first.state()
+    too_many["population"]["reproductions"] = math.floor(first.ticks * 2.5) + 1
+    with pytest.raises(CheckpointError, match="replacements eq. 11 makes in the 12 ticks"):
+        rtneat.Population.load(resealed(tmp_path, too_many, "too_many.json"))
+
+
 def resealed(tmp_path, state: dict, name: str) -> object:
     """`state` saved as a well-formed file (its digest matching), to test what it holds."""
     path = tmp_path / name

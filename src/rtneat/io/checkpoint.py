@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from fractions import Fraction
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -124,15 +125,30 @@ def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
     _field(data, "schedule_rng", dict, "")
     _field(data, "schedule", dict, "")
     population = _field(data, "population", dict, "")
-    reproductions = validate_population(population, size)
+    realtime = data.get("realtime")  # a real-time run's (gym_realtime): eq. 11's m in ticks
+    lifetime = realtime.get("min_lifetime") if isinstance(realtime, dict) else None
+    per_tick = replacements_per_tick(config, _count(lifetime, "realtime.min_lifetime")
+                                     if lifetime is not None else 0)  # fmt: skip
+    reproductions = validate_population(population, size, per_tick)
     _validate_problem(_field(data, "problem", dict, ""), config.task, population["genomes"])
     _validate_metrics(_field(data, "metrics", list, ""), metrics_fields, reproductions)
 
 
-def validate_population(population: Any, size: int) -> int:
+def replacements_per_tick(config: Config, min_lifetime: int) -> Fraction:
+    """The most replacements a tick makes: |P|·I/m when eq. 11 makes several a tick (m in
+    ticks), else one (`tasks.realtime.replacement_rate`, which this layer cannot import)."""
+    if min_lifetime <= 0:
+        return Fraction(1)
+    pop = config.population
+    return max(
+        Fraction(1), Fraction(pop.size) * Fraction(pop.ineligible_fraction) / min_lifetime
+    )
+
+
+def validate_population(population: Any, size: int, per_tick: Fraction = Fraction(1)) -> int:
     """The population part of a checkpoint (`evolution.state.core_to_dict`): one genome, raw
     fitness ≥ 0 and age per agent, counters, every slot in exactly one species; its
-    reproductions."""
+    reproductions (at most `per_tick` a tick)."""
     _field(population, "rng", dict, "population")
     for key in ("genomes", "fitness", "age"):
         items = _field(population, key, list, "population")
@@ -148,8 +164,12 @@ def validate_population(population: Any, size: int) -> int:
     reproductions = _count(
         _field(population, "reproductions", int, "population"), "population.reproductions"
     )
-    if reproductions > ticks:
-        raise _fail("population.reproductions", reproductions, f"is more than the {ticks} ticks")
+    most = math.floor(ticks * per_tick)
+    if reproductions > most:
+        allowed = f"is more than the {ticks} ticks" if per_tick == 1 else (
+            f"is more than the {most} replacements eq. 11 makes in the {ticks} ticks"
+        )  # fmt: skip
+        raise _fail("population.reproductions", reproductions, allowed)
     _validate_species(_field(population, "speciation", dict, "population"), size)
     return reproductions
 
@@ -177,7 +197,8 @@ def validate_saved_population(data: Any, *, network_state: bool = True) -> None:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise _fail(f"fitness[{slot}]", value, "is not a number")
     population = _field(data, "population", dict, "")
-    validate_population(population, size)
+    lifetime = _count(data["min_lifetime"], "min_lifetime")
+    validate_population(population, size, replacements_per_tick(config, lifetime))
     _validate_registry(
         _field(data, "registry", dict, ""), first_hidden_id(inputs, outputs), population["genomes"]
     )
