@@ -34,6 +34,8 @@ Check = Callable[[Any], str | None]  # returns what is allowed when the value is
 # add; a standard deviation or step beyond MAX_DEV overflows float64 sums of squares in eq. 9;
 # worlds beyond MAX_WORLD pixels are frames the renderer cannot allocate.
 MAX_COUNT = 2**62
+# The most a raw fitness may be: any population of these (|P| ≤ MAX_COUNT) sums finitely.
+MAX_FITNESS = 1e100
 MAX_DEV = 1e6
 MAX_WORLD = 10_000.0
 MAX_TICK_RATE = 10_000

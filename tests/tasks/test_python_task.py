@@ -150,6 +150,42 @@ def test_a_bad_raw_fitness_is_refused_naming_the_slot_and_the_value(value, words
         check_scores(TaskConfig(), np.array([0.5, value, 0.2]))
 
 
+def test_a_fitness_so_large_that_the_population_sum_overflows_is_refused() -> None:
+    with pytest.raises(FitnessError, match=r"slot 0: fitness 1e\+307 is above 1e\+100"):
+        check_scores(TaskConfig(), np.full(20, 1e307))  # the mean of these is inf
+    assert check_scores(TaskConfig(), np.full(20, 1e100)).sum() < math.inf
+
+
+class RaisingFloat(float):
+    def __float__(self) -> float:
+        raise RuntimeError("no float today")
+
+
+@pytest.mark.parametrize(
+    ("value", "words"),
+    [
+        ("0.5", r"returned '0\.5' \(str\), not a number"),
+        (True, r"returned True \(bool\), not a number"),
+        (np.bool_(False), r"returned (np\.)?False_? \(bool_?\), not a number"),
+        (np.array([0.5]), r"returned array\(\[0\.5\]\) \(ndarray\), not a number"),
+        (RaisingFloat(0.5), r"returned 0\.5 \(RaisingFloat\), not a number"),
+        (None, r"returned None \(NoneType\), not a number"),
+        (1e307, r"fitness 1e\+307 is above 1e\+100"),
+    ],
+)  # fmt: skip
+def test_a_fitness_that_is_not_a_usable_real_number_is_a_fitness_error(value, words) -> None:
+    config = small(**PYTHON_TASK, **{"run.reproductions": 30})
+    with pytest.raises(FitnessError, match=rf"^slot 0: .*{words}"):
+        rtneat.evolve(config, lambda network: value, progress=False)
+
+
+@pytest.mark.parametrize("value", [1, np.float32(0.25), np.int64(2), np.float64(0.5)])
+def test_ints_floats_and_numpy_scalars_are_fitness(value) -> None:
+    config = small(**PYTHON_TASK, **{"run.reproductions": 30})
+    result = rtneat.evolve(config, lambda network: value, progress=False)
+    assert result.best_fitness == float(value)
+
+
 def test_an_offset_makes_a_negative_natural_score_usable_and_is_no_clamp() -> None:
     offset = {**PYTHON_TASK, "task.fitness_transform": "offset", "task.fitness_offset": 0.5}
     shifted = rtneat.evolve(small(**offset), fitness_examples.xor3_shifted, seed=3, progress=False)

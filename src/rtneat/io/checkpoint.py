@@ -20,7 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from rtneat.config import MAX_COUNT, Config, config_from_dict, read_toml, with_added_keys
+from rtneat.config import MAX_COUNT, MAX_FITNESS, Config, config_from_dict, read_toml, with_added_keys
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.genome.genome import first_hidden_id
 
@@ -97,8 +97,8 @@ def _count(value: Any, where: str, low: int = 0, high: int = MAX_COUNT) -> int:
 
 def _fitness(value: Any, where: str) -> float:
     ok = isinstance(value, int | float) and not isinstance(value, bool)
-    if not ok or not math.isfinite(value) or value < 0:
-        raise _fail(where, value, "is not a finite number ≥ 0")
+    if not ok or not math.isfinite(value) or not 0 <= value <= MAX_FITNESS:
+        raise _fail(where, value, f"is not a finite number in [0, {MAX_FITNESS:g}]")
     return float(value)
 
 

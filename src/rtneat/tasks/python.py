@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import itertools
 import math
+import numbers
 import sys
 import warnings
 import weakref
@@ -32,7 +33,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.config import Config, TaskConfig, task_shape
+from rtneat.config import MAX_FITNESS, Config, TaskConfig, task_shape
 from rtneat.errors import ConfigError, FitnessError
 from rtneat.evolution.core import Core
 from rtneat.jit import jit, jit_enabled
@@ -208,22 +209,50 @@ def _rule(task: TaskConfig) -> str:
     return f"raw fitness must be a finite number ≥ 0 (eq. 12) after task.fitness_transform = {task.fitness_transform!r}"  # noqa: E501
 
 
+def as_number(score: Any) -> float | None:
+    """A fitness as a float: a real number (int, float, a numpy integer or float scalar), or
+    None. A bool is not a fitness (a test's outcome, rarely a score: return float(x) to mean
+    0 or 1), nor a string however numeric; a `__float__` that raises gives None too."""
+    if isinstance(score, bool | np.bool_) or not isinstance(score, numbers.Real):
+        return None
+    try:
+        return float(score)
+    except Exception:  # the caller's number type: anything can go wrong converting it
+        return None
+
+
+def _shown(value: Any) -> str:
+    """`repr(value)`, short, and never the raising repr of a caller's object."""
+    try:
+        text = repr(value)
+    except Exception:
+        text = f"<{type(value).__name__} object>"
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def fitness_problem(task: TaskConfig, slot: int, score: Any, raw: float) -> str | None:
     """Why a slot's score cannot be used, or None."""
     if not math.isfinite(score):
         return f"slot {slot}: fitness {score!r} is not a finite number; {_rule(task)}"
+    shown = f"{score!r}" if task.fitness_transform == "none" else f"{score!r} (raw {raw!r})"
     if not raw >= 0.0:
-        shown = f"{score!r}" if task.fitness_transform == "none" else f"{score!r} (raw {raw!r})"
         return f"slot {slot}: fitness {shown} is negative; {_rule(task)}"
+    if not raw <= MAX_FITNESS:
+        return (
+            f"slot {slot}: fitness {shown} is above {MAX_FITNESS:g}, the most a raw fitness may "
+            "be (so that sums and means over the population stay finite)"
+        )
     return None
 
 
 def check_scores(task: TaskConfig, scores: NDArray[np.float64]) -> NDArray[np.float64]:
     """The raw fitness of every slot's score, or FitnessError naming the first bad slot."""
     raw = transform_array(task, scores)
-    if np.isfinite(np.sum(scores)) and np.min(raw, initial=0.0) >= 0.0:
-        return raw  # (two reductions, no temporaries: a NaN or infinity makes the sum one)
-    bad = ~(np.isfinite(scores) & (raw >= 0.0))
+    with np.errstate(over="ignore"):  # a sum too large to be finite is refused just below
+        total = np.sum(scores)
+    if np.isfinite(total) and 0.0 <= np.min(raw, initial=0.0) <= np.max(raw, initial=0.0) <= MAX_FITNESS:
+        return raw  # (reductions, no temporaries: a NaN or infinity makes the sum one)
+    bad = ~(np.isfinite(scores) & (raw >= 0.0) & (raw <= MAX_FITNESS))
     if bad.any():
         slot = int(np.flatnonzero(bad)[0])
         message = fitness_problem(task, slot, float(scores[slot]), float(raw[slot]))
@@ -281,12 +310,11 @@ class Evaluator:
             self.error = exc
             self.error_slot = slot
             return math.nan
-        try:
-            value = float(score)
-        except (TypeError, ValueError):
+        value = as_number(score)
+        if value is None:
             self.error = FitnessError(
-                f"slot {slot}: {self.name} returned {score!r} ({type(score).__name__}), not a "
-                "number"
+                f"slot {slot}: {self.name} returned {_shown(score)} ({type(score).__name__}), "
+                "not a number (an int, a float or a numpy scalar)"
             )
             return math.nan
         raw = transform_fitness(self.config, value)
