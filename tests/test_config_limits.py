@@ -3,6 +3,9 @@ key, the value and what is allowed (issue 12, "What must hold" 1)."""
 
 from __future__ import annotations
 
+import dataclasses
+import re
+
 import pytest
 
 from rtneat.config import MAX_COUNT, check_memory, check_min_lifetime, estimated_bytes
@@ -133,3 +136,33 @@ def test_deep_or_non_utf8_toml_is_one_config_error(tmp_path, text):
         path.write_text(text)
     with pytest.raises(ConfigError, match="bad.toml: not"):
         load_experiment(str(path))
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "value", "words"),
+    [
+        ("population", "survival_threshold", 50.0, "population.survival_threshold: 50.0 must be in"),
+        ("speciation", "c3", float("nan"), "speciation.c3: nan is not a finite number"),
+        ("mutation", "add_node_prob", 1.7, "mutation.add_node_prob: 1.7 is not a probability"),
+        ("explore_mutation", "add_node_prob", -1.0, "explore_mutation.add_node_prob: -1.0"),
+        ("population", "size", "20", "population.size: '20' is not an integer"),
+        ("network", "mode", "sideways", "network.mode: 'sideways' is not one of"),
+    ],
+)
+def test_a_config_made_in_python_gets_the_checks_of_a_loaded_one(section, key, value, words):
+    config = load_experiment("xor3", [])
+    changed = dataclasses.replace(getattr(config, section), **{key: value})
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        config.replace(**{section: changed})
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        dataclasses.replace(config, **{section: changed})
+
+
+def test_a_config_made_in_python_stores_an_int_given_for_a_float_as_loading_does():
+    config = load_experiment("xor3", [])
+    changed = config.replace(population=dataclasses.replace(config.population, min_lifetime=3))
+    assert changed.population.min_lifetime == 3.0
+    assert isinstance(changed.population.min_lifetime, float)
+    assert changed == load_experiment("xor3", ["population.min_lifetime=3"])
+    with pytest.raises(ConfigError, match="population: 3 is not a PopulationConfig"):
+        config.replace(population=3)

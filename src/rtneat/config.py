@@ -10,6 +10,7 @@ value and what is allowed (`mutation.add_node_prob: 1.7 is not a probability in 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -478,6 +479,15 @@ class Config:
         text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def __post_init__(self) -> None:
+        """Every key checked as loading checks it, however the Config is made (`replace`,
+        `dataclasses.replace`, by hand): the compiled core trusts what it is given."""
+        for name, kind in section_types().items():
+            section = getattr(self, name)
+            if not isinstance(section, kind):
+                raise ConfigError(f"{name}: {_describe(section)} is not a {kind.__name__}")
+            _check_section(name, section)
+
     def replace(self, **sections: Any) -> Config:
         return dataclasses.replace(self, **sections)
 
@@ -561,25 +571,39 @@ def _coerce(path: str, value: Any, hint: Any) -> Any:
 
 
 def _build_section(name: str, cls: type, values: Mapping[str, Any]) -> Any:
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for key, value in values.items():
-        path = f"{name}.{key}"
+    """The section of `values`, unknown keys refused (the values are checked by `Config`)."""
+    fields = [f.name for f in dataclasses.fields(cls)]
+    for key in values:
         if key not in fields:
             allowed = ", ".join(fields)
-            raise ConfigError(f"{path}: unknown key (the keys of [{name}] are: {allowed})")
-        coerced = _coerce(path, value, hints[key])
-        check = fields[key].metadata.get("check")
+            raise ConfigError(f"{name}.{key}: unknown key (the keys of [{name}] are: {allowed})")
+    return cls(**values)
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _check_section(name: str, section: Any) -> None:
+    """Each key of `section` of the right type and range, or ConfigError naming its path; an
+    int given for a float is stored as the float (as loading does)."""
+    hints = _hints(type(section))
+    for f in dataclasses.fields(section):
+        path = f"{name}.{f.name}"
+        value = getattr(section, f.name)
+        coerced = _coerce(path, value, hints[f.name])
+        check = f.metadata.get("check")
         problem = check(coerced) if check is not None else None
         if problem:
             raise ConfigError(f"{path}: {_describe(value)} {problem}")
-        kwargs[key] = coerced
-    return cls(**kwargs)
+        if coerced is not value:
+            object.__setattr__(section, f.name, coerced)  # the same value, in its own type
 
 
+@functools.cache
 def section_types() -> dict[str, type]:
-    hints = typing.get_type_hints(Config)
+    hints = _hints(Config)
     return {f.name: hints[f.name] for f in dataclasses.fields(Config)}
 
 
