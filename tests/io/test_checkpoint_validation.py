@@ -81,7 +81,27 @@ MUTATIONS = {
         "metrics[0]: missing field 'threshold'",
     ),
     "config invalid": (_set("config", "population", "size", value=1), "the config inside"),
+    "innovation beyond the registry": (
+        lambda d: _huge_innovation(d["population"]["genomes"][4]),
+        "population.genomes[4] connection innovation: 1099511627776 is not in [0, ",
+    ),
+    "best genome's innovation beyond the registry": (
+        lambda d: _huge_innovation(d["best_genome"]),
+        "best_genome connection innovation: 1099511627776",
+    ),
+    "representative's innovation beyond the registry": (
+        lambda d: _huge_innovation(d["population"]["speciation"]["species"][0]["representative"]),
+        "species[0].representative connection innovation: 1099511627776",
+    ),
 }
+
+
+def _huge_innovation(genome: dict[str, Any]) -> None:
+    connections = genome["connections"]
+    if isinstance(connections, dict):  # columns (version 2)
+        connections["innovation"][0] = 2**40
+    else:
+        connections[0]["innovation"] = 2**40
 
 
 @pytest.mark.parametrize("name", MUTATIONS)
@@ -147,3 +167,17 @@ def test_a_checkpoint_file_is_its_sealed_state_encoded_once(checkpoint):
     assert json.loads(text) == seal(state)
     verify(json.loads(text))
     assert text.endswith(f'"{DIGEST}":"{content_digest(seal(state))}"}}\n')
+
+
+def test_a_python_task_checkpoint_with_an_emptied_registry_is_refused(tmp_path):
+    import rtneat
+
+    config = rtneat.load_config("xor2-connected", {
+        "task.type": "python", "task.inputs": 2, "task.outputs": 1, "run.reproductions": 60,
+        "run.checkpoint_every": 50, "population.size": 20,
+        "task.fitness": "fitness_examples:xor3"})  # fmt: skip
+    rtneat.evolve(config, lambda network: 0.5, out=tmp_path, progress=False)
+    empty = {"connections": [], "splits": [], "next_innovation": 0, "next_node": 4}
+    _edit(tmp_path / "checkpoint.json", _set("problem", "registry", value=empty))
+    with pytest.raises(CheckpointError, match="connection innovation: 0 is not in"):
+        Run.from_checkpoint(tmp_path / "checkpoint.json")

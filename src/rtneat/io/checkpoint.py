@@ -20,7 +20,15 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from rtneat.config import MAX_COUNT, MAX_FITNESS, Config, config_from_dict, read_toml, with_added_keys
+from rtneat.config import (
+    MAX_COUNT,
+    MAX_FITNESS,
+    Config,
+    config_from_dict,
+    read_toml,
+    task_shape,
+    with_added_keys,
+)
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.genome.genome import first_hidden_id
 
@@ -130,7 +138,8 @@ def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
     per_tick = replacements_per_tick(config, _count(lifetime, "realtime.min_lifetime")
                                      if lifetime is not None else 0)  # fmt: skip
     reproductions = validate_population(population, size, per_tick)
-    _validate_problem(_field(data, "problem", dict, ""), config.task, population["genomes"])
+    genomes = _genomes(population) + [("best_genome", data["best_genome"])]
+    _validate_problem(_field(data, "problem", dict, ""), config.task, genomes)
     _validate_metrics(_field(data, "metrics", list, ""), metrics_fields, reproductions)
 
 
@@ -200,7 +209,7 @@ def validate_saved_population(data: Any, *, network_state: bool = True) -> None:
     lifetime = _count(data["min_lifetime"], "min_lifetime")
     validate_population(population, size, replacements_per_tick(config, lifetime))
     _validate_registry(
-        _field(data, "registry", dict, ""), first_hidden_id(inputs, outputs), population["genomes"]
+        _field(data, "registry", dict, ""), first_hidden_id(inputs, outputs), _genomes(population)
     )
     if not network_state:
         return
@@ -240,14 +249,27 @@ def _validate_species(speciation: dict[str, Any], size: int) -> None:
         raise CheckpointError(f"{where}.species: slot {missing[0]} is in no species")
 
 
-def _validate_problem(problem: dict[str, Any], task: Any, genomes: list[Any]) -> None:
-    if task.type != "truth_table":
+def _genomes(population: dict[str, Any]) -> list[tuple[str, Any]]:
+    """Every genome a (validated) population part holds, named: its agents' and its species'
+    representatives (each goes into the store)."""
+    named = [(f"population.genomes[{slot}]", g) for slot, g in enumerate(population["genomes"])]
+    for i, species in enumerate(population["speciation"]["species"]):
+        named.append((f"population.speciation.species[{i}].representative",
+                      species["representative"]))  # fmt: skip
+    return named
+
+
+def _validate_problem(problem: dict[str, Any], task: Any, genomes: list[tuple[str, Any]]) -> None:
+    """The registry of a run of networks (every task but the vector agents') against its
+    genomes; the input and output ids below it where the config gives the shape (a
+    Gymnasium env's spaces give it, and no env is made here)."""
+    if task.type not in ("truth_table", "python", "gymnasium"):
         return
-    fixed = first_hidden_id(len(task.inputs[0]), len(task.outputs[0]))
+    fixed = 0 if task.type == "gymnasium" else first_hidden_id(*task_shape(task))
     _validate_registry(_field(problem, "registry", dict, "problem"), fixed, genomes, "problem.")
 
 
-def _validate_registry(registry: dict[str, Any], fixed: int, genomes: list[Any],
+def _validate_registry(registry: dict[str, Any], fixed: int, genomes: list[tuple[str, Any]],
                        prefix: str = "") -> None:  # fmt: skip
     """Innovation ids in range, and every genome's nodes below the registry's next node id."""
     where = f"{prefix}registry"
@@ -263,23 +285,32 @@ def _validate_registry(registry: dict[str, Any], fixed: int, genomes: list[Any],
             for value in entry[:2]:
                 _count(value, at, 0, next_node - 1)
             _count(entry[2], at, fixed if key == "splits" else 0, top - 1)
-    for slot, genome in enumerate(genomes):
+    for name, genome in genomes:
         for node_id in _node_ids(genome):
             if isinstance(node_id, int) and node_id >= next_node:
+                raise _fail(f"{name} node", node_id, f"is not below {where}.next_node")
+        for innovation in _column(genome, "connections", "innovation"):
+            if isinstance(innovation, int) and not 0 <= innovation < next_innovation:
                 raise _fail(
-                    f"population.genomes[{slot}] node", node_id, f"is not below {where}.next_node"
+                    f"{name} connection innovation",
+                    innovation,
+                    f"is not in [0, {where}.next_innovation)",
                 )
 
 
 def _node_ids(genome: Any) -> list[Any]:
-    """A genome's node ids as written, in rows (version 1) or columns (version 2); what is
-    not an id is left to the genome's own validation."""
-    nodes = genome.get("nodes") if isinstance(genome, dict) else None
-    if isinstance(nodes, dict):
-        ids = nodes.get("id")
-        return ids if isinstance(ids, list) else []
-    if isinstance(nodes, list):
-        return [node.get("id") for node in nodes if isinstance(node, dict)]
+    return _column(genome, "nodes", "id")
+
+
+def _column(genome: Any, genes: str, key: str) -> list[Any]:
+    """One field of a genome's nodes or connections as written, in rows (version 1) or
+    columns (version 2); what is not an id is left to the genome's own validation."""
+    items = genome.get(genes) if isinstance(genome, dict) else None
+    if isinstance(items, dict):
+        values = items.get(key)
+        return values if isinstance(values, list) else []
+    if isinstance(items, list):
+        return [item.get(key) for item in items if isinstance(item, dict)]
     return []
 
 
