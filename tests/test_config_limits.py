@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import warnings
 
 import pytest
 
@@ -166,3 +167,20 @@ def test_a_config_made_in_python_stores_an_int_given_for_a_float_as_loading_does
     assert changed == load_experiment("xor3", ["population.min_lifetime=3"])
     with pytest.raises(ConfigError, match="population: 3 is not a PopulationConfig"):
         config.replace(population=3)
+
+
+def test_a_config_whose_task_type_changes_is_renamed_and_warns_of_the_kept_stop():
+    import rtneat
+    from rtneat.errors import ConfigWarning
+
+    python = {"task.type": "python", "task.inputs": 2, "task.outputs": 1}
+    with pytest.warns(ConfigWarning, match=r"run.stop_fitness 0.98 is xor3-tuned's"):
+        config = rtneat.load_config("xor3-tuned", python)
+    assert config.experiment.name == "xor3-tuned-python"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConfigWarning)  # no warning: both are the caller's
+        own = rtneat.load_config(
+            "xor3-tuned", {**python, "run.stop_fitness": 100.0, "experiment.name": "mine"}
+        )
+    assert (own.experiment.name, own.run.stop_fitness) == ("mine", 100.0)
+    assert rtneat.load_config("xor3-tuned").experiment.name == "xor3-tuned"

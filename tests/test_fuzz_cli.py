@@ -168,7 +168,7 @@ def test_fuzzed_set_values_exit_0_or_2_and_leave_nothing_after_a_refusal(overrid
 
 PYTHON_TASK = [
     "--set", 'task.type="python"', "--set", "task.inputs=2", "--set", "task.outputs=1",
-    "--set", 'task.fitness="fitness_examples:misbehaving"',
+    "--set", 'task.fitness="fitness_examples:misbehaving"', "--set", "run.stop_fitness=0.98",
 ]  # fmt: skip
 PYTHON_KEYS = [f"task.{key}" for key in
                ("type", "inputs", "outputs", "fitness", "fitness_transform", "fitness_offset",

@@ -31,6 +31,7 @@ _EXPORTS = {
     "Config": "rtneat.config",
     "RtneatError": "rtneat.errors",
     "ConfigError": "rtneat.errors",
+    "ConfigWarning": "rtneat.errors",
     "FitnessError": "rtneat.errors",
     "CheckpointError": "rtneat.errors",
     "InvalidGenomeError": "rtneat.errors",
@@ -41,6 +42,7 @@ __all__ = [
     "CheckpointError",
     "Config",
     "ConfigError",
+    "ConfigWarning",
     "FitnessError",
     "Genome",
     "InvalidGenomeError",
@@ -62,6 +64,7 @@ if TYPE_CHECKING:
     from rtneat.errors import (
         CheckpointError,
         ConfigError,
+        ConfigWarning,
         FitnessError,
         InvalidGenomeError,
         OutputError,

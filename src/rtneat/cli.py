@@ -18,6 +18,7 @@ import functools
 import importlib
 import os
 import threading
+import warnings
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, NoReturn, Optional, ParamSpec
 
@@ -89,7 +90,9 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
         if threading.current_thread() is threading.main_thread():  # start-up is over (the top)
             signal.signal(signal.SIGINT, signal.default_int_handler)
         try:
-            command(*args, **kwargs)
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_warning
+                command(*args, **kwargs)
         except RtneatError as exc:
             fail(str(exc))
         except OSError as exc:
@@ -109,6 +112,20 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
             raise typer.Exit(130) from None
 
     return guarded
+
+
+def _show_warning(message: Warning | str, category: type[Warning], *args: object,
+                  **kwargs: object) -> None:  # fmt: skip
+    """A warning of rtneat's (a config that may not run as meant) as one line, as errors are."""
+    from rtneat.errors import ConfigWarning
+
+    if issubclass(category, ConfigWarning):
+        note(f"warning: {message}")
+    else:
+        _default_show_warning(message, category, *args, **kwargs)  # type: ignore[arg-type]
+
+
+_default_show_warning = warnings.showwarning
 
 
 def check_seed(seed: int, option: str = "--seed") -> None:

@@ -18,6 +18,7 @@ import os
 import tomllib
 import types
 import typing
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -26,7 +27,7 @@ from typing import Any, Literal, get_args, get_origin
 
 import tomli_w
 
-from rtneat.errors import ConfigError
+from rtneat.errors import ConfigError, ConfigWarning
 
 Check = Callable[[Any], str | None]  # returns what is allowed when the value is not
 
@@ -937,5 +938,34 @@ def load_config(
 ) -> Config:
     """Read a TOML experiment file, apply `--set` overrides (text) and `values` (Python values
     by "section.key") and validate everything once."""
-    data = merge_overrides(read_toml(path), overrides or [])
-    return config_from_dict(merge_values(data, values or {}))
+    data = read_toml(path)
+    merged = merge_values(merge_overrides(data, overrides or []), values or {})
+    return config_from_dict(_retasked(path, data, merged))
+
+
+def _retasked(path: Path, data: dict[str, Any], merged: dict[str, Any]) -> dict[str, Any]:
+    """`merged` as it runs when the overrides change the file's task type: named for the new
+    task ("xor3-tuned-python"; an `experiment.name` given wins), with a warning when it keeps
+    the file's `run.stop_fitness`, set for the file's own task's scale of fitness."""
+
+    def get(tree: Any, section: str, key: str) -> Any:
+        part = tree.get(section) if isinstance(tree, dict) else None
+        return part.get(key) if isinstance(part, dict) else None
+
+    before, after = get(data, "task", "type") or "truth_table", get(merged, "task", "type")
+    if not isinstance(after, str) or after == before:
+        return merged
+    name = get(data, "experiment", "name") or path.stem
+    experiment = merged.get("experiment", {})
+    kept = get(merged, "experiment", "name") == get(data, "experiment", "name")
+    if kept and isinstance(name, str) and isinstance(experiment, dict):
+        merged = {**merged, "experiment": {**experiment, "name": f"{name}-{after}"[:MAX_NAME]}}
+    stop = get(merged, "run", "stop_fitness")
+    if stop is not None and stop == get(data, "run", "stop_fitness"):
+        warnings.warn(
+            f"task.type: {after!r} replaces {name}'s {before!r}, and run.stop_fitness {stop} is "
+            f"{name}'s, for its own task: set run.stop_fitness for yours",
+            ConfigWarning,
+            stacklevel=5,  # the caller of rtneat.load_config
+        )
+    return merged

@@ -31,3 +31,7 @@ class UnknownEnvError(ConfigError):
 
 class EnvSpaceError(ConfigError):
     """A Gymnasium environment's observation or action space does not fit a network."""
+
+
+class ConfigWarning(UserWarning):
+    """A config that runs, but perhaps not as meant (a setting kept from another task)."""

@@ -34,6 +34,7 @@ PYTHON_TASK = {
     "task.inputs": 3,
     "task.outputs": 1,
     "task.fitness": "fitness_examples:xor3",
+    "run.stop_fitness": 0.98,  # eq. 13's, as the truth table's
 }
 
 

@@ -20,6 +20,7 @@ def config(**more: object) -> rtneat.Config:
         "xor3",
         {
             "task.type": "python",
+            "run.stop_fitness": 1.0,
             "task.inputs": 2,
             "task.outputs": 1,
             "population.size": 20,
@@ -265,3 +266,15 @@ def test_the_genomes_it_hands_out_are_rtneat_genomes_with_their_conveniences(tmp
     assert genome_to_dict(loaded) == genome_to_dict(genome)
     x = np.array([[0.5, -0.25], [1.0, 0.0]])
     np.testing.assert_array_equal(loaded.network().activate(x), genome.network().activate(x))
+
+
+def test_a_gymnasium_config_without_a_shape_is_refused_not_evolved_as_1_by_1() -> None:
+    gym = rtneat.load_config("gym-cartpole")
+    with pytest.raises(ConfigError, match="the env's spaces give the networks' shape"):
+        rtneat.Population(gym)
+    population = rtneat.Population(gym, inputs=4, outputs=1)
+    assert (population.inputs, population.outputs) == (4, 1)
+    with pytest.raises(ConfigError, match=r"inputs: 0 is not a count"):
+        rtneat.Population(config(), inputs=0)
+    with pytest.raises(ConfigError, match="rtneat.run"):
+        rtneat.evolve(gym, lambda network: 1.0, progress=False)

@@ -93,6 +93,12 @@ def run(config: Config, *, seed: int = 0, out: str | Path | None = None,
 
 def _task_for(config: Config, fitness: Any) -> SteadyTask:
     validate(config)
+    if config.task.type == "gymnasium" and not hasattr(fitness, "evaluate"):
+        raise ConfigError(
+            f"task.type: 'gymnasium' ({config.task.env_id}) scores networks with its env, and "
+            "its spaces give their shape: run it with rtneat.run(config); to score with your "
+            'own fitness use task.type = "python" with task.inputs and task.outputs'
+        )
     if config.task.type not in PYTHON_FITNESS_TASKS | {"truth_table"} and not hasattr(
         fitness, "evaluate"
     ):

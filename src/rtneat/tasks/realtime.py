@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from rtneat.config import Config, config_from_dict, task_shape
+from rtneat.config import MAX_TASK_WIDTH, Config, config_from_dict, task_shape
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.evolution.core import replace_due, schedule, tick_ages
 from rtneat.evolution.state import (
@@ -126,8 +126,23 @@ class Population:
                 'own world: use task.type = "python" with task.inputs and task.outputs (the '
                 "game runs with `rtneat game`)"
             )
+        if config.task.type == "gymnasium" and (inputs is None or outputs is None):
+            raise ConfigError(
+                f"task.type: 'gymnasium' ({config.task.env_id}): the env's spaces give the "
+                "networks' shape, and rtneat.Population makes no env: pass inputs= and outputs= "
+                "(or run the env with `rtneat run`)"
+            )
         shape = task_shape(config.task)
-        k, m = inputs or shape[0], outputs or shape[1]
+        k = shape[0] if inputs is None else inputs
+        m = shape[1] if outputs is None else outputs
+        for key, count in (("inputs", k), ("outputs", m)):
+            if isinstance(count, bool) or not isinstance(count, int | np.integer) or not (
+                1 <= count <= MAX_TASK_WIDTH
+            ):
+                raise ConfigError(
+                    f"{key}: {count!r} is not a count of network {key} in [1, {MAX_TASK_WIDTH}]"
+                )
+        k, m = int(k), int(m)
         streams = Streams.from_seed(seed)
         registry = new_registry(first_hidden_id(k, m))
         pop, net = config.population, config.network
