@@ -5,6 +5,7 @@ The public API (README "Use it from Python"):
 - `load_config(name_or_path, overrides=None) -> Config`
 - `evolve(config, fitness, *, seed=0, out=None, progress=True) -> Result`: steady state
 - `run(config, *, seed=0, out=None) -> Result`: the config's own task, as `rtneat run`
+- `resume(out, fitness=None, *, reproductions=None) -> Result`: continue a run, as `rtneat resume`
 - `Population(config, *, seed=0)`: real time, for a world of one's own
 - `Genome`, `Network`, `Task`, `Replacement`, and the errors a user can act on.
 
@@ -22,6 +23,7 @@ _EXPORTS = {
     "load_config": "rtneat.experiments.api",
     "evolve": "rtneat.experiments.api",
     "run": "rtneat.experiments.api",
+    "resume": "rtneat.experiments.api",
     "Result": "rtneat.experiments.api",
     "Population": "rtneat.tasks.realtime",
     "Replacement": "rtneat.tasks.realtime",
@@ -56,6 +58,7 @@ __all__ = [
     "__version__",
     "evolve",
     "load_config",
+    "resume",
     "run",
 ]
 
@@ -70,7 +73,7 @@ if TYPE_CHECKING:
         OutputError,
         RtneatError,
     )
-    from rtneat.experiments.api import Result, evolve, load_config, run
+    from rtneat.experiments.api import Result, evolve, load_config, resume, run
     from rtneat.io.jsonio import Genome
     from rtneat.network.rownet import Network
     from rtneat.tasks.python import Task

@@ -940,10 +940,12 @@ def load_config(
     by "section.key") and validate everything once."""
     data = read_toml(path)
     merged = merge_values(merge_overrides(data, overrides or []), values or {})
-    return config_from_dict(_retasked(path, data, merged))
+    given = {".".join(parse_override(text)[:2]) for text in overrides or []}
+    return config_from_dict(_retasked(path, data, merged, given | set(map(str, values or {}))))
 
 
-def _retasked(path: Path, data: dict[str, Any], merged: dict[str, Any]) -> dict[str, Any]:
+def _retasked(path: Path, data: dict[str, Any], merged: dict[str, Any],
+              given: set[str]) -> dict[str, Any]:  # fmt: skip
     """`merged` as it runs when the overrides change the file's task type: named for the new
     task ("xor3-tuned-python"; an `experiment.name` given wins), with a warning when it keeps
     the file's `run.stop_fitness`, set for the file's own task's scale of fitness."""
@@ -957,11 +959,10 @@ def _retasked(path: Path, data: dict[str, Any], merged: dict[str, Any]) -> dict[
         return merged
     name = get(data, "experiment", "name") or path.stem
     experiment = merged.get("experiment", {})
-    kept = get(merged, "experiment", "name") == get(data, "experiment", "name")
-    if kept and isinstance(name, str) and isinstance(experiment, dict):
+    if "experiment.name" not in given and isinstance(name, str) and isinstance(experiment, dict):
         merged = {**merged, "experiment": {**experiment, "name": f"{name}-{after}"[:MAX_NAME]}}
-    stop = get(merged, "run", "stop_fitness")
-    if stop is not None and stop == get(data, "run", "stop_fitness"):
+    stop = get(data, "run", "stop_fitness")
+    if stop is not None and "run.stop_fitness" not in given:
         warnings.warn(
             f"task.type: {after!r} replaces {name}'s {before!r}, and run.stop_fitness {stop} is "
             f"{name}'s, for its own task: set run.stop_fitness for yours",

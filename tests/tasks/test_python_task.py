@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -289,3 +290,27 @@ def test_an_interrupt_inside_the_fitness_leaves_a_checkpoint_that_resumes_exactl
     run.advance(300)
     run.write_outputs()
     assert files(target) == files(straight)
+
+
+def test_a_run_whose_fitness_has_no_importable_name_warns_and_resumes_from_python(tmp_path):
+    config = small(**{**PYTHON_TASK, "run.reproductions": 150, "run.stop_fitness": 2.0})
+    score = lambda network: fitness_examples.xor3(network)  # noqa: E731 - not importable
+    straight = rtneat.evolve(config, fitness_examples.xor3, seed=4, progress=False)
+    short = config.replace(run=dataclasses.replace(config.run, reproductions=100))
+    with pytest.warns(rtneat.ConfigWarning, match=r"rtneat.resume\('.*', fitness=\.\.\.\)"):
+        rtneat.evolve(short, score, seed=4, out=tmp_path / "run", progress=False)
+    with pytest.raises(ConfigError, match=r"continue it from Python, rtneat.resume\("):
+        rtneat.resume(tmp_path / "run")  # nothing names the function
+    resumed = rtneat.resume(tmp_path / "run", score, reproductions=150)
+    assert resumed.reproductions == 150 and resumed.best == straight.best
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["reproductions"] == 150
+
+
+@pytest.mark.parametrize("seed", [None, 2**70, -1, True, 1.5])
+def test_evolve_and_run_refuse_a_seed_resume_would_refuse(tmp_path, seed):
+    config = small(**PYTHON_TASK)
+    with pytest.raises(ConfigError, match=r"seed: .* is not an integer in \[0, 2\*\*62\]"):
+        rtneat.evolve(config, fitness_examples.xor3, seed=seed, out=tmp_path, progress=False)
+    with pytest.raises(ConfigError, match=r"seed: "):
+        rtneat.run(config, seed=seed)
+    assert list(tmp_path.iterdir()) == []

@@ -6,13 +6,16 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtneat.config import PYTHON_FITNESS_TASKS, Config, TaskConfig, validate
-from rtneat.errors import ConfigError
+import numpy as np
+
+from rtneat.config import MAX_COUNT, PYTHON_FITNESS_TASKS, Config, TaskConfig, validate
+from rtneat.errors import CheckpointError, ConfigError, ConfigWarning
 from rtneat.experiments.runner import AnyRun, Reporter, run_experiment
 from rtneat.io.jsonio import Genome, genome_from_dict
 from rtneat.network.rownet import Network
@@ -67,12 +70,64 @@ def evolve(
     with `FitnessError`. With `out=`, the run directory of `rtneat run` is written (resume it
     with `rtneat resume OUT` when `fitness` is importable by its name).
     """
+    check_seed(seed)
     task = _task_for(config, fitness)
     config = _as_python_config(config, task, fitness)
+    if out is not None and config.task.type == "python" and not config.task.fitness:
+        warnings.warn(
+            f"{_name_of(task, fitness)} cannot be imported by its name (a lambda, a nested "
+            "function, one of __main__, or a task object), so `rtneat resume` cannot continue "
+            f"this run: continue it with rtneat.resume({str(out)!r}, fitness=...)",
+            ConfigWarning,
+            stacklevel=2,
+        )
     reporter = _reporter(config, seed, progress)
     target = None if out is None else Path(out)
     run = run_experiment(config, seed, target, reporter, overwrite=overwrite, task=task)
     return _result(run, target)
+
+
+def resume(out: str | Path, fitness: Callable[[Network], float] | SteadyTask | None = None, *,
+           reproductions: int | None = None, progress: bool = False) -> Result:  # fmt: skip
+    """Continue the run in `out` from its checkpoint exactly as `rtneat resume` does, to
+    `reproductions` (a new total budget) or the config's. `fitness` scores it when its config
+    names no function an import finds (a lambda, a task object): give the one it began with."""
+    from rtneat.config import check_min_lifetime
+    from rtneat.experiments.runner import load_run
+    from rtneat.io.rundir import locked
+
+    directory = Path(out)
+    if not (directory / "checkpoint.json").is_file():
+        raise CheckpointError(f"{directory / 'checkpoint.json'}: no checkpoint to resume")
+    if reproductions is not None:
+        check_seed(reproductions, "reproductions")
+    with locked(directory):
+        run = load_run(directory / "checkpoint.json", fitness)
+        budget = run.config.run.reproductions if reproductions is None else reproductions
+        if budget < run.reproductions:
+            raise ConfigError(
+                f"reproductions: {budget} is below the {run.reproductions} already done"
+            )
+        check_min_lifetime(run.config, budget)
+        try:
+            run.advance(budget, _reporter(run.config, run.seed, progress),
+                        on_checkpoint=run.write_checkpoint)  # fmt: skip
+        except KeyboardInterrupt:
+            run.save_interrupted()
+            raise
+        run.write_outputs()
+    return _result(run, directory)
+
+
+def check_seed(value: Any, key: str = "seed") -> None:
+    """A seed (or count) a checkpoint can hold and `resume` accepts: an int in [0, 2**62]."""
+    ok = isinstance(value, int | np.integer) and not isinstance(value, bool)
+    if not ok or not 0 <= value <= MAX_COUNT:
+        raise ConfigError(f"{key}: {value!r} is not an integer in [0, 2**62]")
+
+
+def _name_of(task: SteadyTask, fitness: Any) -> str:
+    return function_name(fitness) if isinstance(task, FunctionTask) else type(task).__name__
 
 
 def run(config: Config, *, seed: int = 0, out: str | Path | None = None,
@@ -80,6 +135,7 @@ def run(config: Config, *, seed: int = 0, out: str | Path | None = None,
     """Run the config's own task to its budget or stop fitness, exactly as `rtneat run` does
     (a truth table, the vector agents, or a python task whose `task.fitness` names an
     importable function)."""
+    check_seed(seed)
     validate(config)
     if config.task.type == "game":
         raise ConfigError(

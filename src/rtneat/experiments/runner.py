@@ -24,7 +24,7 @@ from rtneat.config import (
     validate,
     with_added_keys,
 )
-from rtneat.errors import InvalidGenomeError, RtneatError
+from rtneat.errors import ConfigError, InvalidGenomeError, RtneatError
 from rtneat.evolution.state import (
     check_core,
     core_to_dict,
@@ -44,7 +44,7 @@ from rtneat.experiments.runfiles import (
 from rtneat.io.checkpoint import refused_as_corrupt
 from rtneat.io.rundir import RunDirectory
 from rtneat.jit import Compiled, debug_checks
-from rtneat.tasks.python import FunctionTask, SteadyTask
+from rtneat.tasks.python import FunctionTask, SteadyTask, as_task
 from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
@@ -198,11 +198,21 @@ class Run(RunFiles):
         }
 
     @classmethod
-    def from_checkpoint(cls, path: Path) -> Run:
+    def from_checkpoint(cls, path: Path, fitness: Any = None) -> Run:
+        """The run `path` holds; `fitness` (a function or task object) scores it in place of
+        what its config names (`rtneat.resume`)."""
         data = read_checkpoint(path)
+        task_data = data["config"].get("task", {})  # (read_checkpoint validated the config)
+        if fitness is None and task_data.get("type") == "python" and not task_data.get("fitness"):
+            raise ConfigError(
+                f"{path}: the run was scored by a function an import cannot find by name (its "
+                f"task.fitness is empty): continue it from Python, rtneat.resume("
+                f"{str(path.parent)!r}, fitness=...), with that function"
+            )
         with refused_as_corrupt(path):
             config = config_from_dict(with_added_keys(data["config"]))
-            run = cls(config, int(data["seed"]), path.parent, fresh=False)
+            task = None if fitness is None else as_task(fitness, config)
+            run = cls(config, int(data["seed"]), path.parent, task=task, fresh=False)
             problem = run.problem
             core = problem.load_state(run.core, data["problem"])
             core = load_core(core, data["population"], problem.put)
@@ -258,13 +268,16 @@ def open_run(config: Config, seed: int, out_dir: Path | None = None,
     return Run(config, seed, out_dir, task=task)
 
 
-def load_run(path: Path) -> AnyRun:
-    """The run a checkpoint holds, of whichever kind, ready to continue."""
+def load_run(path: Path, fitness: Any = None) -> AnyRun:
+    """The run a checkpoint holds, of whichever kind, ready to continue; `fitness` scores a
+    steady-state run in place of what its config names."""
     from rtneat.experiments.gym_realtime import RealtimeGymRun, realtime_checkpoint
 
     if realtime_checkpoint(path):
+        if fitness is not None:
+            raise ConfigError(f"{path}: a real-time Gymnasium run, scored by its env: no fitness")
         return RealtimeGymRun.from_checkpoint(path)
-    return Run.from_checkpoint(path)
+    return Run.from_checkpoint(path, fitness)
 
 
 AnyRun: TypeAlias = "Run | RealtimeGymRun"
