@@ -216,3 +216,30 @@ def test_the_game_window_without_arcade_is_one_line_naming_the_viewer_extra(monk
         "error: the game window needs Arcade: pip install 'rtneat[viewer]' "
         "(or use --headless --ticks T)"
     ]
+
+
+def test_eval_takes_negative_inputs_and_errors_keep_colons_as_typed(tmp_path):
+    out = tmp_path / "run"
+    assert invoke("run", "xor2-connected", "--out", str(out), *SMALL).exit_code == 0
+    result = invoke("eval", str(out / "best.json"), "0.3", "-0.7")
+    assert result.exit_code == 0, result.output
+    assert len(result.stdout.split()) == 1 and float(result.stdout)
+    typed = invoke("run", "a:b:c", "--out", str(tmp_path / "x"))
+    assert typed.exit_code == 2 and "'a:b:c'" in typed.output
+
+
+def test_a_genome_path_that_is_not_a_regular_file_is_refused_not_read(tmp_path):
+    fifo = tmp_path / "best.json"
+    os.mkfifo(fifo)  # a read would block forever
+    result = invoke("eval", str(fifo), "1", "0")
+    assert result.exit_code == 2 and "not a regular file" in result.output
+    assert invoke("show", str(tmp_path), "--out", str(tmp_path / "a.png")).exit_code == 2
+
+
+def test_a_run_solved_by_its_initial_population_reports_the_time_it_took(tmp_path):
+    out = tmp_path / "run"
+    result = invoke("run", "xor2-connected", "--out", str(out), *SMALL, "--set",
+                    "run.stop_fitness=0.0")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["solved"] and summary["reproductions"] == 0 and summary["wall_s"] > 0

@@ -261,7 +261,7 @@ def resume(
     typer.echo(_summary_line(summary, run_dir))
 
 
-@app.command("eval")
+@app.command("eval", context_settings={"ignore_unknown_options": True})  # -0.7 is a value
 @environment_errors
 def eval_genome(
     genome_file: Annotated[Path, typer.Argument(help="A genome JSON file (best.json).")],

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeAlias
@@ -87,6 +88,7 @@ class Run(RunFiles):
         """A run of `config` from `seed`; `task` scores it in Python in place of the config's
         task (`rtneat.evolve`). `fresh=False` skips scoring the initial population: a
         checkpoint's state replaces it (resume)."""
+        started = time.perf_counter()
         validate(config)  # a Config built in Python has not been through the loader
         check_min_lifetime(config, config.run.reproductions)
         self.config = config
@@ -106,7 +108,8 @@ class Run(RunFiles):
         self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
         self._evolve_call = Compiled(evolve)  # typed once: a call then costs µs, not ms
         self.metrics: list[dict[str, Any]] = []
-        self.wall_s = 0.0
+        # Building and scoring the initial population count: a run it solves took that, not 0 s.
+        self.wall_s = time.perf_counter() - started if fresh else 0.0
         self._record()
 
     # -- evolution -------------------------------------------------------------------------

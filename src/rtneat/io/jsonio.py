@@ -14,6 +14,7 @@ file renamed into place), so an interrupted run never leaves a half-written file
 from __future__ import annotations
 
 import json
+import stat
 import math
 import os
 import tempfile
@@ -250,7 +251,13 @@ def write_json(path: Path, data: Any) -> None:
 
 
 def read_json(path: Path, kind: str) -> Any:
+    """A JSON file's data, or one CheckpointError line; only a regular file is opened (a FIFO
+    or a device would block the read forever, or never end)."""
     try:
+        mode = path.stat().st_mode
+        if not stat.S_ISREG(mode):
+            what = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+            raise CheckpointError(f"{path}: cannot read {kind} ({what})")
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise CheckpointError(
