@@ -142,7 +142,12 @@ def test_deep_or_non_utf8_toml_is_one_config_error(tmp_path, text):
 @pytest.mark.parametrize(
     ("section", "key", "value", "words"),
     [
-        ("population", "survival_threshold", 50.0, "population.survival_threshold: 50.0 must be in"),
+        (
+            "population",
+            "survival_threshold",
+            50.0,
+            "population.survival_threshold: 50.0 must be in",
+        ),
         ("speciation", "c3", float("nan"), "speciation.c3: nan is not a finite number"),
         ("mutation", "add_node_prob", 1.7, "mutation.add_node_prob: 1.7 is not a probability"),
         ("explore_mutation", "add_node_prob", -1.0, "explore_mutation.add_node_prob: -1.0"),

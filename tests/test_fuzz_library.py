@@ -126,8 +126,20 @@ class Strange:
 
 FITNESS = st.one_of(
     ODD,
-    st.sampled_from([np.float32(0.5), np.int64(3), np.bool_(True), np.array(0.5),
-                     np.array([0.5]), Strange(), "0.5", b"1", 1e101, 1e100]),  # fmt: skip
+    st.sampled_from(
+        [
+            np.float32(0.5),
+            np.int64(3),
+            np.bool_(True),
+            np.array(0.5),
+            np.array([0.5]),
+            Strange(),
+            "0.5",
+            b"1",
+            1e101,
+            1e100,
+        ]
+    ),  # fmt: skip
 )
 
 

@@ -589,7 +589,8 @@ def _hints(cls: type) -> dict[str, Any]:
 def _check_section(name: str, section: Any) -> None:
     """Each key of `section` of the right type and range, or ConfigError naming its path; an
     int given for a float is stored as the float (as loading does)."""
-    hints = _hints(type(section))
+    kind: type = type(section)
+    hints = _hints(kind)
     for f in dataclasses.fields(section):
         path = f"{name}.{f.name}"
         value = getattr(section, f.name)

@@ -118,9 +118,7 @@ def test_a_failure_of_another_kind_after_a_checkpoint_keeps_the_run_too(
     assert (out / "checkpoint.json").is_file() and (out / "config.toml").is_file()
 
 
-def test_a_run_refused_the_lock_of_a_directory_it_saw_new_does_not_remove_it(
-    tmp_path, monkeypatch
-):
+def test_a_run_refused_the_lock_of_a_directory_it_saw_new_does_not_remove_it(tmp_path, monkeypatch):
     """Two `rtneat run --out D` on a new D: the one refused the lock touches nothing."""
     from contextlib import ExitStack
 

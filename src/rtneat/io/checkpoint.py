@@ -14,9 +14,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from fractions import Fraction
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -149,9 +149,7 @@ def replacements_per_tick(config: Config, min_lifetime: int) -> Fraction:
     if min_lifetime <= 0:
         return Fraction(1)
     pop = config.population
-    return max(
-        Fraction(1), Fraction(pop.size) * Fraction(pop.ineligible_fraction) / min_lifetime
-    )
+    return max(Fraction(1), Fraction(pop.size) * Fraction(pop.ineligible_fraction) / min_lifetime)
 
 
 def validate_population(population: Any, size: int, per_tick: Fraction = Fraction(1)) -> int:

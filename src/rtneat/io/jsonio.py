@@ -14,9 +14,9 @@ file renamed into place), so an interrupted run never leaves a half-written file
 from __future__ import annotations
 
 import json
-import stat
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager

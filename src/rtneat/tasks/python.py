@@ -250,7 +250,10 @@ def check_scores(task: TaskConfig, scores: NDArray[np.float64]) -> NDArray[np.fl
     raw = transform_array(task, scores)
     with np.errstate(over="ignore"):  # a sum too large to be finite is refused just below
         total = np.sum(scores)
-    if np.isfinite(total) and 0.0 <= np.min(raw, initial=0.0) <= np.max(raw, initial=0.0) <= MAX_FITNESS:
+    if (
+        np.isfinite(total)
+        and 0.0 <= np.min(raw, initial=0.0) <= np.max(raw, initial=0.0) <= MAX_FITNESS
+    ):
         return raw  # (reductions, no temporaries: a NaN or infinity makes the sum one)
     bad = ~(np.isfinite(scores) & (raw >= 0.0) & (raw <= MAX_FITNESS))
     if bad.any():

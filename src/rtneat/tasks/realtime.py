@@ -136,8 +136,10 @@ class Population:
         k = shape[0] if inputs is None else inputs
         m = shape[1] if outputs is None else outputs
         for key, count in (("inputs", k), ("outputs", m)):
-            if isinstance(count, bool) or not isinstance(count, int | np.integer) or not (
-                1 <= count <= MAX_TASK_WIDTH
+            if (
+                isinstance(count, bool)
+                or not isinstance(count, int | np.integer)
+                or not (1 <= count <= MAX_TASK_WIDTH)
             ):
                 raise ConfigError(
                     f"{key}: {count!r} is not a count of network {key} in [1, {MAX_TASK_WIDTH}]"
