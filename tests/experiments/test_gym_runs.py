@@ -222,3 +222,53 @@ def test_a_realtime_run_of_several_replacements_a_step_resumes(tmp_path):
     result = CliRunner().invoke(app, ["resume", str(out), "--reproductions", "200", "--quiet"])
     assert result.exit_code == 0, result.output
     assert json.loads((out / "summary.json").read_text())["reproductions"] == 200
+
+
+ENV_MODULE = '''
+import gymnasium as gym
+import numpy as np
+
+
+class Raising(gym.Env):
+    observation_space = gym.spaces.Box(-1, 1, (2,))
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(2, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        if self.t > 12:
+            raise RuntimeError("the env's own bug")
+        return np.zeros(2, dtype=np.float32), 1.0, False, False, {}
+
+
+gym.register("RaisingLater-v0", entry_point="rtneat_test_envs:Raising")
+'''
+
+
+@pytest.mark.parametrize(
+    ("setting", "words"),
+    [
+        ('task.env_id="rtneat_test_envs:RaisingLater-v0"',
+         "a real-time step failed (RuntimeError: the env's own bug)"),
+        ('task.env_id="rtneat_no_such_module:Env-v0"',
+         "cannot be made (ModuleNotFoundError: No module named 'rtneat_no_such_module'"),
+        ("task.env_kwargs={max_episode_steps=-5}", "task.env_kwargs: 'CartPole-v1' with"),
+    ],
+)  # fmt: skip
+def test_realtime_env_errors_are_one_line_and_exit_2(tmp_path, monkeypatch, setting, words):
+    """The caller's env, found in the current directory (as a python task's fitness is)."""
+    (tmp_path / "rtneat_test_envs.py").write_text(ENV_MODULE)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("sys.path", [p for p in __import__("sys").path if p not in ("", ".")])
+    settings = [setting, "task.solve_return=1e9", "population.size=8", "population.min_lifetime=4.0"]
+    args = [a for s in settings for a in ("--set", s)]
+    result = CliRunner().invoke(app, ["run", "gym-cartpole-realtime", "--out", "run", "--quiet",
+                                      *args])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.startswith("error: ")]
+    assert len(lines) == 1 and words in lines[0], result.output
+    assert "Traceback" not in result.output

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from rtneat.config import Config, config_from_dict, validate
+from rtneat.errors import FitnessError, RtneatError
 from rtneat.experiments.runfiles import RunFiles, crossed, read_checkpoint
 from rtneat.genome.genome import Genome
 from rtneat.io.checkpoint import refused_as_corrupt
@@ -121,7 +122,19 @@ class RealtimeGymRun(RunFiles):
         return self.population.core
 
     def _step(self, budget: int) -> None:
-        self._tick()
+        """One env step of every brain; what the caller's env raises (or a step that breaks
+        Gymnasium's contract: a wrong observation shape, the old 4-tuple, a None reward) is
+        one line, as in steady state, and the tick it broke is never checkpointed."""
+        try:
+            self._tick()
+        except (RtneatError, KeyboardInterrupt):
+            raise
+        except Exception as exc:
+            self.consistent = False
+            raise FitnessError(
+                f"task.env_id {self.config.task.env_id!r}: a real-time step failed "
+                f"({type(exc).__name__}: {' '.join(str(exc).split())[:300]})"
+            ) from exc
 
     def _tick(self) -> None:
         world, population = self.world, self.population

@@ -19,9 +19,11 @@ Gymnasium is imported only here and only when an env is made, so every other tas
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -67,6 +69,10 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Any:
     a dependency that is not installed are one clear line (`UnknownEnvError`)."""
     gym = gymnasium()
     kwargs = dict(env_kwargs or {})
+    if ":" in env_id:  # "module:Env" imports the module: from the current directory too, as
+        cwd = str(Path.cwd())  # a python task's `task.fitness` is (and as `python -m` has it)
+        if cwd not in sys.path and "" not in sys.path:
+            sys.path.insert(0, cwd)
     try:
         return gym.make(env_id, **kwargs)
     except gym.error.DependencyNotInstalled as exc:
@@ -80,6 +86,12 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Any:
     except TypeError as exc:
         raise UnknownEnvError(
             f"task.env_kwargs: {env_id!r} does not take {kwargs} ({_one_line(exc)})"
+        ) from None
+    except Exception as exc:  # the env's own code (its module, its constructor, its wrappers)
+        where = "task.env_kwargs" if kwargs else "task.env_id"
+        raise UnknownEnvError(
+            f"{where}: {env_id!r} with {kwargs} cannot be made ({type(exc).__name__}: "
+            f"{_one_line(exc)})"
         ) from None
 
 
