@@ -224,7 +224,7 @@ def test_a_realtime_run_of_several_replacements_a_step_resumes(tmp_path):
     assert json.loads((out / "summary.json").read_text())["reproductions"] == 200
 
 
-ENV_MODULE = '''
+ENV_MODULE = """
 import gymnasium as gym
 import numpy as np
 
@@ -246,7 +246,7 @@ class Raising(gym.Env):
 
 
 gym.register("RaisingLater-v0", entry_point="rtneat_test_envs:Raising")
-'''
+"""
 
 
 @pytest.mark.parametrize(
@@ -264,7 +264,12 @@ def test_realtime_env_errors_are_one_line_and_exit_2(tmp_path, monkeypatch, sett
     (tmp_path / "rtneat_test_envs.py").write_text(ENV_MODULE)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr("sys.path", [p for p in __import__("sys").path if p not in ("", ".")])
-    settings = [setting, "task.solve_return=1e9", "population.size=8", "population.min_lifetime=4.0"]
+    settings = [
+        setting,
+        "task.solve_return=1e9",
+        "population.size=8",
+        "population.min_lifetime=4.0",
+    ]
     args = [a for s in settings for a in ("--set", s)]
     result = CliRunner().invoke(app, ["run", "gym-cartpole-realtime", "--out", "run", "--quiet",
                                       *args])  # fmt: skip
