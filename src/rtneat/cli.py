@@ -17,8 +17,8 @@ if PROGRAM:
 import functools
 import importlib
 import os
-import shutil
 import threading
+import warnings
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, NoReturn, Optional, ParamSpec
 
@@ -89,12 +89,15 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
         if threading.current_thread() is threading.main_thread():  # start-up is over (the top)
             signal.signal(signal.SIGINT, signal.default_int_handler)
         try:
-            command(*args, **kwargs)
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_warning
+                command(*args, **kwargs)
         except RtneatError as exc:
             fail(str(exc))
         except OSError as exc:
             where = f"{exc.filename}: " if exc.filename else ""
-            fail(f"{where}{exc.strerror or exc}")
+            notes = "".join(f"; {n}" for n in getattr(exc, "__notes__", ()))
+            fail(f"{where}{exc.strerror or exc}{notes}")
         except MemoryError:
             fail("out of memory (use a smaller population.size or --agents)")
         except RecursionError:
@@ -108,6 +111,20 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
             raise typer.Exit(130) from None
 
     return guarded
+
+
+def _show_warning(message: Warning | str, category: type[Warning], *args: object,
+                  **kwargs: object) -> None:  # fmt: skip
+    """A warning of rtneat's (a config that may not run as meant) as one line, as errors are."""
+    from rtneat.errors import ConfigWarning
+
+    if issubclass(category, ConfigWarning):
+        note(f"warning: {message}")
+    else:
+        _default_show_warning(message, category, *args, **kwargs)  # type: ignore[arg-type]
+
+
+_default_show_warning = warnings.showwarning
 
 
 def check_seed(seed: int, option: str = "--seed") -> None:
@@ -191,7 +208,6 @@ def run(
             f"{target} already holds a run ({', '.join(existing)}); "
             f"continue it with `rtneat resume {target}`, or pass --overwrite or another --out"
         )
-    created = not target.exists()
     import_in_background("rtneat.analysis.plots")  # for the plot at the end
     prepare(config)
     try:
@@ -214,10 +230,6 @@ def run(
     except KeyboardInterrupt:
         note(f"interrupted: what was done is saved in {target}; continue: rtneat resume {target}")
         raise typer.Exit(130) from None
-    except (RtneatError, OSError):
-        if created:
-            shutil.rmtree(target, ignore_errors=True)
-        raise
     typer.echo(_summary_line(result.summary(), target))
 
 
@@ -266,7 +278,7 @@ def resume(
     typer.echo(_summary_line(summary, run_dir))
 
 
-@app.command("eval")
+@app.command("eval", context_settings={"ignore_unknown_options": True})  # -0.7 is a value
 @environment_errors
 def eval_genome(
     genome_file: Annotated[Path, typer.Argument(help="A genome JSON file (best.json).")],
@@ -561,9 +573,10 @@ def _run_game_headless(
             "replaced in this run"
         )
     recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
-    created = not target.exists()
     try:
-        with locked(target):  # one writer; temp files a killed game left are removed
+        # One writer; temp files a killed game left are removed; a game that fails leaves no
+        # directory it created (and only one it created and holds the lock of).
+        with locked(target, discard_on_failure=True):
             run_ = run_headless(
                 config,
                 seed=seed,
@@ -577,10 +590,6 @@ def _run_game_headless(
         saved = f" and {gif}" if recorder is not None and recorder.frames else ""
         note(f"interrupted: metrics, summary and the final frame are written to {target}{saved}")
         raise typer.Exit(130) from None
-    except BaseException:
-        if created:  # a game that failed leaves no directory
-            shutil.rmtree(target, ignore_errors=True)
-        raise
     typer.echo(_game_summary_line(run_.summary(), target))
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeAlias
@@ -24,7 +25,7 @@ from rtneat.config import (
     validate,
     with_added_keys,
 )
-from rtneat.errors import InvalidGenomeError
+from rtneat.errors import ConfigError, InvalidGenomeError, RtneatError
 from rtneat.evolution.state import (
     check_core,
     core_to_dict,
@@ -44,7 +45,7 @@ from rtneat.experiments.runfiles import (
 from rtneat.io.checkpoint import refused_as_corrupt
 from rtneat.io.rundir import RunDirectory
 from rtneat.jit import Compiled, debug_checks
-from rtneat.tasks.python import FunctionTask, SteadyTask
+from rtneat.tasks.python import FunctionTask, SteadyTask, as_task
 from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
@@ -87,6 +88,7 @@ class Run(RunFiles):
         """A run of `config` from `seed`; `task` scores it in Python in place of the config's
         task (`rtneat.evolve`). `fresh=False` skips scoring the initial population: a
         checkpoint's state replaces it (resume)."""
+        started = time.perf_counter()
         validate(config)  # a Config built in Python has not been through the loader
         check_min_lifetime(config, config.run.reproductions)
         self.config = config
@@ -106,7 +108,8 @@ class Run(RunFiles):
         self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
         self._evolve_call = Compiled(evolve)  # typed once: a call then costs µs, not ms
         self.metrics: list[dict[str, Any]] = []
-        self.wall_s = 0.0
+        # Building and scoring the initial population count: a run it solves took that, not 0 s.
+        self.wall_s = time.perf_counter() - started if fresh else 0.0
         self._record()
 
     # -- evolution -------------------------------------------------------------------------
@@ -198,11 +201,21 @@ class Run(RunFiles):
         }
 
     @classmethod
-    def from_checkpoint(cls, path: Path) -> Run:
+    def from_checkpoint(cls, path: Path, fitness: Any = None) -> Run:
+        """The run `path` holds; `fitness` (a function or task object) scores it in place of
+        what its config names (`rtneat.resume`)."""
         data = read_checkpoint(path)
+        task_data = data["config"].get("task", {})  # (read_checkpoint validated the config)
+        if fitness is None and task_data.get("type") == "python" and not task_data.get("fitness"):
+            raise ConfigError(
+                f"{path}: the run was scored by a function an import cannot find by name (its "
+                f"task.fitness is empty): continue it from Python, rtneat.resume("
+                f"{str(path.parent)!r}, fitness=...), with that function"
+            )
         with refused_as_corrupt(path):
             config = config_from_dict(with_added_keys(data["config"]))
-            run = cls(config, int(data["seed"]), path.parent, fresh=False)
+            task = None if fitness is None else as_task(fitness, config)
+            run = cls(config, int(data["seed"]), path.parent, task=task, fresh=False)
             problem = run.problem
             core = problem.load_state(run.core, data["problem"])
             core = load_core(core, data["population"], problem.put)
@@ -258,13 +271,16 @@ def open_run(config: Config, seed: int, out_dir: Path | None = None,
     return Run(config, seed, out_dir, task=task)
 
 
-def load_run(path: Path) -> AnyRun:
-    """The run a checkpoint holds, of whichever kind, ready to continue."""
+def load_run(path: Path, fitness: Any = None) -> AnyRun:
+    """The run a checkpoint holds, of whichever kind, ready to continue; `fitness` scores a
+    steady-state run in place of what its config names."""
     from rtneat.experiments.gym_realtime import RealtimeGymRun, realtime_checkpoint
 
     if realtime_checkpoint(path):
+        if fitness is not None:
+            raise ConfigError(f"{path}: a real-time Gymnasium run, scored by its env: no fitness")
         return RealtimeGymRun.from_checkpoint(path)
-    return Run.from_checkpoint(path)
+    return Run.from_checkpoint(path, fitness)
 
 
 AnyRun: TypeAlias = "Run | RealtimeGymRun"
@@ -297,10 +313,12 @@ def run_experiment(
     hint = f"continue it with `rtneat resume {out_dir}`, or pass --overwrite or another --out"
     with RunDirectory(out_dir, RUN_FILES, overwrite, hint) as directory:
         run.out_dir = directory.working
+        saved_at: list[int] = []  # the reproductions of the checkpoints written in `out_dir`
 
         def checkpoint() -> None:
             run.write_checkpoint()
             run.out_dir = directory.commit()
+            saved_at.append(run.reproductions)
 
         try:
             run.write_config()
@@ -311,10 +329,28 @@ def run_experiment(
                 raise EarlierRunKept from None
             run.save_interrupted()  # what was done is saved and resumable
             raise
-        except BaseException:
-            if directory.staging is None and directory.created:
-                directory.discard()
-            raise
+        except Exception as exc:
+            if not saved_at:  # nothing but the initial state: the config and seed remake it
+                if directory.staging is None and directory.created:
+                    directory.discard()
+                raise
+            # Work is saved: never removed by a failure, and the error says how to continue.
+            raise _with_resume_hint(exc, out_dir, saved_at[-1]) from exc
         run.write_outputs()
         run.out_dir = directory.commit()
     return run
+
+
+def _with_resume_hint(exc: Exception, out_dir: Path, reproductions: int) -> Exception:
+    """`exc` (an RtneatError: the same kind, so one line still) saying where the run is kept."""
+    hint = (
+        f"{out_dir} keeps the checkpoint of reproduction {reproductions}; "
+        f"continue: rtneat resume {out_dir}"
+    )
+    if isinstance(exc, RtneatError):
+        try:
+            return type(exc)(f"{exc}; {hint}")
+        except TypeError:  # a subclass built from other arguments
+            pass
+    exc.add_note(hint)
+    return exc
