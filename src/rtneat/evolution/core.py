@@ -433,54 +433,66 @@ def replace(core: Any) -> int:
     """One rtNEAT replacement (thesis §2.9 steps 1–6): the freed slot, now holding the unscored
     child (fitness 0, age 0), or -1 when no agent is old enough. Its choices come from the
     tick's species order, built once for all the tick's replacements (real time)."""
-    return _replace(core, True)
-
-
-@jit
-def _replace(core: Any, ordered: bool) -> int:
-    """`replace`, its choices from the tick's species order (`ordered`) or by passes over the
-    slots (`worst_eligible_scan`...): the same answers."""
-    pop, species, agents, params, rng = core.pop, core.species, core.agents, core.params, core.rng
-    if ordered:
-        slot = worst_eligible(agents, species, params)
-    else:
-        forget_order(species.order)  # none is kept: removals and children need not be noted
-        slot = worst_eligible_scan(agents, species, params)
+    species, agents, params, rng = core.species, core.agents, core.params, core.rng
+    slot = worst_eligible(agents, species, params)
     if slot < 0:
         return -1
-    fitness = agents.fitness
     remove(slot, species)
-    if ordered:
-        sid = parent_species(species, fitness, rng)
-        parents = choose_parents(sid, species, fitness, params, rng)
-    else:
-        sid = parent_species_scan(species, fitness, rng)
-        parents = choose_parents_scan(sid, species, fitness, params, rng)
-    for p in parents:
-        pop.fitness[p] = fitness[p]
-    breed(core, parents, slot)
-    pop.fitness[slot] = np.nan
-    fitness[slot] = 0.0
-    agents.age[slot] = 0
-    assign(pop, slot, species, params, core.dense, 0)
+    sid = parent_species(species, agents.fitness, rng)
+    parents = choose_parents(sid, species, agents.fitness, params, rng)
+    _bear(core, parents, slot)
     if params.min_lifetime <= 0:  # the child may be removed at once: the order lists it not
         forget_order(species.order)
-    agents.reproductions[0] += 1
-    done = agents.reproductions[0]
-    if done % params.threshold_every == 0:
-        adjust_threshold(species, params.target_species, params.threshold_floor,
-                         params.threshold_step)  # fmt: skip
-    if params.respeciate_every and done % params.respeciate_every == 0:
-        respeciate(pop, species, params, core.dense, rng)
+    _after_birth(core)
     return slot
 
 
 @jit
 def reproduce(core: Any) -> int:
     """Steady state (fitness known at birth, as in XOR): one tick is one replacement, its
-    choices made by passes over the slots (a species order would be built for one use)."""
+    choices made by passes over the slots (`worst_eligible_scan`...: the same answers as from
+    a species order, which would be built for one use)."""
     tick_ages(core)
-    return _replace(core, False)
+    species, agents, params, rng = core.species, core.agents, core.params, core.rng
+    forget_order(species.order)  # none is kept: removals and children need not be noted
+    slot = worst_eligible_scan(agents, species, params)
+    if slot < 0:
+        return -1
+    remove(slot, species)
+    sid = parent_species_scan(species, agents.fitness, rng)
+    parents = choose_parents_scan(sid, species, agents.fitness, params, rng)
+    _bear(core, parents, slot)
+    if params.min_lifetime <= 0:
+        forget_order(species.order)
+    _after_birth(core)
+    return slot
+
+
+@jit(inline=True)
+def _bear(core: Any, parents: Any, slot: int) -> None:
+    """Steps 5–6: the parents' child into the freed slot, unscored (fitness 0, age 0), in its
+    species."""
+    pop, agents = core.pop, core.agents
+    for p in parents:
+        pop.fitness[p] = agents.fitness[p]
+    breed(core, parents, slot)
+    pop.fitness[slot] = np.nan
+    agents.fitness[slot] = 0.0
+    agents.age[slot] = 0
+    assign(pop, slot, core.species, core.params, core.dense, 0)
+
+
+@jit(inline=True)
+def _after_birth(core: Any) -> None:
+    """The count of reproductions, and δt's and re-speciation's schedules."""
+    species, params = core.species, core.params
+    core.agents.reproductions[0] += 1
+    done = core.agents.reproductions[0]
+    if done % params.threshold_every == 0:
+        adjust_threshold(species, params.target_species, params.threshold_floor,
+                         params.threshold_step)  # fmt: skip
+    if params.respeciate_every and done % params.respeciate_every == 0:
+        respeciate(core.pop, species, params, core.dense, core.rng)
 
 
 @jit
