@@ -6,8 +6,7 @@ from pathlib import Path
 
 import numba
 
-from rtneat.compile_cache import _analyse, _modules, reach
-from rtneat.jit import compile_notice
+from rtneat.compile_cache import _analyse, _modules, compile_notice, reach
 
 
 def _digest(tmp_path: Path, source: str) -> str:
@@ -42,7 +41,12 @@ def test_no_compiled_module_reaches_the_command_line_or_the_api() -> None:
     assert "rtneat.evolution.core" in compiled and "rtneat.genome.store" in compiled
     for name in compiled:
         reached = reach(name)
-        assert not reached & {"rtneat.cli", "rtneat.experiments.api", "rtneat.experiments.runner"}
+        assert not reached & {
+            "rtneat.cli",
+            "rtneat.experiments.api",
+            "rtneat.experiments.runner",
+            "rtneat.compile_cache",
+        }
 
 
 def test_a_caller_reaches_its_callees_and_the_implementations_of_its_generics() -> None:

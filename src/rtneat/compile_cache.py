@@ -1,4 +1,5 @@
-"""Where numba keeps rtneat's compiled core, and when a cached function is stale.
+"""Where numba keeps rtneat's compiled core, when a cached function is stale, and the notice
+that says when numba compiles (`compile_notice`).
 
 numba checks only a cached function's own file, but a caller's object code holds the callees it
 inlined or linked, from other modules. So each module of the core is cached in a folder named by
@@ -13,10 +14,13 @@ caller that inlined an old callee.
 from __future__ import annotations
 
 import ast
+import contextlib
 import functools
 import hashlib
 import json
 import os
+import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -185,3 +189,44 @@ def install(numba: Any, debug: bool) -> None:
     locators = caching.CacheImpl._locator_classes
     if not any(c.__name__ == "ModuleDigestLocator" for c in locators):
         locators.insert(0, ModuleDigestLocator)
+
+
+_NOTICES = 0  # notices open (nested ones stay silent)
+
+
+@contextlib.contextmanager
+def compile_notice(say: Callable[[str], None]) -> Iterator[None]:
+    """While the block runs: as soon as numba starts compiling (not loading from its cache),
+    say so in one line, and at the end how long it took. Silent when everything was cached."""
+    global _NOTICES
+    if _NOTICES:  # an outer notice speaks for this block too
+        yield
+        return
+    from rtneat.jit import numba_module
+
+    numba_module()
+    from numba.core import event
+
+    started: list[float] = []
+
+    class Notice(event.Listener):
+        def on_start(self, ev: Any) -> None:
+            if "Lifted" in type(ev.data.get("dispatcher")).__name__:
+                return  # an object-mode block (a Python fitness's call): made anew each process
+            if not started:
+                started.append(time.perf_counter())
+                say("compiling rtneat's core for this kind of run, once on this machine...")
+
+        def on_end(self, ev: Any) -> None:
+            pass
+
+    _NOTICES += 1
+    try:
+        with event.install_listener("numba:compile", Notice()):
+            yield
+    finally:
+        _NOTICES -= 1
+    if started:
+        say(
+            f"compiled in {time.perf_counter() - started[0]:.1f} s; later runs load it from the cache"
+        )

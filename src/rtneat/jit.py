@@ -8,12 +8,10 @@ argument types it gets, and numba's cache (`cache_dir`) keeps it for later proce
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import inspect
 import os
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -102,41 +100,7 @@ def jit(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
     )(fn)
 
 
-_NOTICES = 0  # notices open (nested ones stay silent)
-
-
-@contextlib.contextmanager
-def compile_notice(say: Callable[[str], None]) -> Iterator[None]:
-    """While the block runs: as soon as numba starts compiling (not loading from its cache),
-    say so in one line, and at the end how long it took. Silent when everything was cached."""
-    global _NOTICES
-    if _NOTICES:  # an outer notice speaks for this block too
-        yield
-        return
-    numba_module()
-    from numba.core import event
-
-    started: list[float] = []
-
-    class Notice(event.Listener):
-        def on_start(self, ev: Any) -> None:
-            if not started:
-                started.append(time.perf_counter())
-                say("compiling rtneat's core for this kind of run, once on this machine...")
-
-        def on_end(self, ev: Any) -> None:
-            pass
-
-    _NOTICES += 1
-    try:
-        with event.install_listener("numba:compile", Notice()):
-            yield
-    finally:
-        _NOTICES -= 1
-    if started:
-        say(
-            f"compiled in {time.perf_counter() - started[0]:.1f} s; later runs load it from the cache"
-        )
+STRUCT_CLASSES: dict[type, type] = {}  # a struct's numba type class -> its class (`structs`)
 
 
 def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
@@ -170,9 +134,9 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
             adapters: dict[type, Any] = {}
 
             def typing(*args: Any) -> Any:
-                from rtneat.structs import struct_class
-
-                cls = struct_class(args[on]) or getattr(args[on], "instance_class", None)
+                cls = STRUCT_CLASSES.get(type(args[on])) or getattr(
+                    args[on], "instance_class", None
+                )
                 if cls not in impls:
                     return None
                 if cls not in adapters:

@@ -32,11 +32,9 @@ import sys
 from collections.abc import Callable
 from typing import Any, ClassVar, Self, TypeVar, dataclass_transform
 
-from rtneat.jit import jit_enabled, numba_module
+from rtneat.jit import STRUCT_CLASSES, jit_enabled, numba_module
 
 T = TypeVar("T")
-
-_PROXIES: dict[type, type] = {}  # numba type class -> its struct class (for `generic`)
 
 
 def _bind(cls: Any, args: tuple[Any, ...], kwargs: dict[str, Any]) -> list[Any]:
@@ -143,7 +141,7 @@ if jit_enabled():
         type.__setattr__(
             cls, "_make", _compiled_in(cls.__module__, name, source, {cls.__name__: cls})
         )
-        _PROXIES[typeclass] = cls
+        STRUCT_CLASSES[typeclass] = cls  # `generic` dispatches on it
 
 else:
 
@@ -166,8 +164,3 @@ def struct(cls: type[T]) -> type[T]:
     type.__setattr__(cls, "_fields", fields)
     _define(cls, fields)
     return cls
-
-
-def struct_class(numba_type: Any) -> type | None:
-    """The `@struct` class of a numba type, or None if it is not one's."""
-    return _PROXIES.get(type(numba_type))

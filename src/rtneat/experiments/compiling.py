@@ -13,9 +13,9 @@ import sys
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from rtneat.compile_cache import compile_notice
 from rtneat.config import Config
 from rtneat.errors import ConfigError
-from rtneat.jit import compile_notice
 
 # Each kind of run a user can start, as the shipped experiment (and overrides) that stands for it.
 KINDS: dict[str, tuple[str, dict[str, Any]]] = {

@@ -32,6 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
+from rtneat.compile_cache import compile_notice
 from rtneat.config import MAX_TASK_WIDTH, Config, TaskConfig, config_from_dict, task_shape
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.evolution.core import replace_due, schedule, tick_ages
@@ -58,7 +59,7 @@ from rtneat.io.jsonio import (
     load_checkpoint,
     save_checkpoint,
 )
-from rtneat.jit import Compiled, compile_notice
+from rtneat.jit import Compiled
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks.python import check_scores
 from rtneat.version import __version__
