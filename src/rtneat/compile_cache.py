@@ -19,13 +19,39 @@ import functools
 import hashlib
 import json
 import os
+import re
+import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 PACKAGE = Path(__file__).resolve().parent
-COMPILED_MARKS = ("@jit", "jit(", "@struct", "@generic", ".register(")  # in a module's text
+COMPILED = re.compile(
+    r"^\s*@(jit|struct|generic)\b|^\s*@\w+\.register\(|\bjit\(|\.register\(\w+\)\(", re.M
+)
+
+
+_BLAS_PROBE = "scipy.linalg.cython_blas"
+
+
+def numba_module() -> Any:
+    """numba, imported without its BLAS probe: the first time it compiles or loads anything,
+    numba imports `scipy.linalg` to see whether `np.dot` can work (0.4-1 s a process). The core
+    calls no BLAS routine, so the probe is told there is none (numba then refuses `np.dot` in
+    jitted code at compile time, never silently), and `scipy.linalg` imports normally after."""
+
+    if "numba.np.arraymath" in sys.modules or _BLAS_PROBE in sys.modules:
+        import numba
+
+        return numba
+    sys.modules[_BLAS_PROBE] = None  # type: ignore[assignment]  # import fails: no BLAS
+    try:
+        import numba
+        import numba.np.arraymath  # noqa: F401  # runs the probe now, under the guard
+    finally:
+        del sys.modules[_BLAS_PROBE]
+    return numba
 
 
 def cache_root(debug: bool) -> Path:
@@ -82,10 +108,13 @@ def _analyse(path: Path) -> dict[str, Any]:
                 body[0].value.value = ""  # docstrings are not code
     return {
         "digest": hashlib.sha256(ast.dump(tree, include_attributes=False).encode()).hexdigest(),
-        "compiled": any(mark in source for mark in COMPILED_MARKS),
+        "compiled": COMPILED.search(source) is not None,
         "imports": sorted(imports),
         "registers": sorted(registers),
     }
+
+
+ANALYSIS = 2  # the version of `_analyse`: a new one parses every file again
 
 
 def _memo_path() -> Path:
@@ -103,7 +132,7 @@ def _modules() -> dict[str, dict[str, Any]]:
     modules, changed = {}, False
     for path in sorted(PACKAGE.rglob("*.py")):
         stat = path.stat()
-        stamp = [stat.st_size, stat.st_mtime_ns]
+        stamp = [stat.st_size, stat.st_mtime_ns, ANALYSIS]
         name = _module_name(path)
         entry = memo.get(name)
         if not isinstance(entry, dict) or entry.get("stamp") != stamp:
@@ -202,8 +231,6 @@ def compile_notice(say: Callable[[str], None]) -> Iterator[None]:
     if _NOTICES:  # an outer notice speaks for this block too
         yield
         return
-    from rtneat.jit import numba_module
-
     numba_module()
     from numba.core import event
 

@@ -15,6 +15,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from rtneat.compile_cache import cache_root, install, numba_module
+
 _POSITIONAL = inspect.Parameter.POSITIONAL_OR_KEYWORD
 
 
@@ -34,33 +36,10 @@ def cache_dir() -> Path:
     """Where numba keeps the compiled core (`RTNEAT_CACHE_DIR` moves it): a folder per module,
     named by its code and the code it reaches (`compile_cache`), so an edit never loads a stale
     caller and an edit outside the compiled modules recompiles nothing."""
-    from rtneat.compile_cache import cache_root
-
     return cache_root(debug_checks())
 
 
 _CACHE_SET = False
-_BLAS_PROBE = "scipy.linalg.cython_blas"
-
-
-def numba_module() -> Any:
-    """numba, imported without its BLAS probe: the first time it compiles or loads anything,
-    numba imports `scipy.linalg` to see whether `np.dot` can work (0.4-1 s a process). The core
-    calls no BLAS routine, so the probe is told there is none (numba then refuses `np.dot` in
-    jitted code at compile time, never silently), and `scipy.linalg` imports normally after."""
-    import sys
-
-    if "numba.np.arraymath" in sys.modules or _BLAS_PROBE in sys.modules:
-        import numba
-
-        return numba
-    sys.modules[_BLAS_PROBE] = None  # type: ignore[assignment]  # import fails: no BLAS
-    try:
-        import numba
-        import numba.np.arraymath  # noqa: F401  # runs the probe now, under the guard
-    finally:
-        del sys.modules[_BLAS_PROBE]
-    return numba
 
 
 def _use_cache_dir() -> None:
@@ -72,8 +51,6 @@ def _use_cache_dir() -> None:
 
     if os.environ.get("NUMBA_CACHE_DIR"):
         return  # the user's choice: numba's own locator, by source file
-    from rtneat.compile_cache import install
-
     install(numba, debug_checks())
 
 
