@@ -37,16 +37,19 @@ def test_an_edit_to_code_is_a_new_digest(tmp_path: Path) -> None:
 
 
 def test_no_compiled_module_reaches_the_command_line_or_the_api() -> None:
-    compiled = [name for name, module in _modules().items() if module["compiled"]]
+    modules = _modules()
+    compiled = [name for name, module in modules.items() if module["compiled"]]
     assert "rtneat.evolution.core" in compiled and "rtneat.genome.store" in compiled
     for name in compiled:
-        reached = reach(name)
-        assert not reached & {
+        assert not reach(name) & {
             "rtneat.cli",
             "rtneat.experiments.api",
             "rtneat.experiments.runner",
-            "rtneat.compile_cache",
         }
+    # Every compiled module imports the cache's own module, which holds no compiled code: its
+    # edits change no digest.
+    assert "rtneat.compile_cache" in reach("rtneat.jit")
+    assert not modules["rtneat.compile_cache"]["compiled"]
 
 
 def test_a_caller_reaches_its_callees_and_the_implementations_of_its_generics() -> None:
