@@ -24,7 +24,7 @@ from rtneat.genome import Genome, initial_genome, new_registry
 from rtneat.genome.genome import first_hidden_id
 from rtneat.genome.store import ACTIVATION_CODES, get_genome, new_store, put_genome, reserve
 from rtneat.mutation.neat import MAX_NEW_GENES, MAX_NEW_NODES, mutate_row, mutation_params
-from rtneat.network import PopulationNetwork, compile_genome
+from rtneat.network import Network, PopulationNetwork, genome_layout
 
 try:  # the `bench` extra
     from neat.aggregations import sum_aggregation
@@ -129,26 +129,30 @@ def neat_sigmoid(z: float) -> float:
 def neat_network(genome: Genome) -> Any:
     """A neat-python 2.0 FeedForwardNetwork computing the same function as `genome`.
 
-    The node evaluations (order, links, weights, responses, zero bias) come from the compiled
-    genome; the bias node becomes one more input, fed 1.0, so connection counts are identical.
+    The node evaluations (order, links, weights, responses, zero bias) come from the genome's
+    layout (nodes by position); the bias node becomes one more input, fed 1.0, so connection
+    counts are identical.
     """
-    net = compile_genome(genome)
+    net = genome_layout(genome)
+    order = net.order.tolist()
+    if any(int(net.activation[n]) != 0 for n in order):  # 0: sigmoid
+        raise ValueError("the neat-python baseline maps sigmoid nodes only")
     evals = [
         (
-            s.slot,
+            n,
             neat_sigmoid,
             sum_aggregation,
             0.0,
-            s.response,
-            list(zip(s.sources.tolist(), s.weights.tolist(), strict=True)),
+            float(net.response[n]),
+            [
+                (int(net.src[j]), float(net.weight[j]))
+                for j in range(net.in_start[n], net.in_start[n + 1])
+            ],
         )
-        for s in net.steps
-        if s.activation == "sigmoid"
+        for n in order
     ]
-    if len(evals) != len(net.steps):
-        raise ValueError("the neat-python baseline maps sigmoid nodes only")
-    inputs = list(range(net.num_inputs + 1))
-    return FeedForwardNetwork(inputs, [int(o) for o in net.output_slots], evals)
+    inputs = [*net.input_nodes.tolist(), *net.bias_nodes.tolist()]
+    return FeedForwardNetwork(inputs, net.output_nodes.tolist(), evals)
 
 
 def neat_population_seconds(ctx: Context, genomes: list[Genome], inputs: np.ndarray) -> float:
@@ -180,7 +184,7 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
     ours32 = seconds_per_call(lambda: narrow.activate(inputs), 10 if ctx.quick else 30)
     connections = population.num_connections
     neat = None if FeedForwardNetwork is None else neat_population_seconds(ctx, genomes, inputs)
-    networks = [compile_genome(g) for g in genomes]
+    networks = [Network.from_genome(g) for g in genomes]
     batches = [inputs[i : i + 1] for i in range(agents)]
 
     def loop() -> None:
@@ -188,16 +192,13 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
             network.activate(x)
 
     loop_seconds = seconds_per_call(loop, 2 if ctx.quick else 3)
-    grouped = PopulationNetwork.from_genomes(genomes, backend="numpy")
-    numpy_seconds = seconds_per_call(lambda: grouped.activate(inputs), 10 if ctx.quick else 30)
     label = f"population eval N={agents:,}"
     rows = [
-        Row(f"{label}: ms/population", ours * 1e3, "ms", "numpy backend", numpy_seconds * 1e3),
         Row(f"{label}: ms/population", ours * 1e3, "ms", "neat-python FFN loop", _ms(neat)),
         Row(
             f"{label} float32: ms/population", ours32 * 1e3, "ms", "neat-python FFN loop", _ms(neat)
         ),
-        Row(f"{label}: ms/population", ours * 1e3, "ms", "compile_genome loop", loop_seconds * 1e3),
+        Row(f"{label}: ms/population", ours * 1e3, "ms", "Network loop", loop_seconds * 1e3),
         Row(
             f"{label}: conn-evals/s",
             connections / ours / 1e6,
@@ -211,7 +212,7 @@ def population_rows(ctx: Context, agents: int) -> list[Row]:
     ctx.notes.append(f"N={agents:,}: float32 max |Δ output| vs float64: {drift:.1e}")
     ctx.notes.append(
         f"N={agents:,}: {connections:,} enabled connections ({connections / agents:.1f}/agent), "
-        f"{population.backend} backend, one activate = {ours * 60 * 100:.1f}% of a 1/60 s tick"
+        f"one activate = {ours * 60 * 100:.1f}% of a 1/60 s tick"
     )
     return rows
 
@@ -246,14 +247,14 @@ def swap_cost(ctx: Context) -> list[Row]:
             population.set_genome(int(slot), pool[i % len(pool)])
         ours = (time.perf_counter() - start) / swaps
         compile_seconds = seconds_per_call(
-            lambda: [compile_genome(g) for g in pool[:50]], 3 if ctx.quick else 10
+            lambda: [Network.from_genome(g) for g in pool[:50]], 3 if ctx.quick else 10
         )
         rows.append(
             Row(
                 f"swap N={agents:,}: ms/swap",
                 ours * 1e3,
                 "ms",
-                "compile_genome (1 genome)",
+                "Network.from_genome (1 genome)",
                 compile_seconds / 50 * 1e3,
             )
         )

@@ -27,7 +27,7 @@ _EXPORTS = {
     "Replacement": "rtneat.tasks.realtime",
     "Task": "rtneat.tasks.python",
     "Genome": "rtneat.io.jsonio",
-    "Network": "rtneat.network.rownet",
+    "Network": "rtneat.network.network",
     "Config": "rtneat.config",
     "RtneatError": "rtneat.errors",
     "ConfigError": "rtneat.errors",
@@ -69,7 +69,7 @@ if TYPE_CHECKING:
     )
     from rtneat.experiments.api import Result, evolve, load_config, run
     from rtneat.io.jsonio import Genome
-    from rtneat.network.rownet import Network
+    from rtneat.network.network import Network
     from rtneat.tasks.python import Task
     from rtneat.tasks.realtime import Population, Replacement
 

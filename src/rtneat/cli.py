@@ -259,7 +259,7 @@ def eval_genome(
     import numpy as np
 
     from rtneat.io.jsonio import load_genome
-    from rtneat.network.phenotype import compile_genome
+    from rtneat.network.network import Network
 
     try:
         genome = load_genome(genome_file)
@@ -268,7 +268,7 @@ def eval_genome(
     expected = len(genome.input_ids)
     if len(inputs) != expected:
         fail(f"{genome_file} has {expected} inputs, but {len(inputs)} values were given")
-    outputs = compile_genome(genome).evaluate(np.array([inputs], dtype=np.float64))[0]
+    outputs = Network.from_genome(genome).activate(np.array([inputs], dtype=np.float64))[0]
     typer.echo(" ".join(repr(float(v)) for v in outputs))
 
 

@@ -1,4 +1,5 @@
-"""Whole-population evaluation agrees with `compile_genome(g).activate`, agent by agent."""
+"""Whole-population evaluation agrees with each genome's `Network`, agent by agent, and in float32
+with float32 scalar arithmetic over the same layout, bit for bit."""
 
 from __future__ import annotations
 
@@ -16,14 +17,14 @@ from rtneat.genome import ACTIVATIONS, Genome, initial_genome
 from rtneat.genome.genes import ConnectionGene
 from rtneat.genome.genome import Mode, first_hidden_id
 from rtneat.genome.store import get_genome, store_of
-from rtneat.network import PopulationNetwork, compile_genome
-from rtneat.network.kernels import RECURRENT_BOUND, sigmoid32_numpy
-
-BACKENDS = ["numpy", "numba"]
+from rtneat.network import Network, PopulationNetwork, genome_layout, population_step
+from rtneat.network import population as population_module
+from rtneat.network.activations import RECURRENT_BOUND, activate, sigmoid32
 
 INPUTS, OUTPUTS = 3, 2
-# Summation order may differ from the BLAS dot product of the single-genome evaluator, so
-# outputs agree to rounding: relative for the large sums identity and relu nodes can reach.
+# A recurrent `Network` adds a node's back edges to its sum one by one, the population sums them
+# apart first, so outputs agree to rounding: relative for the large sums identity and relu
+# nodes can reach.
 TOLERANCE = 1e-12
 # Table 2's weights (rtneat's defaults take larger steps, whose recurrent sums outgrow TOLERANCE).
 GROWTH = dataclasses.replace(
@@ -72,63 +73,66 @@ class GenomeSource:
 
 
 class Reference:
-    """The single-genome evaluator run agent by agent, keeping each agent's state."""
+    """Each genome's `Network` run agent by agent, keeping each agent's state."""
 
     def __init__(self, genomes: list[Genome]) -> None:
-        self.networks = [compile_genome(g) for g in genomes]
+        self.networks = [Network.from_genome(g) for g in genomes]
+
+    def swap(self, slot: int, genome: Genome) -> None:
+        self.networks[slot] = Network.from_genome(genome)
+
+    def reset(self, slot: int) -> None:
+        self.networks[slot].reset()
+
+    def activate(self, inputs: np.ndarray) -> np.ndarray:
+        return np.array([n.activate(inputs[i : i + 1])[0] for i, n in enumerate(self.networks)])
+
+
+class Float32Reference:
+    """The same layouts in float32 scalar arithmetic, as the float32 kernel computes them: each
+    node sums `w·value` left to right in gene order (forward, then back edges summed apart and
+    added), times its response, then `sigmoid32`, or another activation in float64, rounded."""
+
+    def __init__(self, genomes: list[Genome]) -> None:
+        self.layouts = [genome_layout(g) for g in genomes]
+        self.recurrent = [g.mode == "recurrent" for g in genomes]
         self.states: list[np.ndarray | None] = [None] * len(genomes)
 
     def swap(self, slot: int, genome: Genome) -> None:
-        self.networks[slot] = compile_genome(genome)
+        self.layouts[slot] = genome_layout(genome)
         self.states[slot] = None
-
-    def activate(self, inputs: np.ndarray) -> np.ndarray:
-        rows = []
-        for i, network in enumerate(self.networks):
-            out, values = network.activate(inputs[i : i + 1], self.states[i])
-            if network.recurrent:
-                self.states[i] = values
-            rows.append(out[0])
-        return np.array(rows)
-
-
-class Float32Reference(Reference):
-    """The same networks in float32 scalar arithmetic, as the float32 kernel computes them:
-    each node sums `w·value` left to right in gene order (forward, then back edges summed apart
-    and added), times its response, then `sigmoid32` (identity and relu are exact)."""
 
     def activate(self, inputs: np.ndarray) -> np.ndarray:
         f32 = np.float32
         rows = []
-        for i, network in enumerate(self.networks):
-            values = np.zeros(network.num_slots, dtype=f32)
-            values[: network.num_inputs] = inputs[i]
-            values[network.num_inputs] = 1.0
+        for i, net in enumerate(self.layouts):
+            values = np.zeros(len(net.activation), dtype=f32)
+            values[net.input_nodes] = inputs[i]
+            values[net.bias_nodes] = 1.0
             state = self.states[i]
             previous = np.zeros_like(values) if state is None else state
-            for step in network.steps:
+            for n in net.order.tolist():
                 total = f32(0.0)
-                for s, w in zip(step.sources, step.weights, strict=True):
-                    total = total + f32(w) * values[s]
-                if network.recurrent and step.back_sources.size:
+                for j in range(net.in_start[n], net.in_start[n + 1]):
+                    total = total + f32(net.weight[j]) * values[net.src[j]]
+                if self.recurrent[i] and net.back_start[n + 1] > net.back_start[n]:
                     delayed = f32(0.0)
-                    for s, w in zip(step.back_sources, step.back_weights, strict=True):
-                        delayed = delayed + f32(w) * previous[s]
+                    for j in range(net.back_start[n], net.back_start[n + 1]):
+                        delayed = delayed + f32(net.back_weight[j]) * previous[net.back_src[j]]
                     total = total + delayed
-                z = f32(step.response) * total
-                if step.activation == "sigmoid":
-                    values[step.slot] = sigmoid32_numpy(np.array([z]))[0]
-                elif step.activation == "relu":
-                    values[step.slot] = z if z > 0 else f32(0.0)
+                z = f32(net.response[n]) * total
+                if net.activation[n] == 0:  # sigmoid
+                    y, scale = np.empty(1, f32), np.empty(1, f32)
+                    sigmoid32(np.array([z]), y, scale, scale.view(np.int32))
+                    values[n] = y[0]
                 else:
-                    assert step.activation == "identity"
-                    values[step.slot] = z
-                if network.recurrent:
+                    values[n] = activate(int(net.activation[n]), float(z))
+                if self.recurrent[i]:
                     bound = f32(RECURRENT_BOUND)
-                    values[step.slot] = min(max(values[step.slot], -bound), bound)
-            if network.recurrent:
+                    values[n] = min(max(values[n], -bound), bound)
+            if self.recurrent[i]:
                 self.states[i] = values
-            rows.append(values[network.output_slots])
+            rows.append(values[net.output_nodes])
         return np.array(rows, dtype=f32)
 
 
@@ -151,79 +155,71 @@ def _assert_agrees(population: PopulationNetwork, reference: Reference, inputs: 
     np.testing.assert_allclose(got, want, rtol=TOLERANCE, atol=TOLERANCE)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), agents=st.integers(1, 12))
-def test_population_matches_single_genome_evaluator(
-    backend: str, mode: Mode, seed: int, agents: int
-) -> None:
+def test_population_matches_single_genome_evaluator(mode: Mode, seed: int, agents: int) -> None:
     rng = np.random.default_rng(seed)
     source = GenomeSource(mode, rng)
     genomes = [source.genome() for _ in range(agents)]
-    population = PopulationNetwork.from_genomes(genomes, backend=backend)
+    population = PopulationNetwork.from_genomes(genomes)
     reference = Reference(genomes)
     for _ in range(4):  # several steps: recurrent state carries over
         _assert_agrees(population, reference, rng.normal(0.0, 2.0, size=(agents, INPUTS)))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
-def test_population_matches_after_many_random_swaps(backend: str, mode: Mode) -> None:
+def test_population_matches_after_many_random_swaps(mode: Mode) -> None:
     rng = np.random.default_rng(7)
     source = GenomeSource(mode, rng)
     agents = 16
     genomes = [source.genome() for _ in range(agents)]
-    population = PopulationNetwork.from_genomes(genomes, backend=backend)
+    population = PopulationNetwork.from_genomes(genomes)
     reference = Reference(genomes)
     for _ in range(150):
         _random_swaps(source, population, reference)
         _assert_agrees(population, reference, rng.normal(0.0, 2.0, size=(agents, INPUTS)))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_reset_zeroes_only_that_agents_state(backend: str) -> None:
+def test_reset_zeroes_only_that_agents_state() -> None:
     rng = np.random.default_rng(3)
     source = GenomeSource("recurrent", rng)
     genomes = [source.genome() for _ in range(6)]
-    population = PopulationNetwork.from_genomes(genomes, backend=backend)
+    population = PopulationNetwork.from_genomes(genomes)
     reference = Reference(genomes)
     for _ in range(3):
         _assert_agrees(population, reference, rng.normal(size=(6, INPUTS)))
     population.reset(2)
-    reference.states[2] = None
+    reference.reset(2)
     for _ in range(3):
         _assert_agrees(population, reference, rng.normal(size=(6, INPUTS)))
     population.reset_all()
-    reference.states = [None] * 6
+    for slot in range(6):
+        reference.reset(slot)
     _assert_agrees(population, reference, rng.normal(size=(6, INPUTS)))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_float32_population_is_close_to_float64(backend: str) -> None:
+def test_float32_population_is_close_to_float64() -> None:
     rng = np.random.default_rng(5)
     source = GenomeSource("feedforward", rng)
     genomes = [source.genome() for _ in range(20)]
     inputs = rng.normal(size=(20, INPUTS))
-    wide = PopulationNetwork.from_genomes(genomes, backend=backend).activate(inputs)
-    narrow = PopulationNetwork.from_genomes(genomes, dtype=np.float32, backend=backend).activate(
-        inputs
-    )
+    wide = PopulationNetwork.from_genomes(genomes).activate(inputs)
+    narrow = PopulationNetwork.from_genomes(genomes, dtype=np.float32).activate(inputs)
     assert narrow.dtype == np.float32
     np.testing.assert_allclose(narrow, wide, rtol=1e-4, atol=1e-4)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_empty_and_cleared_slots_output_zeros(backend: str) -> None:
+def test_empty_and_cleared_slots_output_zeros() -> None:
     rng = np.random.default_rng(11)
     source = GenomeSource("feedforward", rng)
-    population = PopulationNetwork(3, INPUTS, OUTPUTS, backend=backend)
+    population = PopulationNetwork(3, INPUTS, OUTPUTS)
     genome = source.genome()
     population.set_genome(1, genome)
     inputs = rng.normal(size=(3, INPUTS))
     out = population.activate(inputs)
     assert np.array_equal(out[[0, 2]], np.zeros((2, OUTPUTS)))
-    np.testing.assert_allclose(out[1], compile_genome(genome).evaluate(inputs[1:2])[0], atol=1e-12)
+    assert np.array_equal(out[1], Network.from_genome(genome).activate(inputs[1]))
     population.clear(1)
     assert np.array_equal(population.activate(inputs), np.zeros((3, OUTPUTS)))
     assert population.num_connections == 0
@@ -242,11 +238,10 @@ def test_mismatched_genome_or_inputs_are_rejected() -> None:
         population.activate(np.zeros((3, INPUTS)))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_tables_and_value_buffer_grow_past_their_first_capacity(backend: str) -> None:
+def test_tables_and_value_buffer_grow_past_their_first_capacity() -> None:
     rng = np.random.default_rng(13)
     source = GenomeSource("feedforward", rng)
-    population = PopulationNetwork(2, INPUTS, OUTPUTS, backend=backend)
+    population = PopulationNetwork(2, INPUTS, OUTPUTS)
     genomes = []
     for slot in range(2):
         genome = source.genome()
@@ -259,58 +254,42 @@ def test_tables_and_value_buffer_grow_past_their_first_capacity(backend: str) ->
 
 
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
-def test_numba_and_numpy_backends_agree_through_relocations_and_compaction(
+def test_population_agrees_through_relocations_and_compaction(
     mode: Mode, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Many swaps of growing and shrinking genomes: ranges move, holes get compacted."""
-    from rtneat.network import numba_backend
-
-    monkeypatch.setattr(numba_backend._Region, "slack", 0)  # compact as soon as holes outweigh
+    monkeypatch.setattr(population_module._Region, "slack", 0)  # compact once holes outweigh
     rng = np.random.default_rng(17)
     source = GenomeSource(mode, rng)
     agents = 8
     genomes = [source.genome() for _ in range(agents)]
-    fast = PopulationNetwork.from_genomes(genomes, backend="numba")
-    slow = PopulationNetwork.from_genomes(genomes, backend="numpy")
+    population = PopulationNetwork.from_genomes(genomes)
+    reference = Reference(genomes)
     for step in range(400):
         for _ in range(int(rng.integers(0, 6))):
             slot = int(rng.integers(agents))
             genome = source.genome()
-            fast.set_genome(slot, genome)
-            slow.set_genome(slot, genome)
+            population.set_genome(slot, genome)
+            reference.swap(slot, genome)
         if step % 37 == 0:
             slot = int(rng.integers(agents))
-            fast.reset(slot)
-            slow.reset(slot)
+            population.reset(slot)
+            reference.reset(slot)
         if step % 50 == 49:  # besides the automatic compactions once holes outweigh live cells
-            assert isinstance(fast._backend, numba_backend.NumbaBackend)
-            fast._backend.compact()
-        x = rng.normal(0.0, 2.0, size=(agents, INPUTS))
-        np.testing.assert_allclose(
-            fast.activate(x), slow.activate(x), rtol=TOLERANCE, atol=TOLERANCE
-        )
-    assert fast.num_connections == slow.num_connections
-    assert isinstance(fast._backend, numba_backend.NumbaBackend)
-    assert fast._backend.compactions > 0
-
-
-def test_unknown_backend_is_rejected() -> None:
-    with pytest.raises(ValueError, match="backend"):
-        PopulationNetwork(2, INPUTS, OUTPUTS, backend="gpu")
+            population.compact()
+        _assert_agrees(population, reference, rng.normal(0.0, 2.0, size=(agents, INPUTS)))
+    assert population.compactions > 0
 
 
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
 def test_float32_kernel_is_exactly_float32_arithmetic_through_many_swaps(mode: Mode) -> None:
-    """The float32 path (the game's) is plain float32 arithmetic with `sigmoid32`, bit for bit.
-
-    tanh and gauss use libm's float32 functions in the kernel, which numpy does not expose, so
-    the exact comparison covers the sigmoid, identity and relu nodes.
-    """
+    """The float32 path (the game's) is plain float32 arithmetic with `sigmoid32` (the other
+    activations in float64, rounded), bit for bit."""
     rng = np.random.default_rng(23)
-    source = GenomeSource(mode, rng, activations=("sigmoid", "identity", "relu"))
+    source = GenomeSource(mode, rng)
     agents = 12
     genomes = [source.genome() for _ in range(agents)]
-    population = PopulationNetwork.from_genomes(genomes, dtype=np.float32, backend="numba")
+    population = PopulationNetwork.from_genomes(genomes, dtype=np.float32)
     reference = Float32Reference(genomes)
     wide = Reference(genomes)
     for _ in range(60):
@@ -330,16 +309,14 @@ def test_float32_kernel_is_exact_across_blocks_planned_walked_and_replanned(
 ) -> None:
     """More agents than one block of the kernel, and swaps into every block: each block runs its
     plan, walks its swapped agents, and (after a few walked agents here) re-plans."""
-    from rtneat.network import numba_backend
-    from rtneat.network.kernels import CHUNK
-
-    monkeypatch.setattr(numba_backend, "WALKED_SHARE", CHUNK // 3)
+    CHUNK = population_step.CHUNK
+    monkeypatch.setattr(population_module, "WALKED_SHARE", CHUNK // 3)
     rng = np.random.default_rng(29)
     source = GenomeSource("feedforward", rng, activations=("sigmoid", "identity", "relu"))
     pool = [source.genome() for _ in range(40)]
     agents = CHUNK + 9
     genomes = [pool[i % len(pool)] for i in range(agents)]
-    brains = PopulationNetwork.from_genomes(genomes, dtype=np.float32, backend="numba")
+    brains = PopulationNetwork.from_genomes(genomes, dtype=np.float32)
     reference = Float32Reference(genomes)
     for _ in range(8):
         for slot in [*rng.integers(CHUNK, size=2), *rng.integers(CHUNK, agents, size=2)]:
@@ -358,22 +335,19 @@ def test_a_genome_beyond_the_packed_layouts_cell_limit_is_rejected(
 ) -> None:
     """Local cells, fan-in and level are stored as uint16: a bigger genome is an error, not a
     silent wraparound (the real limit, 65,535 nodes, is lowered here to keep the test small)."""
-    from rtneat.network import program
-
-    monkeypatch.setattr(program, "MAX_CELLS", INPUTS + 1 + OUTPUTS)
+    monkeypatch.setattr(population_module, "MAX_CELLS", INPUTS + 1 + OUTPUTS)
     source = GenomeSource("feedforward", np.random.default_rng(1))
     genome = source.genome()
     while not genome.hidden_ids:  # one hidden node is one cell too many
         genome = source.genome()
     with pytest.raises(ValueError, match="packed layout"):
-        PopulationNetwork(1, INPUTS, OUTPUTS, backend="numba").set_genome(0, genome)
+        PopulationNetwork(1, INPUTS, OUTPUTS).set_genome(0, genome)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("mode", ["feedforward", "recurrent"])
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
-def test_set_row_evaluates_bit_for_bit_as_set_genome(backend: str, mode: Mode, seed: int) -> None:
+def test_set_row_evaluates_bit_for_bit_as_set_genome(mode: Mode, seed: int) -> None:
     """A brain swapped in from a store row is the brain of the genome `get_genome` reads from
     that row: the same outputs, bit for bit, in both dtypes, through swaps and recurrent state."""
     rng = np.random.default_rng(seed)
@@ -382,8 +356,8 @@ def test_set_row_evaluates_bit_for_bit_as_set_genome(backend: str, mode: Mode, s
     store = store_of([source.genome() for _ in range(agents)])
     genomes = [get_genome(store, row, mode) for row in range(agents)]
     for dtype in (np.float64, np.float32):
-        by_genome = PopulationNetwork.from_genomes(genomes, dtype=dtype, backend=backend)
-        by_row = PopulationNetwork(agents, INPUTS, OUTPUTS, mode=mode, dtype=dtype, backend=backend)
+        by_genome = PopulationNetwork.from_genomes(genomes, dtype=dtype)
+        by_row = PopulationNetwork(agents, INPUTS, OUTPUTS, mode=mode, dtype=dtype)
         for slot in range(agents):
             by_row.set_row(slot, store, slot)
         for _ in range(5):
@@ -397,8 +371,7 @@ def test_set_row_evaluates_bit_for_bit_as_set_genome(backend: str, mode: Mode, s
             assert np.array_equal(got.view(np.uint8), want.view(np.uint8))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_recurrent_state_through_identity_loops_stays_finite(backend: str) -> None:
+def test_recurrent_state_through_identity_loops_stays_finite() -> None:
     """An identity node on a cycle of gain 2 doubles each step; its value stops at the bound
     instead of overflowing to inf (and then NaN) after 128 steps in float32."""
     rng = np.random.default_rng(31)
@@ -410,7 +383,7 @@ def test_recurrent_state_through_identity_loops_stays_finite(backend: str) -> No
     loop = registry.connection(out, out)
     genome.connections[loop] = ConnectionGene(loop, out, out, 2.0, True)
     for dtype in (np.float32, np.float64):
-        brains = PopulationNetwork.from_genomes([genome], dtype=dtype, backend=backend)
+        brains = PopulationNetwork.from_genomes([genome], dtype=dtype)
         for _ in range(2000):
             y = brains.activate(np.ones((1, INPUTS)))
         assert np.isfinite(y).all()

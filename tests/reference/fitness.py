@@ -7,7 +7,7 @@ and whichever BLAS the machine has:
 - inputs take their row's values (the j-th input node in node order reads column j), bias 1.0;
 - every other node is `act(response · total)`, `total` summed from 0.0, left to right over its
   enabled incoming genes in gene order, each term one product `weight · value` (no fused
-  multiply-add), activations as `network.kernels.activate` (libm `exp`/`tanh`);
+  multiply-add), activations in float64 with libm `exp`/`tanh` (`SCALAR_ACTIVATIONS`);
 - fitness (thesis eq. 13) is `Σ exp(−(expected − output)²)` summed row by row, output by output,
   divided once by rows · outputs.
 
@@ -21,11 +21,10 @@ import math
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
+from reference.graph import back_edge_innovations
 from rtneat.genome.genes import NodeGene, NodeType
 from rtneat.genome.genome import Genome
 from rtneat.genome.store import ACTIVATION_CODES, NODE_CODES
-from rtneat.network.kernels import activate
-from rtneat.network.phenotype import node_order
 
 WRONG_SHAPE = -1.0  # what the kernel returns instead of a fitness (fitness is never negative)
 CYCLIC = -2.0
@@ -44,15 +43,18 @@ def _node_row(node: NodeGene) -> tuple[float, float, float, float]:
     return row
 
 
-def _scalar(name: str) -> Callable[[float], float]:
-    """The activation as a Python scalar function, the kernel's own operations."""
-    code = ACTIVATION_CODES[name]
-    plain = getattr(activate, "py_func", activate)  # the helper may already be compiled
-    return lambda z: plain(code, z)
+def _sigmoid(z: float) -> float:
+    """The logistic function written with exp of a non-positive number (it never overflows)."""
+    e = math.exp(-abs(z))
+    return 1.0 / (1.0 + e) if z >= 0 else e / (1.0 + e)
 
 
 SCALAR_ACTIVATIONS: dict[str, Callable[[float], float]] = {
-    name: _scalar(name) for name in ACTIVATION_CODES
+    "sigmoid": _sigmoid,
+    "tanh": math.tanh,
+    "identity": lambda z: z,
+    "relu": lambda z: z if z > 0.0 else 0.0,
+    "gauss": lambda z: math.exp(-(z * z)),
 }
 
 
@@ -61,7 +63,7 @@ def python_table_fitness(
 ) -> float:
     """`table_fitness` in plain Python, the same bits: `columns[j]` is input j over the rows,
     `expected[r]` row r's outputs. Only the outputs' ancestors are evaluated (depth-first)."""
-    back = node_order(genome)[1] if genome.mode == "recurrent" else set()
+    back = back_edge_innovations(genome) if genome.mode == "recurrent" else set()
     incoming: dict[int, list[tuple[int, float]]] = {}
     for c in genome.connections.values():
         if c.enabled and c.innovation not in back:

@@ -40,7 +40,6 @@ from rtneat.errors import ConfigError
 from rtneat.game.session import SessionStats, world_stats
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome.genome import Genome, first_hidden_id, initial_genome
-from rtneat.jit import jit_enabled
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks.game import GameStreams, min_lifetime_ticks, require_game
 
@@ -102,11 +101,9 @@ def schedule_hooks(config: Config, registry: InnovationRegistry) -> list[Replace
     return [] if schedule is None else [schedule]
 
 
-def brain_dtype() -> np.dtype:
-    """The game's brains: float32 where the numba kernel runs them (plain float32 arithmetic and
-    `sigmoid32`, measured faster: bench/run.py), float64 on the numpy fallback, whose float32 is
-    no faster. A run is deterministic either way; a seed's run differs between the two."""
-    return np.dtype(np.float32 if jit_enabled() else np.float64)
+# The game's brains: plain float32 arithmetic and `sigmoid32`, measured faster than float64
+# (bench/run.py), the same bits compiled or not.
+BRAIN_DTYPE = np.dtype(np.float32)
 
 
 class EvolvingGame:
@@ -155,7 +152,7 @@ class EvolvingGame:
         )
         self.hooks = list(self._hook_factory(self.config, self.genomes.registry))
         self.schedule_rng = streams.schedule
-        self.brains = PopulationNetwork.from_genomes(initial, dtype=brain_dtype())
+        self.brains = PopulationNetwork.from_genomes(initial, dtype=BRAIN_DTYPE)
         self._world.reset(seed=streams.world)
         self.schedule_mutations = 0
 

@@ -177,7 +177,7 @@ def test_a_damaged_or_inconsistent_saved_population_is_refused_in_one_line(tmp_p
         "dtype.json": {**state, "dtype": "int8"},
         "inputs.json": {**state, "inputs": 1},
         "age.json": {**state, "population": {**state["population"], "age": [-1] * 20}},
-        "backend.json": {**state, "network_backend": "other"},
+        "backend.json": {**state, "network_backend": "numba"},
     }
     expected = {
         "cut.json": "corrupt or truncated JSON",
@@ -189,7 +189,7 @@ def test_a_damaged_or_inconsistent_saved_population_is_refused_in_one_line(tmp_p
         "dtype.json": "dtype: 'int8' is not float64 or float32",
         "inputs.json": "genomes of 2 inputs and 1 outputs, saved as 1 and 1",
         "age.json": r"population.age\[0\]: -1 is not an integer",
-        "backend.json": "cells are in the 'other' backend's order",
+        "backend.json": "cells are in the order of an older rtneat",
     }
     for name, data in wrong.items():
         resealed(tmp_path, data, name)

@@ -1,6 +1,6 @@
 """Truth-table fitness (thesis eq. 13) as the core scores it, `row_fitness`, against the plain
 Python oracle `reference.fitness.python_table_fitness`, bit for bit, feed-forward and recurrent;
-its back edges against `network.phenotype.node_order`'s."""
+its back edges against the reference's."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from rtneat.genome.genes import ConnectionGene, NodeGene, NodeType
 from rtneat.genome.genome import Genome, Mode, first_hidden_id
 from rtneat.genome.graph import gene_back_edges
 from rtneat.genome.store import GenomeStore
-from rtneat.network.phenotype import compile_genome, node_order
+from rtneat.network import Network
 from rtneat.tasks.truth_table import (
     CYCLIC,
     WRONG_SHAPE,
@@ -52,7 +52,7 @@ def test_row_fitness_is_python_table_fitness_bit_for_bit(mode: Mode) -> None:
         want = python_table_fitness(genome, columns, wanted)
         assert row_fitness(store, row, table.inputs, table.outputs, recurrent) == want
         assert table.genome_fitness(genome) == want
-        back += bool(node_order(genome)[1])
+        back += bool(back_edge_innovations(genome))
     assert (back > 0) == recurrent  # recurrent genomes with back edges were among them
 
 
@@ -74,7 +74,7 @@ def test_back_edges_are_the_references_back_edges(mode: Mode) -> None:
             c.innovation for c, f in zip(genome.connections.values(), flags, strict=True) if f
         }
         if mode == "recurrent":
-            assert flagged == back_edge_innovations(genome) == node_order(genome)[1]
+            assert flagged == back_edge_innovations(genome)
         # Feed-forward genomes are acyclic: nothing is a back edge either way.
         assert mode == "recurrent" or not flagged
 
@@ -94,17 +94,16 @@ def test_a_self_loop_and_a_two_cycle_are_back_edges() -> None:
         registry.connection(2, 2),
         registry.connection(2, 3),
     ]
-    assert set(inn for inn, f in flags.items() if f) == node_order(genome)[1]
-    assert node_order(genome)[1] == back_edge_innovations(genome)
+    assert set(inn for inn, f in flags.items() if f) == back_edge_innovations(genome)
 
 
 @pytest.mark.parametrize("mode", MODES)
-def test_truth_table_genome_fitness_is_the_phenotypes(mode: Mode) -> None:
-    """The same function as `compile_genome`'s network (whose matrix products may sum in
-    another order: equal to rounding; a recurrent network's first step reads zeros)."""
+def test_truth_table_genome_fitness_is_the_networks(mode: Mode) -> None:
+    """The same numbers as the genome's `Network` (a recurrent network's first step reads
+    zeros, which add nothing), summed by `np.mean`'s order: equal to rounding."""
     table = two_output_parity()
     for genome in mixed_genomes(mode)[:120]:
-        reference = table.fitness(compile_genome(genome))
+        reference = table.fitness(Network.from_genome(genome))
         assert table.genome_fitness(genome) == pytest.approx(reference, rel=1e-12, abs=1e-12)
 
 

@@ -15,7 +15,7 @@ from rtneat.config import PYTHON_FITNESS_TASKS, Config, TaskConfig, validate
 from rtneat.errors import ConfigError
 from rtneat.experiments.runner import AnyRun, Reporter, run_experiment
 from rtneat.io.jsonio import Genome, genome_from_dict
-from rtneat.network.rownet import Network
+from rtneat.network.network import Network
 from rtneat.tasks.python import FunctionTask, SteadyTask, as_task, function_name
 from rtneat.tasks.registry import STEADY_TASKS
 

@@ -30,7 +30,7 @@ from rtneat.experiments.runfiles import RunFiles, crossed, read_checkpoint
 from rtneat.genome.genome import Genome
 from rtneat.io.checkpoint import refused_as_corrupt
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint
-from rtneat.network.rownet import Network
+from rtneat.network.network import Network
 from rtneat.tasks.gym import RealtimeEpisodes, Verification, check_env, draw_seeds, solve_return
 from rtneat.tasks.python import transform_fitness
 from rtneat.tasks.realtime import Population

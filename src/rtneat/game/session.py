@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from rtneat.config import GameConfig
 from rtneat.game.world import ACTION_SIZE, OBSERVATION_SIZE, World
 from rtneat.genome import initial_genome, new_registry
-from rtneat.network import Phenotype, compile_genome
+from rtneat.network import Network
 
 
 @dataclass(frozen=True)
@@ -79,27 +79,27 @@ def world_stats(world: World, reproductions: int = 0, species: int = 0) -> Sessi
 
 
 def evaluate_shared(
-    networks: Sequence[Phenotype], brain_of: NDArray[np.intp], observations: NDArray[np.float64]
+    networks: Sequence[Network], brain_of: NDArray[np.intp], observations: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Actions `[N, 2]` when agent `i` runs `networks[brain_of[i]]`: one batch per network used."""
     actions = np.zeros((len(observations), ACTION_SIZE))
     for brain in np.unique(brain_of):
         rows = np.flatnonzero(brain_of == brain)
-        actions[rows] = networks[brain].activate(observations[rows])[0]
+        actions[rows] = networks[brain].activate(observations[rows])
     return actions
 
 
 def evaluate_per_agent(
-    networks: Sequence[Phenotype], observations: NDArray[np.float64]
+    networks: Sequence[Network], observations: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Actions `[N, 2]` with one network per agent, a Python loop (small N; the batched
     whole-population evaluator of SPEC §8 replaces it)."""
-    return np.vstack([net.activate(observations[i : i + 1])[0] for i, net in enumerate(networks)])
+    return np.vstack([net.activate(observations[i : i + 1]) for i, net in enumerate(networks)])
 
 
 def random_game_networks(
     count: int, rng: np.random.Generator, weight_dev: float = 1.5
-) -> list[Phenotype]:
+) -> list[Network]:
     """`count` fully connected 2-input (+ bias), 2-output random networks for the game.
 
     Outputs use the identity activation: the world applies the tanh itself (thesis §2.1, §5.2),
@@ -118,7 +118,7 @@ def random_game_networks(
         )
         for _ in range(count)
     ]
-    return [compile_genome(g) for g in genomes]
+    return [Network.from_genome(g) for g in genomes]
 
 
 class RandomBrainSession:

@@ -30,7 +30,7 @@ from rtneat.genome.store import ACTIVATION_NAMES, NODE_TYPES, GenomeStore
 from rtneat.io.checkpoint import sealed_text, verify_digest
 
 if TYPE_CHECKING:
-    from rtneat.network.rownet import Network
+    from rtneat.network.network import Network
 
 GENOME_FORMAT = "rtneat.genome"
 CHECKPOINT_FORMAT = "rtneat.checkpoint"
@@ -66,7 +66,7 @@ class Genome(edge.Genome):
 
     def network(self) -> Network:
         """The genome's network: `network().activate(rows)`, `(n, inputs)` → `(n, outputs)`."""
-        from rtneat.network.rownet import Network
+        from rtneat.network.network import Network
 
         return Network.from_genome(self)
 

@@ -1,61 +1,103 @@
 """Whole-population batched evaluation: every agent's network evaluated in one call (SPEC §8).
 
-`PopulationNetwork.activate(inputs[N, k])` steps every agent's network once. The semantics are
-`compile_genome`'s (SPEC §1): inputs and bias (1.0) take their values, every other node is
-`act(response · Σ w·value(src))` over its enabled incoming connections; in recurrent mode back
-edges (as `node_order` classifies them) read the previous step's values, and every node's value
-is kept within ±`kernels.RECURRENT_BOUND`.
+`PopulationNetwork.activate(inputs[N, k])` steps every agent's network once, by one
+`population_step` call over every agent's program packed in flat arrays (`network.population_step`:
+compiled, or the same source as plain Python under RTNEAT_NO_JIT). The semantics are SPEC §1's:
+inputs and bias (1.0) take their values, every other node is `act(response · Σ w·value(src))`
+over its enabled incoming connections; in recurrent mode back edges (`network.layout`) read the
+previous step's values, and every node's value is kept within ±`activations.RECURRENT_BOUND`.
 
-A brain swap (rtNEAT step 6, thesis §2.9) writes one genome's network into one slot, from a
+A brain swap (rtNEAT step 6, thesis §2.9) writes one genome's program into one slot, from a
 `Genome` (`set_genome`) or straight from a `GenomeStore` row (`set_row`), in O(size of one
-genome), independent of N.
-
-The work is done by a backend object chosen once, at construction: `NumbaBackend` (the packed
-layout stepped by the compiled kernel, `network.numba_backend`) normally, `NumpyBackend`
-(grouped tables stepped by numpy, `network.numpy_backend`) when `RTNEAT_NO_JIT=1` turns the
-compiler off, where the kernel would run as plain Python loops.
+genome), independent of N: a few slice writes into the slot's ranges, relocating the slot to the
+end only when the new program outgrows the slot's spare capacity. The kernel evaluates each
+block of `CHUNK` agents from the block's plan (`plan_block`: its nodes grouped by level and
+fan-in), which is O(block) to rewrite, so a swap does not rewrite it: the kernel walks the slot's
+program instead, until an eighth of the block's slots are walked (`WALKED_SHARE`) and the block
+is re-planned.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import DTypeLike, NDArray
 
 from rtneat.genome.genome import MODES, Genome, Mode
-from rtneat.genome.store import GenomeStore
-from rtneat.jit import jit_enabled
-from rtneat.network.numba_backend import NumbaBackend
-from rtneat.network.numpy_backend import NumpyBackend
+from rtneat.genome.store import GenomeStore, new_store, put_genome
+from rtneat.network.population_step import (
+    CHUNK,
+    EDGE_ROOM,
+    EDGE_START,
+    MAX_CELLS,
+    NODE_ROOM,
+    NODE_START,
+    population_step,
+    row_program,
+)
 
-BACKENDS = ("auto", "numba", "numpy")
+# One node record of the packed layout (`population_step.NODE`, `FORWARD`, `BACK`, `LEVEL`).
+RECORD = np.dtype(
+    [("node", np.uint16), ("forward", np.uint16), ("back", np.uint16), ("level", np.uint16)]
+)
+MAX_VALUE_CELLS = 2**32  # cells of all agents together: the kernel's plans index them as uint32
+WALKED_SHARE = 8  # a block is re-planned once 1/8 of its slots are walked
 
 
-class Backend(Protocol):
-    """What `PopulationNetwork` delegates to: one object per population, chosen once."""
+class _Region:
+    """A growable array with per-slot contiguous ranges that carry spare capacity."""
 
-    name: str
+    slack = 256  # abandoned cells tolerated beyond the live count before compacting
 
-    def step(self, inputs: NDArray[np.floating]) -> NDArray[np.floating]: ...
+    def __init__(self, slots: int, columns: dict[str, DTypeLike], capacity: int) -> None:
+        self.columns = {name: np.zeros(max(capacity, 1), dtype=d) for name, d in columns.items()}
+        self.start = np.zeros(slots, dtype=np.int64)
+        self.capacity = np.zeros(slots, dtype=np.int64)
+        self.used = 0  # cells handed out (live or abandoned by a relocation)
+        self.live = 0  # cells of current ranges
 
-    def set_genome(self, slot: int, genome: Genome) -> None: ...
-
-    def set_row(self, slot: int, store: GenomeStore, row: int) -> None: ...
-
-    def clear(self, slot: int) -> None: ...
-
-    def reset(self, slot: int) -> None: ...
-
-    def reset_all(self) -> None: ...
-
-    def slot_state(self, slot: int) -> NDArray[np.floating]: ...
-
-    def set_slot_state(self, slot: int, state: NDArray[np.floating]) -> None: ...
+    def reserve(self, slot: int, need: int) -> int:
+        """Start of a range of at least `need` cells for `slot`: in place if it fits."""
+        if need <= self.capacity[slot]:
+            return int(self.start[slot])
+        capacity = need + need // 2 + 2  # spare room: a slightly bigger child swaps in place
+        size = len(next(iter(self.columns.values()))) if self.columns else self.used + capacity
+        if self.used + capacity > size:
+            grown = max(2 * size, self.used + capacity)
+            for name, column in self.columns.items():
+                wide = np.zeros(grown, dtype=column.dtype)
+                wide[: self.used] = column[: self.used]
+                self.columns[name] = wide
+        self.live += capacity - int(self.capacity[slot])
+        self.start[slot] = self.used
+        self.capacity[slot] = capacity
+        self.used += capacity
+        return int(self.start[slot])
 
     @property
-    def num_connections(self) -> int: ...
+    def fragmented(self) -> bool:
+        """Whether ranges abandoned by relocations hold more cells than the live ones."""
+        return self.used > 2 * self.live + self.slack
+
+    def compact(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Close the holes: ranges laid out again in slot order. Returns (gather index, shift).
+
+        `gather[i]` is the old cell now at cell i; `shift[slot]` how far each slot's range moved.
+        """
+        new_start = np.zeros_like(self.start)
+        np.cumsum(self.capacity[:-1], out=new_start[1:])
+        total = int(self.capacity.sum())
+        shift = new_start - self.start
+        gather = np.arange(total, dtype=np.int64) - np.repeat(shift, self.capacity)
+        for name, column in self.columns.items():
+            moved = np.zeros(max(total, 1), dtype=column.dtype)
+            moved[:total] = column[gather]
+            self.columns[name] = moved
+        self.start = new_start
+        self.used = self.live = total
+        return gather, shift
 
 
 class PopulationNetwork:
@@ -63,14 +105,9 @@ class PopulationNetwork:
 
     Slots `0..N-1` each hold one agent's brain; `set_genome(slot, genome)` or
     `set_row(slot, store, row)` swaps it in O(genome). An empty slot outputs zeros. `dtype` is
-    float64 (default) or float32 (for the game).
-
-    `backend`: "numba" (`NumbaBackend`), "numpy" (`NumpyBackend`), or "auto" (the default):
-    numba unless `RTNEAT_NO_JIT=1`. In float64 the two agree to rounding (≤1e-12: same sums,
-    libm vs numpy `exp`). In float32 the numba kernel is plain float32 arithmetic with
-    `kernels.sigmoid32` (≤1e-7 from the exact sigmoid; the same bits on every machine for
-    sigmoid, identity and relu nodes), while the numpy backend sums float32 products in float64:
-    they agree to ~1e-6.
+    float64 (default) or float32 (for the game): plain arithmetic in that width, float32
+    sigmoids by `activations.sigmoid32` (≤1e-7 from the exact sigmoid), float64 ones by libm
+    `exp`; the same bits compiled or not.
     """
 
     def __init__(
@@ -81,10 +118,7 @@ class PopulationNetwork:
         *,
         mode: Mode = "feedforward",
         dtype: DTypeLike = np.float64,
-        backend: str = "auto",
     ) -> None:
-        if backend not in BACKENDS:
-            raise ValueError(f"backend {backend!r} is not one of {', '.join(BACKENDS)}")
         if mode not in MODES:
             raise ValueError(f"mode {mode!r} is not one of {', '.join(MODES)}")
         self.dtype = np.dtype(dtype)
@@ -94,32 +128,48 @@ class PopulationNetwork:
         self.num_inputs = num_inputs
         self.num_outputs = num_outputs
         self.mode: Mode = mode
-        if backend == "auto":
-            backend = "numba" if jit_enabled() else "numpy"
-        kind = NumbaBackend if backend == "numba" else NumpyBackend
-        self._backend: Backend = kind(
-            num_agents, num_inputs, num_outputs, self.dtype, mode == "recurrent"
+        n = num_agents
+        dtype = self.dtype
+        self.fixed = num_inputs + 1 + num_outputs
+        self.records = _Region(
+            n,
+            {
+                "record": RECORD,
+                "activation": np.int8,
+                "response": dtype,
+            },
+            4 * n,
         )
-
-    @property
-    def backend(self) -> str:
-        return self._backend.name
+        self.connections = _Region(n, {"source": np.uint16, "weight": dtype}, 16 * n)
+        self.cells = _Region(n, {}, 0)
+        self.compactions = 0
+        self.scaled = False  # whether any program ever had a response other than 1
+        self.count = np.zeros(n, dtype=np.int64)  # evaluated nodes of each slot
+        self.edges = np.zeros(n, dtype=np.int64)  # connections of each slot
+        self.values = np.zeros(max(1, n * (self.fixed + 4)), dtype=dtype)
+        self.previous = np.zeros_like(self.values)
+        for slot in range(n):
+            self._cells(slot, self.fixed)
+        empty = np.zeros(0, RECORD)
+        self._record_view = (empty, empty.view(np.uint16).reshape(-1, 4))
+        blocks = -(-n // CHUNK)
+        self.stale = np.ones(blocks, dtype=np.bool_)  # blocks whose plan must be rewritten
+        self.walked = np.zeros(n, dtype=np.bool_)  # slots swapped since their block's plan
+        self.walkers = np.zeros(blocks, dtype=np.int64)  # walked slots of each block
+        self.cursor = np.zeros((min(n, CHUNK), 4), dtype=np.int64)  # the kernel's walk state
+        self.block_plan = np.zeros((blocks, 5), dtype=np.int64)
+        self._lay_out_plan()
 
     @classmethod
     def from_genomes(
-        cls, genomes: Sequence[Genome], *, dtype: DTypeLike = np.float64, backend: str = "auto"
+        cls, genomes: Sequence[Genome], *, dtype: DTypeLike = np.float64
     ) -> PopulationNetwork:
         """A population with `genomes[i]` in slot i; the first genome fixes the shape and mode."""
         if not genomes:
             raise ValueError("from_genomes needs at least one genome")
         first = genomes[0]
         population = cls(
-            len(genomes),
-            len(first.input_ids),
-            len(first.output_ids),
-            mode=first.mode,
-            dtype=dtype,
-            backend=backend,
+            len(genomes), len(first.input_ids), len(first.output_ids), mode=first.mode, dtype=dtype
         )
         for slot, genome in enumerate(genomes):
             population.set_genome(slot, genome)
@@ -139,7 +189,7 @@ class PopulationNetwork:
             raise ValueError(
                 f"expected inputs of shape ({self.num_agents}, {self.num_inputs}), got {x.shape}"
             )
-        return self._backend.step(x)
+        return self._step(x)
 
     def set_genome(self, slot: int, genome: Genome) -> None:
         """Brain swap: put `genome`'s network into `slot`, in O(size of the genome).
@@ -152,46 +202,235 @@ class PopulationNetwork:
                 f"genome has {shape[0]} inputs, {shape[1]} outputs, mode {genome.mode!r}; this "
                 f"population needs {self.num_inputs}, {self.num_outputs}, {self.mode!r}"
             )
-        self._backend.set_genome(slot, genome)
+        genes, nodes = max(1, len(genome.connections)), max(1, len(genome.nodes))
+        self.set_row(slot, put_genome(new_store(1, genes, nodes), 0, genome), 0)
 
     def set_row(self, slot: int, store: GenomeStore, row: int) -> None:
         """Brain swap from a genome store: `slot` gets the network of the genome in `row`
         (read in this population's mode), evaluated bit for bit as `set_genome` of
         `get_genome(store, row, mode)` would, without building the `Genome`. The caller keeps
         the row's shape right (the core's rows all share the task's inputs and outputs)."""
-        self._backend.set_row(slot, store, row)
+        self._set_program(slot, row_program(store, row, self.recurrent))
 
     def clear(self, slot: int) -> None:
         """Empty `slot`: it outputs zeros until the next swap."""
-        self._backend.clear(slot)
+        self._walk(slot)
+        self.count[slot] = 0
+        self.edges[slot] = 0
+        self.reset(slot)
 
     def reset(self, slot: int) -> None:
         """Zero one agent's recurrent state (a new episode for that agent only)."""
-        self._backend.reset(slot)
+        start = int(self.cells.start[slot])
+        end = start + int(self.cells.capacity[slot])
+        self.values[start:end] = 0.0
+        self.previous[start:end] = 0.0
 
     def reset_all(self) -> None:
         """Zero every agent's recurrent state."""
-        self._backend.reset_all()
+        self.values[:] = 0.0
+        self.previous[:] = 0.0
 
     def slot_state(self, slot: int) -> NDArray[np.floating]:
         """What one agent's next recurrent step depends on beside its inputs: a `(2, cells)`
-        copy of its value cells after the last step and the step before, in the backend's own
-        cell order (`PopulationNetwork.backend`: a state is put back only under the same
-        backend, into a slot holding the same genome)."""
-        return self._backend.slot_state(slot)
+        copy of its value cells after the last step and the step before (inputs, bias, then
+        its evaluated nodes in `population_step.agent_program`'s order): a state is put back
+        into a slot holding the same genome."""
+        cells = self._slot_cells(slot)
+        return np.stack([self.values[cells], self.previous[cells]])
 
     def set_slot_state(self, slot: int, state: NDArray[np.floating]) -> None:
-        """Put back a `slot_state` (of the same backend and genome): the agent then steps
-        bit for bit as the one it was taken from. ValueError if its shape does not fit."""
-        expected = self._backend.slot_state(slot).shape
+        """Put back a `slot_state` (of the same genome): the agent then steps bit for bit as
+        the one it was taken from. ValueError if its shape does not fit."""
+        cells = self._slot_cells(slot)
         values = np.asarray(state, dtype=self.dtype)
+        expected = (2, cells.stop - cells.start)
         if values.shape != expected:
             raise ValueError(
                 f"slot {slot}: a recurrent state of shape {values.shape}, its network has {expected}"
             )
-        self._backend.set_slot_state(slot, values)
+        self.values[cells] = values[0]
+        self.previous[cells] = values[1]
 
     @property
     def num_connections(self) -> int:
         """Enabled connections of all agents together (the work of one `activate`)."""
-        return self._backend.num_connections
+        return int(self.edges.sum())
+
+    # -- the packed programs ------------------------------------------------------------
+
+    def _lay_out_plan(self) -> None:
+        """Give every block plan regions for its nodes and edges with spare room, all stale.
+
+        Run when a block outgrows its room: the spare quarter makes that rare.
+        """
+        nodes, edges = self._block_totals()
+        plan = self.block_plan
+        plan[:, NODE_ROOM] = nodes + nodes // 4 + 16  # > nodes: `back_start` has one row more
+        plan[:, EDGE_ROOM] = edges + edges // 4 + 64
+        for start, room in ((NODE_START, NODE_ROOM), (EDGE_START, EDGE_ROOM)):
+            plan[1:, start] = np.cumsum(plan[:-1, room])
+        node_rows = int(plan[:, NODE_ROOM].sum())
+        edge_rows = int(plan[:, EDGE_ROOM].sum())
+        self.level_plan = np.zeros((node_rows, 6), dtype=np.int64)
+        self.bucket_plan = np.zeros((node_rows, 4), dtype=np.int64)
+        self.node_cell = np.zeros(node_rows, dtype=np.uint32)
+        self.node_response = np.zeros(node_rows, dtype=self.dtype)
+        self.node_activation = np.zeros(node_rows, dtype=np.int8)
+        self.others = np.zeros(node_rows, dtype=np.uint32)
+        self.back_start = np.zeros(node_rows, dtype=np.int64)
+        self.edge_cell = np.zeros(edge_rows, dtype=np.uint32)
+        self.edge_weight = np.zeros(edge_rows, dtype=self.dtype)
+        self._level_scratch()
+        self._replan(slice(None))
+
+    def _level_scratch(self) -> None:
+        """The kernel's buffers: a level holds at most a block's plan, or all walked records."""
+        widest = int(self.block_plan[:, NODE_ROOM].max(initial=1))
+        size = max(widest, len(self.records.columns["record"]))
+        self.level_sums = np.zeros((3, size), dtype=self.dtype)  # z, y, back-edge sums
+        self.level_target = np.zeros((3, size), dtype=np.int64)
+        self.level_scale = np.zeros(size, dtype=np.float32)
+
+    def _block_totals(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Nodes and edges of each block's programs."""
+        starts = np.arange(0, len(self.count), CHUNK)
+        return np.add.reduceat(self.count, starts), np.add.reduceat(self.edges, starts)
+
+    def _replan(self, blocks: slice | int) -> None:
+        """Have the kernel rewrite these blocks' plans (it clears their slots' `walked`)."""
+        self.stale[blocks] = True
+        self.walkers[blocks] = 0
+        self.replanning = True
+
+    def _walk(self, slot: int) -> None:
+        """Before `slot` changes program: the kernel walks it from its program until the block is
+        re-planned, once 1/`WALKED_SHARE` of its slots are walked (a walk costs about a planned
+        agent's time again, a re-plan a few hundred of them). The plan's nodes of the old program
+        still run, before the walk, so the walk's writes are the ones left in the slot's cells."""
+        block = slot // CHUNK
+        if self.stale[block] or self.walked[slot]:
+            return
+        self.walked[slot] = True
+        self.walkers[block] += 1
+        if self.walkers[block] * WALKED_SHARE >= min(CHUNK, len(self.walked)):
+            self._replan(block)
+
+    def _cells(self, slot: int, need: int) -> int:
+        base = self.cells.reserve(slot, need)
+        if self.cells.used > len(self.values):
+            grown = max(2 * len(self.values), self.cells.used)
+            if grown > MAX_VALUE_CELLS:
+                raise ValueError(f"the packed layout holds at most {MAX_VALUE_CELLS:,} cells")
+            for name in ("values", "previous"):
+                wide = np.zeros(grown, dtype=self.dtype)
+                old = getattr(self, name)
+                wide[: len(old)] = old
+                setattr(self, name, wide)
+        return base
+
+    def _record_rows(self) -> NDArray[np.uint16]:
+        """The record column as `[rows, 4]` uint16 (kernels.NODE, ...), cached: a view per call
+        costs a microsecond, and a structured-array write three times a plain one."""
+        column = self.records.columns["record"]
+        if self._record_view[0] is not column:  # the column grew or was compacted
+            self._record_view = (column, column.view(np.uint16).reshape(-1, 4))
+        return self._record_view[1]
+
+    def _slot_cells(self, slot: int) -> slice:
+        """The slot's program cells: inputs, bias, then its evaluated nodes."""
+        start = int(self.cells.start[slot])
+        return slice(start, start + self.num_inputs + 1 + int(self.count[slot]))
+
+    def _set_program(self, slot: int, program: Any) -> None:
+        record, activation, response, source, weight, cells = program
+        if cells < 0:  # validate_genome rules this out for feed-forward genomes
+            raise ValueError("cannot order a cyclic feed-forward genome")
+        if cells > MAX_CELLS:  # fan-in and level are below the node count too
+            raise ValueError(
+                f"a genome of {cells:,} nodes is beyond the packed layout's {MAX_CELLS:,}"
+            )
+        count, edges = len(record), len(source)
+        self._walk(slot)
+        r = self.records.reserve(slot, count)
+        c = self.connections.reserve(slot, edges)
+        base = self._cells(slot, cells)
+        rec = self.records.columns
+        self._record_rows()[r : r + count] = record
+        rec["activation"][r : r + count] = activation
+        rec["response"][r : r + count] = response
+        self.connections.columns["source"][c : c + edges] = source
+        self.connections.columns["weight"][c : c + edges] = weight
+        self.count[slot] = count
+        self.edges[slot] = edges
+        if not self.scaled:  # (a Python loop: cheaper than numpy's calls on ~10 numbers)
+            self.scaled = any(x != 1.0 for x in response.tolist())
+        self.reset(slot)
+        del base
+        if self.records.fragmented or self.connections.fragmented or self.cells.fragmented:
+            self.compact()
+
+    def compact(self) -> None:
+        """Re-lay every region without holes; records' connection offsets follow their slot."""
+        self.compactions += 1
+        self.records.compact()
+        self.connections.compact()
+        gather, _ = self.cells.compact()
+        for name in ("values", "previous"):
+            setattr(self, name, getattr(self, name)[gather].copy())
+        self._replan(slice(None))  # the plans hold absolute value cells
+
+    def _fit_plan(self) -> None:
+        """Re-lay the plan regions if a stale block's nodes or edges outgrew its room."""
+        nodes, edges = self._block_totals()
+        plan = self.block_plan
+        outgrown = (nodes >= plan[:, NODE_ROOM]) | (edges > plan[:, EDGE_ROOM])
+        if (outgrown & self.stale).any():
+            self._lay_out_plan()
+        self.replanning = False
+
+    def _step(self, inputs: NDArray[np.floating]) -> NDArray[np.floating]:
+        inputs = np.ascontiguousarray(inputs, dtype=self.dtype)
+        recurrent = self.recurrent
+        if recurrent:
+            self.values, self.previous = self.previous, self.values
+        outputs = np.empty((inputs.shape[0], self.num_outputs), dtype=self.dtype)
+        if self.replanning:
+            self._fit_plan()
+        rec = self.records.columns
+        if self.level_sums.shape[1] < len(rec["record"]):  # (`_lay_out_plan` fits the plans)
+            self._level_scratch()
+        population_step(
+            inputs,
+            outputs,
+            self.values,
+            self.previous,
+            recurrent,
+            self.scaled,
+            self.cells.start,
+            self.records.start,
+            self.count,
+            self.connections.start,
+            self._record_rows(),
+            rec["activation"],
+            rec["response"],
+            self.connections.columns["source"],
+            self.connections.columns["weight"],
+            self.stale,
+            self.walked,
+            self.block_plan,
+            self.level_plan,
+            self.bucket_plan,
+            self.node_cell,
+            self.node_response,
+            self.node_activation,
+            self.others,
+            self.back_start,
+            self.edge_cell,
+            self.edge_weight,
+            self.cursor,
+            self.level_sums,
+            self.level_target,
+            self.level_scale,
+        )
+        return outputs

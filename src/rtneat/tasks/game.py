@@ -46,7 +46,6 @@ from rtneat.genome.innovation import Registry, new_registry
 from rtneat.genome.store import get_genome
 from rtneat.interrupts import interrupt_between_steps
 from rtneat.io.jsonio import atomic_path, write_json, write_text
-from rtneat.jit import jit_enabled
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks.realtime import Population, Streams, min_lifetime_ticks
 
@@ -100,12 +99,9 @@ def initial_genomes(config: Config, size: int, registry: Registry,
     ]
 
 
-def brain_dtype() -> np.dtype:
-    """The game's brains: float32 on the compiled kernel (plain float32 arithmetic and
-    `sigmoid32`, measured faster: bench/run.py), float64 on the numpy backend of RTNEAT_NO_JIT
-    runs, whose float32 is no faster. A run is deterministic either way; a seed's run differs
-    between the two."""
-    return np.dtype(np.float32 if jit_enabled() else np.float64)
+# The game's brains: plain float32 arithmetic and `sigmoid32`, measured faster than float64
+# (bench/run.py), the same bits compiled or not.
+BRAIN_DTYPE = np.dtype(np.float32)
 
 
 class EvolvingGame:
@@ -151,7 +147,7 @@ class EvolvingGame:
             registry,
             streams,
             min_lifetime=self.min_lifetime,
-            dtype=brain_dtype(),
+            dtype=BRAIN_DTYPE,
         )
         self._world.reset(seed=streams.world)
 

@@ -27,7 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.errors import EnvSpaceError, UnknownEnvError
+from rtneat.errors import CheckpointError, EnvSpaceError, UnknownEnvError
 from rtneat.tasks.python import Task
 
 # The range of each output activation (`network.activations`), or None where it has none.
@@ -404,12 +404,20 @@ class GymTask(Task):
         code = data["best_code"]
         if code is not None:
             self.best_score = float(data["best_score"])
-            self.best_code = (np.array(code[0], dtype=np.int64), np.array(code[1]))
+            ints, floats = np.array(code[0], dtype=np.int64), np.array(code[1])
+            from rtneat.network.network import code_fits
+
+            if not code_fits(ints, floats):
+                raise CheckpointError(
+                    "best_code: a network code of an older rtneat (before levels were packed): "
+                    "resume this run with that version"
+                )
+            self.best_code = (ints, floats)
 
     def summary(self) -> dict[str, Any]:
         """summary.json's Gymnasium fields. An unsolved run's best genome is verified here, on
         the fixed final seeds (so writing a summary twice gives the same figures)."""
-        from rtneat.network.rownet import Network
+        from rtneat.network.network import Network
 
         mean = self.eval_mean_return
         if not self._solved and self.best_code is not None:

@@ -2,7 +2,7 @@
 the compiled steady-state loop (`tasks.steady_state.evolve`, one evaluation per birth).
 
 The loop stays compiled. When it scores a child, `_score_python` lays the child's network out
-from its store row (`network.rownet`, compiled), then calls back into Python (numba's object
+from its store row (`network.layout`, compiled), then calls back into Python (numba's object
 mode) only for the evaluation: `Evaluator` wraps the two arrays as a `Network`, calls the task's
 `evaluate`, applies the config's fitness transform and checks the result.
 
@@ -36,7 +36,7 @@ from rtneat.config import Config, TaskConfig, task_shape
 from rtneat.errors import ConfigError, FitnessError
 from rtneat.evolution.core import Core
 from rtneat.jit import jit, jit_enabled
-from rtneat.network.rownet import Network, code_cyclic, row_code
+from rtneat.network.network import Network, code_cyclic, row_code
 from rtneat.tasks.steady_state import halted, score, scored
 
 if jit_enabled():

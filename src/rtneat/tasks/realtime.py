@@ -304,8 +304,6 @@ class Population:
             "fitness": self.fitness.tolist(),
             "schedule_mutations": self.schedule_mutations,
             "network_state": self._network_state(),
-            # Each backend keeps a brain's cells in its own order: they load only under it.
-            "network_backend": self.brains.backend if self._mode == "recurrent" else None,
         }
 
     def _network_state(self) -> list[list[list[float]]] | None:
@@ -360,12 +358,10 @@ class Population:
             population.fitness[:] = np.array(data["fitness"], dtype=np.float64)
             population.schedule_mutations = int(data["schedule_mutations"])
             cells_of = [] if fresh_brains else data["network_state"] or []
-            saved = data.get("network_backend") if cells_of else population.brains.backend
-            if saved != population.brains.backend:
+            if cells_of and data.get("network_backend") is not None:
                 raise CheckpointError(
-                    f"{where}: its recurrent brains' cells are in the {saved!r} backend's order, "
-                    f"this process runs the {population.brains.backend!r} one (RTNEAT_NO_JIT "
-                    "picks numpy): load it as it was saved"
+                    f"{where}: its recurrent brains' cells are in the order of an older rtneat "
+                    "(it names a network backend): resume it with that version"
                 )
             for slot, cells in enumerate(cells_of):
                 population.brains.set_slot_state(slot, np.array(cells, dtype=np.float64))

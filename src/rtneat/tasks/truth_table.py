@@ -16,8 +16,8 @@ from rtneat.genome.genes import NodeType
 from rtneat.genome.genome import Genome
 from rtneat.genome.store import GenomeStore, new_store, put_genome
 from rtneat.jit import jit
-from rtneat.network.phenotype import Phenotype
-from rtneat.network.rownet import net_values, row_net
+from rtneat.network.layout import row_layout
+from rtneat.network.network import Network, node_values
 from rtneat.tasks.steady_state import halted, score, scored
 
 WRONG_SHAPE = -1.0  # what `row_fitness` returns instead of a fitness (fitness is never negative)
@@ -41,9 +41,9 @@ class TruthTable:
     def num_outputs(self) -> int:
         return int(self.outputs.shape[1])
 
-    def fitness(self, network: Phenotype) -> float:
+    def fitness(self, network: Network) -> float:
         """Mean over rows (and outputs) of exp(−(expected − output)²) (thesis eq. 13), in (0, 1]."""
-        return fitness_of_outputs(network.evaluate(self.inputs), self.outputs)
+        return fitness_of_outputs(network.activate(self.inputs), self.outputs)
 
     def genome_fitness(self, genome: Genome) -> float:
         """Eq. 13 of a genome, as the core scores it (`row_fitness`: one fixed order of
@@ -89,7 +89,7 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
     """Eq. 13 of the genome in `row` on `inputs[rows, k]` against `expected[rows, m]`, in one
     fixed order of floating-point operations:
 
-    - the network's values as `network.rownet.net_values` computes them (inputs by column,
+    - the network's values as `network.network.node_values` computes them (inputs by column,
       bias 1.0, each node `act(response · total)` summed left to right over its enabled
       incoming genes in gene order, no fused multiply-add, libm `exp`/`tanh`);
     - fitness is `Σ exp(−(expected − output)²)` summed row by row, output by output in node
@@ -101,13 +101,13 @@ def row_fitness(store: GenomeStore, row: int, inputs: np.ndarray, expected: np.n
     Returns WRONG_SHAPE if the genome's input count is not k or its output count not m,
     CYCLIC if its enabled genes form a cycle (never for a recurrent genome).
     """
-    net = row_net(store, row, recurrent)
+    net = row_layout(store, row, recurrent)
     outputs = net.output_nodes
     if net.input_nodes.shape[0] != inputs.shape[1] or outputs.shape[0] != expected.shape[1]:
         return WRONG_SHAPE
     if net.cyclic:
         return CYCLIC
-    values = net_values(net, inputs, inputs, False)
+    values = node_values(net, inputs, inputs, False)
     fitness = 0.0
     for r in range(inputs.shape[0]):
         for j in range(outputs.shape[0]):

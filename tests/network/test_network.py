@@ -1,4 +1,4 @@
-"""`rtneat.Network` (network/rownet.py): a genome's network as a Python fitness sees it."""
+"""`rtneat.Network` (network/network.py): a genome's network as a Python fitness sees it."""
 
 from __future__ import annotations
 
@@ -11,20 +11,20 @@ from hypothesis import strategies as st
 
 from helpers import MODES, population
 from rtneat.genome.genome import Mode
-from rtneat.network import Network, PopulationNetwork, compile_genome
+from rtneat.network import Network, PopulationNetwork
 from rtneat.tasks.truth_table import TruthTable, parity_one_hot
 
 
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 40), mode=st.sampled_from(MODES))
-def test_a_network_computes_what_the_phenotype_computes(seed: int, mode: Mode) -> None:
+def test_a_network_computes_what_the_population_evaluator_computes(seed: int, mode: Mode) -> None:
+    """Bit for bit on a first step (same sums in the same order, from the same layout; the back
+    edges read zeros), whatever the genome."""
     genomes, _ = population(seed, mode, mixed=True)
     rows = np.random.default_rng(seed).uniform(-2, 2, size=(5, 3))
     for genome in genomes:
-        want = compile_genome(genome).evaluate(rows)
-        np.testing.assert_allclose(
-            Network.from_genome(genome).activate(rows), want, rtol=1e-12, atol=1e-12
-        )
+        want = PopulationNetwork.from_genomes([genome] * 5).activate(rows)
+        np.testing.assert_array_equal(Network.from_genome(genome).activate(rows), want)
 
 
 @settings(max_examples=20, deadline=None)
@@ -46,10 +46,11 @@ def test_eq13_from_a_networks_outputs_is_the_truth_table_scorers_bit_for_bit(see
 
 
 def test_a_recurrent_network_steps_as_the_population_evaluator_does() -> None:
-    """Row i carries its own state from call to call, as agent i of a `PopulationNetwork`."""
+    """Row i carries its own state from call to call, as agent i of a `PopulationNetwork`
+    (which sums a node's back edges apart, then adds them: equal to rounding)."""
     genomes, _ = population(3, "recurrent", mixed=True)
     network = Network.from_genome(genomes[2])
-    batch = PopulationNetwork.from_genomes([genomes[2]] * 4, backend="numpy")
+    batch = PopulationNetwork.from_genomes([genomes[2]] * 4)
     rng = np.random.default_rng(0)
     for _ in range(6):
         x = rng.uniform(-1, 1, size=(4, 3))

@@ -1,134 +1,37 @@
-"""Compiled network evaluation (`rtneat.jit.jit`: numba, or plain Python under RTNEAT_NO_JIT).
+"""The whole population evaluated in one call: every agent's program packed in flat arrays and
+stepped by `population_step` (`rtneat.jit.jit`: numba, or plain Python under RTNEAT_NO_JIT,
+the same bits).
 
-The kernel follows SPEC §1: inputs and bias (1.0) take their values, every other node, in
-topological order, is `act(response · Σ w·value(src))` over its enabled incoming connections,
-summed left to right in gene order (no fused multiply-add).
+Each agent's program (`agent_program`, from its `Layout`) follows SPEC §1: inputs and bias (1.0)
+take their values, every other node, level by level, is `act(response · Σ w·value(src))` over
+its enabled incoming connections, summed left to right in gene order (no fused multiply-add),
+and in recurrent mode its back edges, summed apart over the previous step, are added, and every
+value is kept within ±`activations.RECURRENT_BOUND`.
 
-- `population_step`: one step of every agent, in blocks of agents evaluated level by level: the
-  nodes of one level never feed each other, so their sums are independent work, and their
-  sigmoids run as one block. Each agent's program is packed contiguously (node records and
-  connections sorted by depth level, node values in a small per-agent block); `plan_block` turns
-  a block's programs into a plan whose nodes are grouped by level and fan-in, which the kernel
-  sums as a few vectorised passes per group (about twice as fast in float32 as walking the
-  programs, whose per-node loops vary in length). An agent swapped since its block was planned is
-  walked from its program until enough of them make the kernel re-plan the block.
-- Recurrent state is bounded: a node's value is kept within ±`RECURRENT_BOUND`. Identity and relu
-  nodes on a cycle otherwise grow geometrically (an identity output with a self-loop of weight 2
-  doubles every step) until float32 overflows, and then `inf - inf` gives NaN. The bound is far
-  above any value a feed-forward network of bounded inputs reaches (it is applied in recurrent
-  mode only), and the game's world maps outputs through tanh, whose value at ±2^20 is ±1 exactly
-  in float32 and float64: the limit of tanh at ±inf.
-- Sigmoid: float64 uses libm `exp` (the numpy evaluators' numbers). float32 uses `sigmoid32`, a
-  branch-free polynomial exp in plain float32 arithmetic that LLVM vectorises; `sigmoid32_numpy`
-  is the same operations in numpy, equal bit for bit (tests check).
+`population_step` runs blocks of agents level by level: the nodes of one level never feed each
+other, so their sums are independent work, and their sigmoids run as one block
+(`activations.sigmoid_block`). Each agent's program is packed contiguously (node records and
+connections sorted by depth level, node values in a small per-agent block); `plan_block` turns a
+block's programs into a plan whose nodes are grouped by level and fan-in, which the kernel sums
+as a few vectorised passes per group (about twice as fast in float32 as walking the programs,
+whose per-node loops vary in length). An agent swapped since its block was planned is walked
+from its program until enough of them make the kernel re-plan the block.
 """
 
 from __future__ import annotations
 
-import math
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from rtneat.genome.store import GenomeStore
 from rtneat.jit import jit
+from rtneat.network.activations import activate, bounded, sigmoid_block
+from rtneat.network.layout import Layout, row_layout
 
-# Activation codes shared with network/population.py and tasks/truth_table.py.
-
-# float32 exp(t) for t in [-87, 0]: t = k·ln2 + r with k = floor(t·log2(e) + 1/2), |r| ≤ ln2/2
-# (Cody-Waite: ln2 = LN2_HI + LN2_LO, LN2_HI exact in few bits so k·LN2_HI is exact), then
-# exp(r) by Cephes' `expf` polynomial and 2^k written straight into the exponent bits. Clamping at
-# -87 keeps 2^k normal (k ≥ -126); exp(-87) ≈ 1.6e-38, so the clamp costs < 2e-38 absolute.
-EXP_CLAMP = np.float32(-87.0)
-LOG2E = np.float32(1.4426950408889634)
-LN2_HI = np.float32(0.693359375)
-LN2_LO = np.float32(-2.12194440e-4)
-EXP_POLY = tuple(
-    np.float32(c)
-    for c in (1.9875691500e-4, 1.3981999507e-3, 8.3334519073e-3, 4.1665795894e-2, 1.6666665459e-1)
-)
-RECURRENT_BOUND = 2.0**20  # |value| of any node in recurrent mode (see the module docstring)
-HALF = np.float32(0.5)
-ONE = np.float32(1.0)
-
-
-@jit
-def activate(code: int, z: float) -> float:
-    """Scalar activation by code; the sigmoid as `activations.sigmoid` writes it (no overflow)."""
-    if code == 0:
-        e = math.exp(-abs(z))
-        return 1.0 / (1.0 + e) if z >= 0 else e / (1.0 + e)
-    if code == 1:
-        return math.tanh(z)
-    if code == 2:
-        return z
-    if code == 3:
-        return z if z > 0.0 else 0.0
-    return math.exp(-(z * z))
-
-
-@jit
-def bounded(x: float) -> float:
-    """`x` within ±`RECURRENT_BOUND` (NaN stays NaN: no finite state leads to it)."""
-    if x > RECURRENT_BOUND:
-        return RECURRENT_BOUND
-    if x < -RECURRENT_BOUND:
-        return -RECURRENT_BOUND
-    return x
-
-
-@jit
-def sigmoid32(z: np.ndarray, y: np.ndarray, scale: np.ndarray, scale_bits: np.ndarray) -> None:
-    """`y = 1/(1+exp(-z))` over float32 blocks, branch free; `scale_bits` is `scale`'s int32 view.
-
-    Max error against the exact sigmoid: below 1e-7 absolute (8.9e-8 measured) and 2.5 float32
-    ulps (2.13 measured) for z ≥ -87; below -87, where exp is clamped, under 2e-38 absolute
-    (tests/network/test_kernels.py measures it on every 1024th float32 in ±[2^-20, 90]).
-    """
-    c0, c1, c2, c3, c4 = EXP_POLY
-    for i in range(z.shape[0]):
-        t = -abs(z[i])
-        t = EXP_CLAMP if t < EXP_CLAMP else t  # NaN stays NaN
-        k = np.floor(t * LOG2E + HALF)
-        r = (t - k * LN2_HI) - k * LN2_LO
-        p = ((((c0 * r + c1) * r + c2) * r + c3) * r + c4) * r + HALF
-        y[i] = p * (r * r) + r + ONE
-        scale_bits[i] = (np.int32(k) + np.int32(127)) << np.int32(23)
-    for i in range(z.shape[0]):
-        e = y[i] * scale[i]  # exp(-|z|)
-        y[i] = (ONE if z[i] >= 0 else e) / (ONE + e)
-
-
-@jit
-def sigmoid_block(
-    z: np.ndarray, y: np.ndarray, scale: np.ndarray, scale_bits: np.ndarray, count: int
-) -> None:
-    """`y[:count] = sigmoid(z[:count])`: `sigmoid32` in float32, libm `exp` as `activate` in float64."""
-    if z.itemsize == 4:
-        sigmoid32(z[:count], y[:count], scale[:count], scale_bits[:count])
-    else:
-        for i in range(count):
-            e = math.exp(-abs(z[i]))
-            y[i] = (1.0 if z[i] >= 0 else e) / (1.0 + e)
-
-
-def sigmoid32_numpy(z: NDArray[np.float32]) -> NDArray[np.float32]:
-    """`sigmoid32` in numpy: the same float32 operations in the same order, so the same bits."""
-    z = np.asarray(z, dtype=np.float32)
-    c0, c1, c2, c3, c4 = EXP_POLY
-    t = -np.abs(z)
-    t = np.where(t < EXP_CLAMP, EXP_CLAMP, t)
-    k = np.floor(t * LOG2E + HALF)
-    r = (t - k * LN2_HI) - k * LN2_LO
-    p = ((((c0 * r + c1) * r + c2) * r + c3) * r + c4) * r + HALF
-    y = p * (r * r) + r + ONE
-    with np.errstate(invalid="ignore"):  # NaN → int: the same garbage exponent as the kernel's
-        bits = (k.astype(np.int32) + np.int32(127)) << np.int32(23)
-    e = y * bits.view(np.float32)
-    return np.where(z >= 0, ONE, e) / (ONE + e)
-
-
-# Columns of a node record (`PackedPopulation`): one 8-byte row per node.
+# Columns of a node record (`agent_program`): one 8-byte row per node.
 NODE, FORWARD, BACK, LEVEL = range(4)
+MAX_CELLS = 2**16 - 1  # local cells (and so fan-in and level) an agent's program may have
 
 # Agents per block: a block's plan (`plan_block`) sorts all its agents' nodes together, and all
 # levels of one block run before the next block, so the block's plan and values stay in L2 cache
@@ -143,21 +46,58 @@ NODE_START, NODE_ROOM, EDGE_START, EDGE_ROOM, LEVELS = range(5)
 BUCKETS_FROM, BUCKETS_TO, NODES_FROM, NODES_TO, OTHERS_FROM, OTHERS_TO = range(6)
 FAN_IN, SIZE, EDGES_AT, NODES_AT = range(4)
 
-# C-contiguous layouts (`[::1]`): with `[:]` numba indexes through strides and LLVM cannot
-# vectorise the sums or the sigmoid block.
-_PROGRAMS = (
-    "int64[::1], int64[::1], int64[::1], int64[::1], uint16[:, ::1], int8[::1], {t}[::1],"
-    " uint16[::1], {t}[::1]"
-)
-_PLAN = (
-    "int64[:, ::1], int64[:, ::1], int64[:, ::1], uint32[::1], {t}[::1], int8[::1], uint32[::1],"
-    " int64[::1], uint32[::1], {t}[::1]"
-)
-_STEP = (
-    f"void({{t}}[:, ::1], {{t}}[:, ::1], {{t}}[::1], {{t}}[::1], boolean, boolean, {_PROGRAMS},"
-    f" boolean[::1], boolean[::1], {_PLAN}, int64[:, ::1], {{t}}[:, ::1], int64[:, ::1],"
-    " float32[::1])"
-)
+
+@jit
+def agent_program(net: Layout) -> Any:
+    """One agent's program from its layout: (record, activation, response, source, weight,
+    cells), cells -1 if the layout is cyclic.
+
+    Local cells: inputs 0..k-1, bias k, outputs k+1..k+m (node order), then the hidden nodes in
+    evaluation order. One record per evaluated node, in evaluation order (so sorted by level):
+    its cell, forward and back edge counts and level; its connections follow the previous
+    node's, forward then back edges, each in gene order, reading local cells."""
+    count = net.activation.shape[0]
+    local = np.full(count, -1, dtype=np.int64)
+    cells = 0
+    for nodes in (net.input_nodes, net.bias_nodes, net.output_nodes):
+        for n in nodes:
+            local[n] = cells
+            cells += 1
+    for n in net.order:
+        if local[n] < 0:
+            local[n] = cells
+            cells += 1
+    evaluated = net.order.shape[0]
+    record = np.empty((evaluated, 4), dtype=np.uint16)
+    activation = np.empty(evaluated, dtype=np.int8)
+    response = np.empty(evaluated)
+    edges = net.src.shape[0] + net.back_src.shape[0]
+    source = np.empty(edges, dtype=np.uint16)
+    weight = np.empty(edges)
+    e = 0
+    for i in range(evaluated):
+        n = net.order[i]
+        record[i, NODE] = local[n]
+        record[i, FORWARD] = net.in_start[n + 1] - net.in_start[n]
+        record[i, BACK] = net.back_start[n + 1] - net.back_start[n]
+        record[i, LEVEL] = net.level[n]
+        activation[i] = net.activation[n]
+        response[i] = net.response[n]
+        for j in range(net.in_start[n], net.in_start[n + 1]):
+            source[e] = local[net.src[j]]
+            weight[e] = net.weight[j]
+            e += 1
+        for j in range(net.back_start[n], net.back_start[n + 1]):
+            source[e] = local[net.back_src[j]]
+            weight[e] = net.back_weight[j]
+            e += 1
+    return record, activation, response, source, weight, -1 if net.cyclic else cells
+
+
+@jit
+def row_program(store: GenomeStore, row: int, recurrent: bool) -> Any:
+    """`agent_program` of the genome in `row` (a brain swap's cost, §2.9 step 6)."""
+    return agent_program(row_layout(store, row, recurrent))
 
 
 @jit

@@ -1,153 +1,37 @@
-"""A genome's network straight from its store row, in compiled code: `rtneat.Network`.
+"""One genome's network on a batch of input rows: `rtneat.Network`, and the truth-table fitness.
 
-`row_net(store, row, recurrent)` lays out the genome in `row` as a `RowNet` (an evaluation
-order from `genome.graph`, each node's enabled incoming genes in gene order), and `net_values` evaluates it on a
-batch of input rows in one fixed order of floating-point operations: inputs take their row's
-values (the j-th input node in node order reads column j), bias 1.0, and every other node is
-`act(response · total)`, `total` summed from 0.0 over its forward genes in gene order (each
-term one product, no fused multiply-add), then in recurrent mode over its back edges, which
-read the previous step. The truth-table fitness (eq. 13) and the user's `Network` both use it,
-so a Python fitness sees exactly the numbers the built-in scorer computes.
+`node_values(layout, inputs, previous, stateful)` evaluates a `Layout` (`network.layout`) in one
+fixed order of floating-point operations: inputs take their row's values (the j-th input node in
+node order reads column j), bias 1.0, and every other node is `act(response · total)`, `total`
+summed from 0.0 over its forward genes in gene order (each term one product, no fused
+multiply-add), then in recurrent mode over its back edges, which read the previous step. The
+truth-table fitness (eq. 13) and the user's `Network` both use it, so a Python fitness sees
+exactly the numbers the built-in scorer computes.
 
 `Network` is the Python face: what a user's fitness receives and `Genome.network()` returns.
 It crosses from compiled code to Python as two flat arrays (`pack`), one integer and one float,
-because each array argument costs about a microsecond there and a NamedTuple of a dozen costs
-twenty; `unpack` gives compiled code its named view back.
+because each array argument costs about a microsecond there; `unpack` gives compiled code its
+`Layout` back.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rtneat.genome.graph import gene_back_edges, positions, topological_order
-from rtneat.genome.store import BIAS, INPUT, OUTPUT, GenomeStore, new_store, put_genome
+from rtneat.genome.store import GenomeStore, new_store, put_genome
 from rtneat.jit import Compiled, jit
-from rtneat.network.kernels import activate, bounded
+from rtneat.network.activations import activate, bounded
+from rtneat.network.layout import Layout, row_layout
 
 if TYPE_CHECKING:
     from rtneat.genome.genome import Genome
 
 
-class RowNet(NamedTuple):
-    """A network over its local nodes 0..count-1 (the row's node order)."""
-
-    order: np.ndarray  # the nodes other than inputs and bias, in evaluation order
-    in_start: np.ndarray  # node n's forward genes are src/weight[in_start[n]:in_start[n + 1]]
-    src: np.ndarray
-    weight: np.ndarray
-    back_start: np.ndarray  # recurrent: back edges, read from the previous step, likewise
-    back_src: np.ndarray
-    back_weight: np.ndarray
-    activation: np.ndarray  # per node: activation code and response
-    response: np.ndarray
-    input_nodes: np.ndarray  # the input, output and bias nodes, each in node order
-    output_nodes: np.ndarray
-    bias_nodes: np.ndarray
-    cyclic: bool  # a feed-forward genome whose enabled genes close a cycle (no order exists)
-
-
 @jit
-def _by_target(sp: np.ndarray, dp: np.ndarray, weight: np.ndarray, count: int) -> Any:
-    """Edges `sp[e] → dp[e]` (weight `weight[e]`) grouped by target, each group in edge
-    order: node n's are `src[start[n]:start[n + 1]]`, `w[...]` (`graph.adjacency` of the
-    targets, a counting sort)."""
-    start = np.zeros(count + 1, dtype=np.int64)
-    for e in range(dp.shape[0]):
-        start[dp[e] + 1] += 1
-    for n in range(count):
-        start[n + 1] += start[n]
-    fill = start[:-1].copy()
-    src = np.empty(dp.shape[0], dtype=np.int64)
-    w = np.empty(dp.shape[0], dtype=np.float64)
-    for e in range(dp.shape[0]):
-        j = fill[dp[e]]
-        src[j], w[j] = sp[e], weight[e]
-        fill[dp[e]] += 1
-    return start, src, w
-
-
-@jit(inline=True)
-def _nodes_of(kinds: np.ndarray, code: int) -> np.ndarray:
-    """The positions of the nodes of one type, in node order."""
-    n = 0
-    for t in kinds:
-        if t == code:
-            n += 1
-    found = np.empty(n, dtype=np.int64)
-    n = 0
-    for k in range(kinds.shape[0]):
-        if kinds[k] == code:
-            found[n] = k
-            n += 1
-    return found
-
-
-@jit
-def row_net(store: GenomeStore, row: int, recurrent: bool) -> RowNet:
-    """The network of the genome in `row`: enabled genes only; in recurrent mode the back
-    edges (`graph.gene_back_edges`) apart, so the forward part always has an order. (Built
-    with few arrays: a child is laid out at every birth.)"""
-    total_genes, count = store.conn_count[row], store.node_count[row]
-    genes = slice(0, total_genes)
-    src_ids, dst_ids = store.src[row, genes], store.dst[row, genes]
-    enabled, weight = store.enabled[row, genes], store.weight[row, genes]
-    back = (
-        gene_back_edges(store.inn[row, genes], src_ids, dst_ids, enabled)
-        if recurrent
-        else np.zeros(total_genes, dtype=np.bool_)
-    )
-    ids = store.node_id[row, :count]
-    kinds = store.node_type[row, :count]
-    sp, dp = positions(ids, src_ids), positions(ids, dst_ids)
-    forwards = backs = 0
-    for g in range(total_genes):
-        if enabled[g] and back[g]:
-            backs += 1
-        elif enabled[g]:
-            forwards += 1
-    # The forward and the back edges (node positions, weights), each in gene order.
-    fsp, fdp = np.empty(forwards, np.int64), np.empty(forwards, np.int64)
-    bsp, bdp = np.empty(backs, np.int64), np.empty(backs, np.int64)
-    fw, bw = np.empty(forwards), np.empty(backs)
-    f = b = 0
-    for g in range(total_genes):
-        if enabled[g] and not back[g]:
-            fsp[f], fdp[f], fw[f] = sp[g], dp[g], weight[g]
-            f += 1
-        elif enabled[g]:
-            bsp[b], bdp[b], bw[b] = sp[g], dp[g], weight[g]
-            b += 1
-    in_start, in_src, in_weight = _by_target(fsp, fdp, fw, count)
-    back_start, back_src, back_weight = _by_target(bsp, bdp, bw, count)
-    order = topological_order(fsp, fdp, count)
-    evaluated = np.empty(order.shape[0], dtype=np.int64)
-    k = 0
-    for n in order:
-        if kinds[n] != INPUT and kinds[n] != BIAS:
-            evaluated[k] = n
-            k += 1
-    return RowNet(
-        evaluated[:k],
-        in_start,
-        in_src,
-        in_weight,
-        back_start,
-        back_src,
-        back_weight,
-        store.node_act[row, :count].copy(),
-        store.node_resp[row, :count].copy(),
-        _nodes_of(kinds, INPUT),
-        _nodes_of(kinds, OUTPUT),
-        _nodes_of(kinds, BIAS),
-        order.shape[0] != count,
-    )
-
-
-@jit
-def net_values(net: RowNet, inputs: np.ndarray, previous: np.ndarray, stateful: bool) -> Any:
+def node_values(net: Layout, inputs: np.ndarray, previous: np.ndarray, stateful: bool) -> Any:
     """Every node's value for each input row, `[rows, count]` (the module's order of
     operations). `stateful` (recurrent mode): back edges read `previous[rows, count]` and
     every value is kept within ±RECURRENT_BOUND; otherwise back edges are left out, as if they
@@ -177,15 +61,17 @@ def net_values(net: RowNet, inputs: np.ndarray, previous: np.ndarray, stateful: 
 
 # -- crossing into Python: two flat arrays ------------------------------------------------
 
-_SIZES = 9  # the leading entries of `ints`: the count of each array below, in this order
+_SIZES = 10  # the leading entries of `ints`: the count of each array below, in this order
 
 
 @jit
-def pack(net: RowNet) -> Any:
-    """`net` as (ints, floats): counts, then order, in_start, src, back_start, back_src,
-    activation, input, output and bias nodes; weights, back weights and responses."""
+def pack(net: Layout) -> Any:
+    """`net` as (ints, floats): counts, the cyclic flag, then order, level, in_start, src,
+    back_start, back_src, activation, input, output and bias nodes; weights, back weights and
+    responses."""
     int_parts = (
         net.order,
+        net.level,
         net.in_start,
         net.src,
         net.back_start,
@@ -212,35 +98,45 @@ def pack(net: RowNet) -> Any:
 
 
 @jit
-def unpack(ints: np.ndarray, floats: np.ndarray) -> RowNet:
-    """The `RowNet` that `pack` flattened (views, no copies)."""
+def unpack(ints: np.ndarray, floats: np.ndarray) -> Layout:
+    """The `Layout` that `pack` flattened (views, no copies)."""
     starts = np.empty(_SIZES + 1, dtype=np.int64)
     starts[0] = _SIZES + 1
     for k in range(_SIZES):
         starts[k + 1] = starts[k] + ints[k]
-    edges, backs = ints[2], ints[4]
-    count = ints[5]
-    return RowNet(
+    edges, backs, count = ints[3], ints[5], ints[6]
+    return Layout(
         ints[starts[0] : starts[1]],
         ints[starts[1] : starts[2]],
         ints[starts[2] : starts[3]],
-        floats[:edges],
         ints[starts[3] : starts[4]],
+        floats[:edges],
         ints[starts[4] : starts[5]],
-        floats[edges : edges + backs],
         ints[starts[5] : starts[6]],
-        floats[edges + backs : edges + backs + count],
+        floats[edges : edges + backs],
         ints[starts[6] : starts[7]],
+        floats[edges + backs : edges + backs + count],
         ints[starts[7] : starts[8]],
         ints[starts[8] : starts[9]],
+        ints[starts[9] : starts[10]],
         ints[_SIZES] != 0,
     )
 
 
+def code_fits(ints: NDArray[np.int64], floats: NDArray[np.float64]) -> bool:
+    """Whether (ints, floats) are sized as `pack` writes them (a stored code of another format
+    is not)."""
+    if len(ints) <= _SIZES or (ints[:_SIZES] < 0).any():
+        return False
+    counts = ints[:_SIZES].tolist()
+    return bool(len(ints) == _SIZES + 1 + sum(counts)
+                and len(floats) == counts[3] + counts[5] + counts[6])  # fmt: skip
+
+
 @jit
 def row_code(store: GenomeStore, row: int, recurrent: bool) -> Any:
-    """`pack(row_net(...))`: the row's network as two flat arrays."""
-    return pack(row_net(store, row, recurrent))
+    """`pack(row_layout(...))`: the row's network as two flat arrays."""
+    return pack(row_layout(store, row, recurrent))
 
 
 @jit
@@ -248,7 +144,7 @@ def activate_code(ints: np.ndarray, floats: np.ndarray, inputs: np.ndarray,
                   previous: np.ndarray, stateful: bool) -> Any:  # fmt: skip
     """(outputs[rows, m], values[rows, count]) of the packed network on `inputs[rows, k]`."""
     net = unpack(ints, floats)
-    values = net_values(net, inputs, previous, stateful)
+    values = node_values(net, inputs, previous, stateful)
     outputs = np.empty((inputs.shape[0], net.output_nodes.shape[0]), dtype=np.float64)
     for r in range(inputs.shape[0]):
         for j in range(net.output_nodes.shape[0]):
@@ -274,8 +170,8 @@ class Network:
 
     def __init__(self, ints: NDArray[np.int64], floats: NDArray[np.float64], recurrent: bool):
         self._ints, self._floats = ints, floats
-        self.inputs = int(ints[6])
-        self.outputs = int(ints[7])
+        self.inputs = int(ints[7])
+        self.outputs = int(ints[8])
         self.recurrent = recurrent
         self._state = np.zeros((0, 0))
 
@@ -307,7 +203,7 @@ class Network:
             )
         previous = self._state
         if self.recurrent and previous.shape[0] != x.shape[0]:
-            previous = np.zeros((x.shape[0], int(self._ints[5])))
+            previous = np.zeros((x.shape[0], int(self._ints[6])))
         outputs, values = _activate(self._ints, self._floats, x, previous, self.recurrent)
         if self.recurrent:
             self._state = values
