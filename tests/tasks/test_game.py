@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -171,3 +174,22 @@ def assert_brains_are_the_genomes(game: EvolvingGame) -> None:
     fresh = PopulationNetwork.from_genomes(genomes, dtype=game.brains.dtype)
     obs = game.world.observe()
     np.testing.assert_allclose(game.brains.activate(obs), fresh.activate(obs))
+
+
+def test_a_game_without_the_compiler_runs_the_same_bits(tmp_path: Path) -> None:
+    """RTNEAT_NO_JIT=1 runs the same source as plain Python: the same float32 brains, the same
+    replacements, the same metrics (43 reproductions here)."""
+    args = ["game", "game-combined-2", "--headless", "--ticks", "1200", "--agents", "30"]
+    metrics = {}
+    for no_jit in ("0", "1"):
+        out = tmp_path / no_jit
+        subprocess.run(
+            [sys.executable, "-m", "rtneat", *args, "--seed", "3", "--out", str(out)],
+            env=os.environ | {"RTNEAT_NO_JIT": no_jit},
+            check=True,
+            capture_output=True,
+            timeout=900,
+        )
+        metrics[no_jit] = (out / "metrics.csv").read_text()
+    assert metrics["0"] == metrics["1"]
+    assert metrics["0"].splitlines()[-1].split(",")[1] == "43"

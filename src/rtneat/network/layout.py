@@ -157,4 +157,4 @@ def genome_layout(genome: Genome) -> Layout:
     """`genome`'s layout, through a one-row store (`row_layout`)."""
     genes, nodes = max(1, len(genome.connections)), max(1, len(genome.nodes))
     store = put_genome(new_store(1, genes, nodes), 0, genome)
-    return row_layout(store, 0, genome.mode == "recurrent")  # type: ignore[no-any-return]
+    return row_layout(store, 0, genome.mode == "recurrent")

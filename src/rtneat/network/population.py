@@ -101,7 +101,7 @@ class _Region:
 
 
 class PopulationNetwork:
-    """All agents' phenotypes in flat arrays, evaluated one input row per agent in one call.
+    """All agents' networks in flat arrays, evaluated one input row per agent in one call.
 
     Slots `0..N-1` each hold one agent's brain; `set_genome(slot, genome)` or
     `set_row(slot, store, row)` swaps it in O(genome). An empty slot outputs zeros. `dtype` is
@@ -330,7 +330,7 @@ class PopulationNetwork:
         return base
 
     def _record_rows(self) -> NDArray[np.uint16]:
-        """The record column as `[rows, 4]` uint16 (kernels.NODE, ...), cached: a view per call
+        """The record column as `[rows, 4]` uint16 (population_step.NODE, ...), cached: a view per call
         costs a microsecond, and a structured-array write three times a plain one."""
         column = self.records.columns["record"]
         if self._record_view[0] is not column:  # the column grew or was compacted
