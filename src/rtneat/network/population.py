@@ -27,23 +27,22 @@ from numpy.typing import DTypeLike, NDArray
 
 from rtneat.genome.genome import MODES, Genome, Mode
 from rtneat.genome.store import GenomeStore, new_store, put_genome
+from rtneat.jit import Compiled
 from rtneat.network.population_step import (
     CHUNK,
-    EDGE_ROOM,
-    EDGE_START,
     MAX_CELLS,
-    NODE_ROOM,
-    NODE_START,
+    Plans,
+    Programs,
+    Scratch,
     population_step,
     row_program,
 )
 
-# One node record of the packed layout (`population_step.NODE`, `FORWARD`, `BACK`, `LEVEL`).
-RECORD = np.dtype(
-    [("node", np.uint16), ("forward", np.uint16), ("back", np.uint16), ("level", np.uint16)]
-)
+RECORD_COLUMNS = ("cell", "forward", "back", "level", "activation", "response")  # `Programs`'
 MAX_VALUE_CELLS = 2**32  # cells of all agents together: the kernel's plans index them as uint32
 WALKED_SHARE = 8  # a block is re-planned once 1/8 of its slots are walked
+# Typed once: through the dispatcher each swap re-derived the store's type (~80 µs a swap).
+_row_program = Compiled(row_program)
 
 
 class _Region:
@@ -134,7 +133,10 @@ class PopulationNetwork:
         self.records = _Region(
             n,
             {
-                "record": RECORD,
+                "cell": np.uint16,
+                "forward": np.uint16,
+                "back": np.uint16,
+                "level": np.uint16,
                 "activation": np.int8,
                 "response": dtype,
             },
@@ -150,14 +152,20 @@ class PopulationNetwork:
         self.previous = np.zeros_like(self.values)
         for slot in range(n):
             self._cells(slot, self.fixed)
-        empty = np.zeros(0, RECORD)
-        self._record_view = (empty, empty.view(np.uint16).reshape(-1, 4))
         blocks = -(-n // CHUNK)
         self.stale = np.ones(blocks, dtype=np.bool_)  # blocks whose plan must be rewritten
         self.walked = np.zeros(n, dtype=np.bool_)  # slots swapped since their block's plan
         self.walkers = np.zeros(blocks, dtype=np.int64)  # walked slots of each block
-        self.cursor = np.zeros((min(n, CHUNK), 4), dtype=np.int64)  # the kernel's walk state
-        self.block_plan = np.zeros((blocks, 5), dtype=np.int64)
+        # The walk's cursor per walked slot: record, connection, end, value base.
+        self.cursor = [np.zeros(min(n, CHUNK), dtype=np.int64) for _ in range(4)]
+        self.block_node_start, self.block_node_room, self.block_edge_start = (
+            np.zeros(blocks, dtype=np.int64) for _ in range(3)
+        )
+        self.block_edge_room, self.block_levels = (
+            np.zeros(blocks, dtype=np.int64) for _ in range(2)
+        )
+        self._programs: Programs | None = None  # made of the arrays in `_programs_of`
+        self._programs_of: tuple[Any, ...] = ()
         self._lay_out_plan()
 
     @classmethod
@@ -210,7 +218,7 @@ class PopulationNetwork:
         (read in this population's mode), evaluated bit for bit as `set_genome` of
         `get_genome(store, row, mode)` would, without building the `Genome`. The caller keeps
         the row's shape right (the core's rows all share the task's inputs and outputs)."""
-        self._set_program(slot, row_program(store, row, self.recurrent))
+        self._set_program(slot, _row_program(store, row, self.recurrent))
 
     def clear(self, slot: int) -> None:
         """Empty `slot`: it outputs zeros until the next swap."""
@@ -265,32 +273,55 @@ class PopulationNetwork:
         Run when a block outgrows its room: the spare quarter makes that rare.
         """
         nodes, edges = self._block_totals()
-        plan = self.block_plan
-        plan[:, NODE_ROOM] = nodes + nodes // 4 + 16  # > nodes: `back_start` has one row more
-        plan[:, EDGE_ROOM] = edges + edges // 4 + 64
-        for start, room in ((NODE_START, NODE_ROOM), (EDGE_START, EDGE_ROOM)):
-            plan[1:, start] = np.cumsum(plan[:-1, room])
-        node_rows = int(plan[:, NODE_ROOM].sum())
-        edge_rows = int(plan[:, EDGE_ROOM].sum())
-        self.level_plan = np.zeros((node_rows, 6), dtype=np.int64)
-        self.bucket_plan = np.zeros((node_rows, 4), dtype=np.int64)
-        self.node_cell = np.zeros(node_rows, dtype=np.uint32)
-        self.node_response = np.zeros(node_rows, dtype=self.dtype)
-        self.node_activation = np.zeros(node_rows, dtype=np.int8)
-        self.others = np.zeros(node_rows, dtype=np.uint32)
-        self.back_start = np.zeros(node_rows, dtype=np.int64)
-        self.edge_cell = np.zeros(edge_rows, dtype=np.uint32)
-        self.edge_weight = np.zeros(edge_rows, dtype=self.dtype)
+        self.block_node_room[:] = nodes + nodes // 4 + 16  # > nodes: `back_start` has a row more
+        self.block_edge_room[:] = edges + edges // 4 + 64
+        self.block_node_start[1:] = np.cumsum(self.block_node_room[:-1])
+        self.block_edge_start[1:] = np.cumsum(self.block_edge_room[:-1])
+        node_rows = int(self.block_node_room.sum())
+        edge_rows = int(self.block_edge_room.sum())
+        ranges = {  # per level row and per bucket row: the plan's ranges and fields
+            name: np.zeros(node_rows, dtype=np.int64)
+            for name in Plans._fields
+            if name.startswith(("level_", "bucket_"))
+        }
+        self.plans = Plans(
+            stale=self.stale,
+            walked=self.walked,
+            block_node_start=self.block_node_start,
+            block_node_room=self.block_node_room,
+            block_edge_start=self.block_edge_start,
+            block_edge_room=self.block_edge_room,
+            block_levels=self.block_levels,
+            **ranges,
+            node_cell=np.zeros(node_rows, dtype=np.uint32),
+            node_response=np.zeros(node_rows, dtype=self.dtype),
+            node_activation=np.zeros(node_rows, dtype=np.int8),
+            others=np.zeros(node_rows, dtype=np.uint32),
+            back_start=np.zeros(node_rows, dtype=np.int64),
+            edge_cell=np.zeros(edge_rows, dtype=np.uint32),
+            edge_weight=np.zeros(edge_rows, dtype=self.dtype),
+        )
         self._level_scratch()
         self._replan(slice(None))
 
     def _level_scratch(self) -> None:
         """The kernel's buffers: a level holds at most a block's plan, or all walked records."""
-        widest = int(self.block_plan[:, NODE_ROOM].max(initial=1))
-        size = max(widest, len(self.records.columns["record"]))
-        self.level_sums = np.zeros((3, size), dtype=self.dtype)  # z, y, back-edge sums
-        self.level_target = np.zeros((3, size), dtype=np.int64)
-        self.level_scale = np.zeros(size, dtype=np.float32)
+        widest = int(self.block_node_room.max(initial=1))
+        size = max(widest, len(self.records.columns["cell"]))
+        record, connection, end, base = self.cursor
+        self.scratch = Scratch(
+            sums=np.zeros(size, dtype=self.dtype),
+            sigmoids=np.zeros(size, dtype=self.dtype),
+            delayed=np.zeros(size, dtype=self.dtype),
+            scale=np.zeros(size, dtype=np.float32),
+            target_cell=np.zeros(size, dtype=np.int64),
+            target_sum=np.zeros(size, dtype=np.int64),
+            target_record=np.zeros(size, dtype=np.int64),
+            cursor_record=record,
+            cursor_connection=connection,
+            cursor_end=end,
+            cursor_base=base,
+        )
 
     def _block_totals(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Nodes and edges of each block's programs."""
@@ -329,13 +360,25 @@ class PopulationNetwork:
                 setattr(self, name, wide)
         return base
 
-    def _record_rows(self) -> NDArray[np.uint16]:
-        """The record column as `[rows, 4]` uint16 (population_step.NODE, ...), cached: a view per call
-        costs a microsecond, and a structured-array write three times a plain one."""
-        column = self.records.columns["record"]
-        if self._record_view[0] is not column:  # the column grew or was compacted
-            self._record_view = (column, column.view(np.uint16).reshape(-1, 4))
-        return self._record_view[1]
+    def _packed_programs(self) -> Programs:
+        """`Programs` of the current arrays, made again only after a region grew or compacted
+        (a struct costs µs to make: the arrays' types are read)."""
+        rec, connections = self.records.columns, self.connections.columns
+        arrays = (
+            self.cells.start,
+            self.records.start,
+            self.count,
+            self.connections.start,
+            *(rec[name] for name in RECORD_COLUMNS),
+            connections["source"],
+            connections["weight"],
+        )
+        if self._programs is None or any(
+            a is not b for a, b in zip(arrays, self._programs_of, strict=True)
+        ):
+            self._programs = Programs(*arrays)
+            self._programs_of = arrays
+        return self._programs
 
     def _slot_cells(self, slot: int) -> slice:
         """The slot's program cells: inputs, bias, then its evaluated nodes."""
@@ -343,28 +386,27 @@ class PopulationNetwork:
         return slice(start, start + self.num_inputs + 1 + int(self.count[slot]))
 
     def _set_program(self, slot: int, program: Any) -> None:
-        record, activation, response, source, weight, cells = program
+        *columns, source, weight, cells = program
         if cells < 0:  # validate_genome rules this out for feed-forward genomes
             raise ValueError("cannot order a cyclic feed-forward genome")
         if cells > MAX_CELLS:  # fan-in and level are below the node count too
             raise ValueError(
                 f"a genome of {cells:,} nodes is beyond the packed layout's {MAX_CELLS:,}"
             )
-        count, edges = len(record), len(source)
+        count, edges = len(columns[0]), len(source)
         self._walk(slot)
         r = self.records.reserve(slot, count)
         c = self.connections.reserve(slot, edges)
         base = self._cells(slot, cells)
         rec = self.records.columns
-        self._record_rows()[r : r + count] = record
-        rec["activation"][r : r + count] = activation
-        rec["response"][r : r + count] = response
+        for name, column in zip(RECORD_COLUMNS, columns, strict=True):
+            rec[name][r : r + count] = column
         self.connections.columns["source"][c : c + edges] = source
         self.connections.columns["weight"][c : c + edges] = weight
         self.count[slot] = count
         self.edges[slot] = edges
         if not self.scaled:  # (a Python loop: cheaper than numpy's calls on ~10 numbers)
-            self.scaled = any(x != 1.0 for x in response.tolist())
+            self.scaled = any(x != 1.0 for x in columns[-1].tolist())  # responses
         self.reset(slot)
         del base
         if self.records.fragmented or self.connections.fragmented or self.cells.fragmented:
@@ -383,8 +425,7 @@ class PopulationNetwork:
     def _fit_plan(self) -> None:
         """Re-lay the plan regions if a stale block's nodes or edges outgrew its room."""
         nodes, edges = self._block_totals()
-        plan = self.block_plan
-        outgrown = (nodes >= plan[:, NODE_ROOM]) | (edges > plan[:, EDGE_ROOM])
+        outgrown = (nodes >= self.block_node_room) | (edges > self.block_edge_room)
         if (outgrown & self.stale).any():
             self._lay_out_plan()
         self.replanning = False
@@ -397,9 +438,8 @@ class PopulationNetwork:
         outputs = np.empty((inputs.shape[0], self.num_outputs), dtype=self.dtype)
         if self.replanning:
             self._fit_plan()
-        rec = self.records.columns
-        if self.level_sums.shape[1] < len(rec["record"]):  # (`_lay_out_plan` fits the plans)
-            self._level_scratch()
+        if len(self.scratch.sums) < len(self.records.columns["cell"]):  # (`_lay_out_plan`
+            self._level_scratch()  # fits the plans)
         population_step(
             inputs,
             outputs,
@@ -407,30 +447,8 @@ class PopulationNetwork:
             self.previous,
             recurrent,
             self.scaled,
-            self.cells.start,
-            self.records.start,
-            self.count,
-            self.connections.start,
-            self._record_rows(),
-            rec["activation"],
-            rec["response"],
-            self.connections.columns["source"],
-            self.connections.columns["weight"],
-            self.stale,
-            self.walked,
-            self.block_plan,
-            self.level_plan,
-            self.bucket_plan,
-            self.node_cell,
-            self.node_response,
-            self.node_activation,
-            self.others,
-            self.back_start,
-            self.edge_cell,
-            self.edge_weight,
-            self.cursor,
-            self.level_sums,
-            self.level_target,
-            self.level_scale,
+            self._packed_programs(),
+            self.plans,
+            self.scratch,
         )
         return outputs

@@ -28,9 +28,8 @@ from rtneat.genome.store import GenomeStore
 from rtneat.jit import jit
 from rtneat.network.activations import activate, bounded, sigmoid_block
 from rtneat.network.layout import Layout, row_layout
+from rtneat.structs import Struct, struct
 
-# Columns of a node record (`agent_program`): one 8-byte row per node.
-NODE, FORWARD, BACK, LEVEL = range(4)
 MAX_CELLS = 2**16 - 1  # local cells (and so fan-in and level) an agent's program may have
 
 # Agents per block: a block's plan (`plan_block`) sorts all its agents' nodes together, and all
@@ -38,19 +37,85 @@ MAX_CELLS = 2**16 - 1  # local cells (and so fan-in and level) an agent's progra
 # across its levels. Smaller blocks measured slower (fewer nodes share a fan-in), larger no faster.
 CHUNK = 512
 
-# Columns of a block's row in `block_plan`: where its regions of the plan arrays start and how
-# big they are (set by `PackedPopulation`), and how many levels its plan has (set by `plan_block`).
-NODE_START, NODE_ROOM, EDGE_START, EDGE_ROOM, LEVELS = range(5)
-# Columns of `level_plan` (one row per level of a block, from the block's NODE_START) and of
-# `bucket_plan` (one row per bucket, same region): half-open ranges of absolute rows.
-BUCKETS_FROM, BUCKETS_TO, NODES_FROM, NODES_TO, OTHERS_FROM, OTHERS_TO = range(6)
-FAN_IN, SIZE, EDGES_AT, NODES_AT = range(4)
+
+@struct
+class Programs(Struct):
+    """Every agent's program, packed: agent a's records (one per evaluated node, sorted by
+    level 1, 2, ... with no gaps) start at `record_start[a]`, its connections at
+    `connection_start[a]`, its value cells at `value_base[a]`; record r sums `record_forward[r]`
+    connections, then `record_back[r]` back edges, and writes local cell `record_cell[r]`."""
+
+    value_base: np.ndarray  # per agent
+    record_start: np.ndarray
+    record_count: np.ndarray
+    connection_start: np.ndarray
+    record_cell: np.ndarray  # per record (uint16)
+    record_forward: np.ndarray
+    record_back: np.ndarray
+    record_level: np.ndarray
+    record_activation: np.ndarray  # int8 (`ACTIVATION_CODES`)
+    record_response: np.ndarray
+    source: np.ndarray  # per connection: the local cell it reads (uint16)
+    weight: np.ndarray
+
+
+@struct
+class Plans(Struct):
+    """Each block's plan (`plan_block`), in regions of the plan arrays: block b's node rows
+    start at `block_node_start[b]` (room `block_node_room[b]`), its edges at
+    `block_edge_start[b]`; its levels are rows from its node start, as are its buckets (a run of
+    one level and one fan-in), all half-open ranges of absolute rows."""
+
+    stale: np.ndarray  # per block: its plan must be rewritten before it runs
+    walked: np.ndarray  # per agent: swapped since its block's plan, walked from its program
+    block_node_start: np.ndarray  # per block
+    block_node_room: np.ndarray
+    block_edge_start: np.ndarray
+    block_edge_room: np.ndarray
+    block_levels: np.ndarray  # set by `plan_block`
+    level_buckets_from: np.ndarray  # per level row
+    level_buckets_to: np.ndarray
+    level_nodes_from: np.ndarray
+    level_nodes_to: np.ndarray
+    level_others_from: np.ndarray
+    level_others_to: np.ndarray
+    bucket_fan_in: np.ndarray  # per bucket row
+    bucket_size: np.ndarray
+    bucket_edges_at: np.ndarray
+    bucket_nodes_at: np.ndarray
+    node_cell: np.ndarray  # per node row: absolute value cell, response, activation
+    node_response: np.ndarray
+    node_activation: np.ndarray
+    others: np.ndarray  # node rows whose activation is not the sigmoid
+    back_start: np.ndarray  # per node row: its back edges start (recurrent mode)
+    edge_cell: np.ndarray  # per edge: absolute value cell read, weight
+    edge_weight: np.ndarray
+
+
+@struct
+class Scratch(Struct):
+    """`population_step`'s buffers: a level's sums, their sigmoids and back-edge sums; the walk's
+    targets (value cell, sum, record of a non-sigmoid node); the walk's cursor per walked agent
+    (record, connection, end, value base)."""
+
+    sums: np.ndarray
+    sigmoids: np.ndarray
+    delayed: np.ndarray
+    scale: np.ndarray  # float32: `sigmoid32`'s 2^k
+    target_cell: np.ndarray
+    target_sum: np.ndarray
+    target_record: np.ndarray
+    cursor_record: np.ndarray
+    cursor_connection: np.ndarray
+    cursor_end: np.ndarray
+    cursor_base: np.ndarray
 
 
 @jit
 def agent_program(net: Layout) -> Any:
-    """One agent's program from its layout: (record, activation, response, source, weight,
-    cells), cells -1 if the layout is cyclic.
+    """One agent's program from its layout: (cell, forward, back, level, activation, response)
+    per record, (source, weight) per connection, and its cell count, -1 if the layout is cyclic
+    (`Programs`' columns).
 
     Local cells: inputs 0..k-1, bias k, outputs k+1..k+m (node order), then the hidden nodes in
     evaluation order. One record per evaluated node, in evaluation order (so sorted by level):
@@ -68,7 +133,10 @@ def agent_program(net: Layout) -> Any:
             local[n] = cells
             cells += 1
     evaluated = net.order.shape[0]
-    record = np.empty((evaluated, 4), dtype=np.uint16)
+    cell = np.empty(evaluated, dtype=np.uint16)
+    forward = np.empty(evaluated, dtype=np.uint16)
+    back = np.empty(evaluated, dtype=np.uint16)
+    level = np.empty(evaluated, dtype=np.uint16)
     activation = np.empty(evaluated, dtype=np.int8)
     response = np.empty(evaluated)
     edges = net.src.shape[0] + net.back_src.shape[0]
@@ -77,10 +145,10 @@ def agent_program(net: Layout) -> Any:
     e = 0
     for i in range(evaluated):
         n = net.order[i]
-        record[i, NODE] = local[n]
-        record[i, FORWARD] = net.in_start[n + 1] - net.in_start[n]
-        record[i, BACK] = net.back_start[n + 1] - net.back_start[n]
-        record[i, LEVEL] = net.level[n]
+        cell[i] = local[n]
+        forward[i] = net.in_start[n + 1] - net.in_start[n]
+        back[i] = net.back_start[n + 1] - net.back_start[n]
+        level[i] = net.level[n]
         activation[i] = net.activation[n]
         response[i] = net.response[n]
         for j in range(net.in_start[n], net.in_start[n + 1]):
@@ -91,7 +159,8 @@ def agent_program(net: Layout) -> Any:
             source[e] = local[net.back_src[j]]
             weight[e] = net.back_weight[j]
             e += 1
-    return record, activation, response, source, weight, -1 if net.cyclic else cells
+    cells = -1 if net.cyclic else cells
+    return cell, forward, back, level, activation, response, source, weight, cells
 
 
 @jit
@@ -101,29 +170,7 @@ def row_program(store: GenomeStore, row: int, recurrent: bool) -> Any:
 
 
 @jit
-def plan_block(
-    first: int,
-    last: int,
-    value_base: np.ndarray,
-    record_start: np.ndarray,
-    record_count: np.ndarray,
-    connection_start: np.ndarray,
-    record: np.ndarray,
-    record_activation: np.ndarray,
-    record_response: np.ndarray,
-    source: np.ndarray,
-    weight: np.ndarray,
-    block_plan: np.ndarray,
-    level_plan: np.ndarray,
-    bucket_plan: np.ndarray,
-    node_cell: np.ndarray,
-    node_response: np.ndarray,
-    node_activation: np.ndarray,
-    others: np.ndarray,
-    back_start: np.ndarray,
-    edge_cell: np.ndarray,
-    edge_weight: np.ndarray,
-) -> None:
+def plan_block(first: int, last: int, programs: Programs, plans: Plans) -> None:
     """Rewrite the plan of the block of agents `first..last-1` from their packed programs.
 
     The plan lists the block's nodes sorted by (level, fan-in): each run of one level and one
@@ -136,8 +183,17 @@ def plan_block(
     all forward edges, node by node from `back_start`. About 150 µs for a block of 40-connection
     agents: `PackedPopulation` re-plans a block after swaps into an eighth of it, not after each.
     """
+    value_base, record_start = programs.value_base, programs.record_start
+    record_count, connection_start = programs.record_count, programs.connection_start
+    record_cell, record_forward = programs.record_cell, programs.record_forward
+    record_back, record_level = programs.record_back, programs.record_level
+    record_activation, record_response = programs.record_activation, programs.record_response
+    source, weight = programs.source, programs.weight
+    node_cell, node_response = plans.node_cell, plans.node_response
+    node_activation, others, back_start = plans.node_activation, plans.others, plans.back_start
+    edge_cell, edge_weight = plans.edge_cell, plans.edge_weight
     b = first // CHUNK
-    node0 = block_plan[b, NODE_START]
+    node0 = plans.block_node_start[b]
     count = 0
     for a in range(first, last):
         count += record_count[a]
@@ -153,9 +209,9 @@ def plan_block(
             row[n] = r
             edge[n] = c
             base[n] = value_base[a]
-            level[n] = record[r, LEVEL]
-            fan_in[n] = record[r, FORWARD]
-            c += np.int64(record[r, FORWARD]) + np.int64(record[r, BACK])
+            level[n] = record_level[r]
+            fan_in[n] = record_forward[r]
+            c += np.int64(record_forward[r]) + np.int64(record_back[r])
             n += 1
     # Counting sort by fan-in, then stably by level: sorted by (level, fan-in).
     by_fan_in = np.empty(count, dtype=np.int64)
@@ -169,7 +225,7 @@ def plan_block(
         for u in unsorted:
             into[tally[key[u]]] = u
             tally[key[u]] += 1
-    e = block_plan[b, EDGE_START]
+    e = plans.block_edge_start[b]
     back = e + fan_in.sum()
     level_row = node0
     bucket = node0
@@ -177,9 +233,9 @@ def plan_block(
     i = 0
     while i < count:
         lv = level[order[i]]
-        level_plan[level_row, BUCKETS_FROM] = bucket
-        level_plan[level_row, NODES_FROM] = node0 + i
-        level_plan[level_row, OTHERS_FROM] = other
+        plans.level_buckets_from[level_row] = bucket
+        plans.level_nodes_from[level_row] = node0 + i
+        plans.level_others_from[level_row] = other
         while i < count and level[order[i]] == lv:
             f = fan_in[order[i]]
             size = 1
@@ -187,15 +243,15 @@ def plan_block(
                 if fan_in[order[i + size]] != f:
                     break
                 size += 1
-            bucket_plan[bucket, FAN_IN] = f
-            bucket_plan[bucket, SIZE] = size
-            bucket_plan[bucket, EDGES_AT] = e
-            bucket_plan[bucket, NODES_AT] = node0 + i
+            plans.bucket_fan_in[bucket] = f
+            plans.bucket_size[bucket] = size
+            plans.bucket_edges_at[bucket] = e
+            plans.bucket_nodes_at[bucket] = node0 + i
             for t in range(size):
                 u = order[i + t]
                 r = row[u]
                 at = node0 + i + t
-                node_cell[at] = base[u] + np.int64(record[r, NODE])
+                node_cell[at] = base[u] + np.int64(record_cell[r])
                 node_response[at] = record_response[r]
                 node_activation[at] = record_activation[r]
                 if record_activation[r] != 0:  # not a sigmoid: rewritten after the level's block
@@ -205,19 +261,19 @@ def plan_block(
                     edge_cell[e + j * size + t] = base[u] + np.int64(source[edge[u] + j])
                     edge_weight[e + j * size + t] = weight[edge[u] + j]
                 back_start[at] = back
-                for j in range(f, f + np.int64(record[r, BACK])):
+                for j in range(f, f + np.int64(record_back[r])):
                     edge_cell[back] = base[u] + np.int64(source[edge[u] + j])
                     edge_weight[back] = weight[edge[u] + j]
                     back += 1
             e += f * size
             bucket += 1
             i += size
-        level_plan[level_row, BUCKETS_TO] = bucket
-        level_plan[level_row, NODES_TO] = node0 + i
-        level_plan[level_row, OTHERS_TO] = other
+        plans.level_buckets_to[level_row] = bucket
+        plans.level_nodes_to[level_row] = node0 + i
+        plans.level_others_to[level_row] = other
         level_row += 1
     back_start[node0 + count] = back
-    block_plan[b, LEVELS] = level_row - node0
+    plans.block_levels[b] = level_row - node0
 
 
 @jit
@@ -228,87 +284,57 @@ def population_step(
     previous: np.ndarray,
     recurrent: bool,
     scaled: bool,
-    value_base: np.ndarray,
-    record_start: np.ndarray,
-    record_count: np.ndarray,
-    connection_start: np.ndarray,
-    record: np.ndarray,
-    record_activation: np.ndarray,
-    record_response: np.ndarray,
-    source: np.ndarray,
-    weight: np.ndarray,
-    stale: np.ndarray,
-    walked: np.ndarray,
-    block_plan: np.ndarray,
-    level_plan: np.ndarray,
-    bucket_plan: np.ndarray,
-    node_cell: np.ndarray,
-    node_response: np.ndarray,
-    node_activation: np.ndarray,
-    others: np.ndarray,
-    back_start: np.ndarray,
-    edge_cell: np.ndarray,
-    edge_weight: np.ndarray,
-    cursor: np.ndarray,
-    sums: np.ndarray,
-    target: np.ndarray,
-    scale: np.ndarray,
+    programs: Programs,
+    plans: Plans,
+    scratch: Scratch,
 ) -> None:
     """One step of every agent: agent a's nodes live at `values[value_base[a] + local]`.
 
-    Local layout: inputs 0..k-1, bias k, outputs k+1..k+m, then hidden nodes. Agent a's records
-    (one per non-source node, sorted by level 1, 2, ... with no gaps) start at `record_start[a]`,
-    its connections at `connection_start[a]`, consumed in order: record r sums
-    `record[r, FORWARD]` connections over this step's values, then `record[r, BACK]` back edges
-    over `previous` (recurrent mode), and writes local cell `record[r, NODE]`.
+    Local layout: inputs 0..k-1, bias k, outputs k+1..k+m, then hidden nodes (`Programs`).
+    Record r sums its forward connections over this step's values, then its back edges over
+    `previous` (recurrent mode), and writes its local cell.
 
     Agents go in blocks of `CHUNK`, each evaluated from its plan (`plan_block`), rewritten first
     if the block is `stale`. In a block, back-edge sums of the plan come first (recurrent mode),
-    into `sums[2]`. Then level L: the level's buckets sum into `sums[0]` (per node `total = 0;
+    into `delayed`. Then level L: the level's buckets sum into `sums` (per node `total = 0;
     total += w·value` per edge in gene order, as the walk below does), one sigmoid block fills
-    `sums[1]`, the writes follow, and the level's few other activations (`others`) are rewritten
-    by `activate`. An agent swapped since the plan was written is `walked` after the plan has run
-    (the plan's nodes of its old program still write into its node cells, never its inputs,
-    and the walk rewrites every node cell before a node of the new program reads it): level by level over the walked agents (`cursor` rows hold where each
-    stopped: record, connection, end, value base), each level's sums into `sums[0]` with the
-    cells they go to (`target[0]`), one sigmoid block, the writes, then the other activations
-    (`target[1]`, their records in `target[2]`). A slot without nodes outputs zeros.
-    `recurrent` and `scaled` (any response ≠ 1; `1·x` is `x`, so skipping it changes no bit) are
-    loop-invariant, so the compiler makes a copy of the loops for each case. Value cells are
-    unsigned: no access pays for negative-index wraparound.
+    `sigmoids`, the writes follow, and the level's few other activations (`others`) are
+    rewritten by `activate`. An agent swapped since the plan was written is `walked` after the
+    plan has run (the plan's nodes of its old program still write into its node cells, never
+    its inputs, and the walk rewrites every node cell before a node of the new program reads
+    it): level by level over the walked agents (the cursor holds where each stopped), each
+    level's sums into `sums` with the cells they go to (`target_cell`), one sigmoid block, the
+    writes, then the other activations (`target_sum`, their records in `target_record`). A
+    slot without nodes outputs zeros. `recurrent` and `scaled` (any response ≠ 1; `1·x` is `x`,
+    so skipping it changes no bit) are loop-invariant, so the compiler makes a copy of the loops
+    for each case. Value cells are unsigned: no access pays for negative-index wraparound.
     """
+    value_base, record_start = programs.value_base, programs.record_start
+    record_count, connection_start = programs.record_count, programs.connection_start
+    record_cell, record_forward = programs.record_cell, programs.record_forward
+    record_back, record_level = programs.record_back, programs.record_level
+    record_activation, record_response = programs.record_activation, programs.record_response
+    source, weight = programs.source, programs.weight
+    stale, walked = plans.stale, plans.walked
+    node_cell, node_response = plans.node_cell, plans.node_response
+    node_activation, others, back_start = plans.node_activation, plans.others, plans.back_start
+    edge_cell, edge_weight = plans.edge_cell, plans.edge_weight
+    level_nodes_from, level_nodes_to = plans.level_nodes_from, plans.level_nodes_to
+    bucket_size, bucket_edges_at = plans.bucket_size, plans.bucket_edges_at
+    cursor_record, cursor_connection = scratch.cursor_record, scratch.cursor_connection
+    cursor_end, cursor_base = scratch.cursor_end, scratch.cursor_base
+    target_cell, target_sum = scratch.target_cell, scratch.target_sum
+    target_record, scale = scratch.target_record, scratch.scale
     u1 = np.uint64(1)
     k, m = inputs.shape[1], outputs.shape[1]
-    z, y, delayed = sums[0], sums[1], sums[2]
+    z, y, delayed = scratch.sums, scratch.sigmoids, scratch.delayed
     scale_bits = scale.view(np.int32)
     zero = values.dtype.type(0.0)
     for first in range(0, inputs.shape[0], CHUNK):
         last = min(first + CHUNK, inputs.shape[0])
         b = first // CHUNK
         if stale[b]:
-            plan_block(
-                first,
-                last,
-                value_base,
-                record_start,
-                record_count,
-                connection_start,
-                record,
-                record_activation,
-                record_response,
-                source,
-                weight,
-                block_plan,
-                level_plan,
-                bucket_plan,
-                node_cell,
-                node_response,
-                node_activation,
-                others,
-                back_start,
-                edge_cell,
-                edge_weight,
-            )
+            plan_block(first, last, programs, plans)
             stale[b] = False
             walked[first:last] = False
         live = 0
@@ -318,33 +344,33 @@ def population_step(
                 values[base + np.uint64(j)] = inputs[a, j]
             values[base + np.uint64(k)] = 1.0
             if walked[a]:  # (a branch on `record_count[a]` too would wait for its load)
-                cursor[live, 0] = record_start[a]
-                cursor[live, 1] = connection_start[a]
-                cursor[live, 2] = record_start[a] + record_count[a]
-                cursor[live, 3] = value_base[a]
+                cursor_record[live] = record_start[a]
+                cursor_connection[live] = connection_start[a]
+                cursor_end[live] = record_start[a] + record_count[a]
+                cursor_base[live] = value_base[a]
                 live += 1
-        node0 = block_plan[b, NODE_START]
-        levels = block_plan[b, LEVELS]
+        node0 = plans.block_node_start[b]
+        levels = plans.block_levels[b]
         if recurrent and levels:
-            for at in range(node0, level_plan[node0 + levels - 1, NODES_TO]):
+            for at in range(node0, level_nodes_to[node0 + levels - 1]):
                 back_sum = zero
                 for e in range(back_start[at], back_start[at + 1]):
                     back_sum += edge_weight[e] * previous[np.uint64(edge_cell[e])]
                 delayed[at - node0] = back_sum
         for level_row in range(node0, node0 + levels):
-            start = level_plan[level_row, NODES_FROM]
-            for q in range(level_plan[level_row, BUCKETS_FROM], level_plan[level_row, BUCKETS_TO]):
-                size = bucket_plan[q, SIZE]
-                e = bucket_plan[q, EDGES_AT]
-                total_of = z[bucket_plan[q, NODES_AT] - start :][:size]
+            start = level_nodes_from[level_row]
+            for q in range(plans.level_buckets_from[level_row], plans.level_buckets_to[level_row]):
+                size = bucket_size[q]
+                e = bucket_edges_at[q]
+                total_of = z[plans.bucket_nodes_at[q] - start :][:size]
                 total_of[:] = zero
-                for _ in range(bucket_plan[q, FAN_IN]):
+                for _ in range(plans.bucket_fan_in[q]):
                     cell = edge_cell[e : e + size]
                     w = edge_weight[e : e + size]
                     for t in range(size):
                         total_of[t] += w[t] * values[np.uint64(cell[t])]
                     e += size
-            count = level_plan[level_row, NODES_TO] - start
+            count = level_nodes_to[level_row] - start
             if recurrent:  # loop-invariant: compiled as a copy of the loop without it
                 for i in range(count):
                     z[i] += delayed[start - node0 + i]
@@ -354,7 +380,7 @@ def population_step(
             sigmoid_block(z, y, scale, scale_bits, count)
             for i in range(count):
                 values[np.uint64(node_cell[start + i])] = y[i]
-            for o in range(level_plan[level_row, OTHERS_FROM], level_plan[level_row, OTHERS_TO]):
+            for o in range(plans.level_others_from[level_row], plans.level_others_to[level_row]):
                 at = others[o]
                 y_at = activate(node_activation[at], z[at - start])
                 values[np.uint64(node_cell[at])] = bounded(y_at) if recurrent else y_at
@@ -364,45 +390,45 @@ def population_step(
             walked_others = np.uint64(0)
             kept = 0
             for i in range(live):
-                r = np.uint64(cursor[i, 0])
-                c = np.uint64(cursor[i, 1])
-                end = np.uint64(cursor[i, 2])
-                base = np.uint64(cursor[i, 3])
-                while r < end and record[r, LEVEL] == level:
+                r = np.uint64(cursor_record[i])
+                c = np.uint64(cursor_connection[i])
+                end = np.uint64(cursor_end[i])
+                base = np.uint64(cursor_base[i])
+                while r < end and record_level[r] == level:
                     total = zero
-                    stop = c + np.uint64(record[r, FORWARD])
+                    stop = c + np.uint64(record_forward[r])
                     while c < stop:
                         total += weight[c] * values[base + np.uint64(source[c])]
                         c += u1
                     if recurrent:
                         back_sum = zero
-                        stop = c + np.uint64(record[r, BACK])
+                        stop = c + np.uint64(record_back[r])
                         while c < stop:
                             back_sum += weight[c] * previous[base + np.uint64(source[c])]
                             c += u1
                         total += back_sum
                     z[n] = record_response[r] * total if scaled else total
-                    target[0, n] = base + np.uint64(record[r, NODE])
+                    target_cell[n] = base + np.uint64(record_cell[r])
                     if record_activation[r] != 0:  # not a sigmoid: rewritten after the block
-                        target[1, walked_others] = n
-                        target[2, walked_others] = r
+                        target_sum[walked_others] = n
+                        target_record[walked_others] = r
                         walked_others += u1
                     n += u1
                     r += u1
-                cursor[kept, 0] = r  # an agent past its last level leaves the walk
-                cursor[kept, 1] = c
-                cursor[kept, 2] = end
-                cursor[kept, 3] = base
+                cursor_record[kept] = r  # an agent past its last level leaves the walk
+                cursor_connection[kept] = c
+                cursor_end[kept] = end
+                cursor_base[kept] = base
                 kept += 1 if r < end else 0
             live = kept
             sigmoid_block(z, y, scale, scale_bits, int(n))
             for i in range(int(n)):
-                values[np.uint64(target[0, i])] = y[i]
+                values[np.uint64(target_cell[i])] = y[i]
             for i in range(np.int64(walked_others)):
-                sum_at = np.uint64(target[1, i])
-                code = record_activation[np.uint64(target[2, i])]
+                sum_at = np.uint64(target_sum[i])
+                code = record_activation[np.uint64(target_record[i])]
                 y_at = activate(code, z[sum_at])
-                values[np.uint64(target[0, sum_at])] = bounded(y_at) if recurrent else y_at
+                values[np.uint64(target_cell[sum_at])] = bounded(y_at) if recurrent else y_at
             level += 1
         for a in range(first, last):
             base = np.uint64(value_base[a]) + np.uint64(k + 1)
