@@ -9,7 +9,7 @@ bit as the `Genome` that `get_genome` reads from it. Everything that evaluates a
 - Enabled genes only. Recurrent mode: a gene that closes a cycle among the enabled genes taken in
   innovation order (a self-loop included) is a back edge (`graph.gene_back_edges`), read from the
   previous step; the forward genes then always have an order.
-- Order: the toolkit's topological order of the forward genes in innovation order, then stably
+- Order: the toolkit's topological order of the forward genes (in gene order), then stably
   sorted by depth level (inputs and bias 0, any other node 1 + its deepest forward source). A
   level's nodes never feed each other, so any order within a level computes the same numbers.
 - In-edges: each node's forward genes, and apart its back edges, in gene order: every evaluator
@@ -86,14 +86,13 @@ def _nodes_of(kinds: np.ndarray, code: int) -> np.ndarray:
 
 @jit
 def row_layout(store: GenomeStore, row: int, recurrent: bool) -> Layout:
-    """The layout of the genome in `row` (the module's rules), in O(genes + nodes): a child is
-    laid out at every birth."""
+    """The layout of the genome in `row` (the module's rules), in O(genes + nodes) but for the
+    level sort, an insertion sort of a nearly sorted order: a child is laid out at every birth."""
     genes, count = store.conn_count[row], store.node_count[row]
-    inn = store.inn[row, :genes]
     src_ids, dst_ids = store.src[row, :genes], store.dst[row, :genes]
     enabled, weight = store.enabled[row, :genes], store.weight[row, :genes]
     back = (
-        gene_back_edges(inn, src_ids, dst_ids, enabled)
+        gene_back_edges(store.inn[row, :genes], src_ids, dst_ids, enabled)
         if recurrent
         else np.zeros(genes, dtype=np.bool_)
     )
@@ -120,8 +119,7 @@ def row_layout(store: GenomeStore, row: int, recurrent: bool) -> Layout:
             b += 1
     in_start, in_src, in_weight = _by_target(fsp, fdp, fw, count)
     back_start, back_src, back_weight = _by_target(bsp, bdp, bw, count)
-    by_innovation = np.argsort(inn[enabled & ~back])
-    topological = topological_order(fsp[by_innovation], fdp[by_innovation], count)
+    topological = topological_order(fsp, fdp, count)
     level = np.zeros(count, dtype=np.int64)
     evaluated = np.empty(topological.shape[0], dtype=np.int64)
     k = 0
@@ -133,8 +131,14 @@ def row_layout(store: GenomeStore, row: int, recurrent: bool) -> Layout:
             level[n] = deepest + 1
             evaluated[k] = n
             k += 1
-    evaluated = evaluated[:k]
-    order = evaluated[np.argsort(level[evaluated], kind="mergesort")]
+    order = evaluated[:k]
+    for i in range(1, k):  # stably by level: an insertion sort, as the topological order is
+        n = order[i]  # nearly sorted by level already
+        j = i
+        while j > 0 and level[order[j - 1]] > level[n]:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = n
     return Layout(
         order,
         level,
