@@ -5,7 +5,9 @@ The public API (README "Use it from Python"):
 - `load_config(name_or_path, overrides=None) -> Config`
 - `evolve(config, fitness, *, seed=0, out=None, progress=True) -> Result`: steady state
 - `run(config, *, seed=0, out=None) -> Result`: the config's own task, as `rtneat run`
+- `resume(out, fitness=None, *, reproductions=None) -> Result`: continue a run, as `rtneat resume`
 - `Population(config, *, seed=0)`: real time, for a world of one's own
+- `compile(kinds=None)`: compile the core ahead of time (`rtneat compile`)
 - `Genome`, `Network`, `Task`, `Replacement`, and the errors a user can act on.
 
 Names load on first use, so `import rtneat` (and the `rtneat` command) stays quick.
@@ -22,6 +24,8 @@ _EXPORTS = {
     "load_config": "rtneat.experiments.api",
     "evolve": "rtneat.experiments.api",
     "run": "rtneat.experiments.api",
+    "compile": "rtneat.experiments.api",
+    "resume": "rtneat.experiments.api",
     "Result": "rtneat.experiments.api",
     "Population": "rtneat.tasks.realtime",
     "Replacement": "rtneat.tasks.realtime",
@@ -31,6 +35,7 @@ _EXPORTS = {
     "Config": "rtneat.config",
     "RtneatError": "rtneat.errors",
     "ConfigError": "rtneat.errors",
+    "ConfigWarning": "rtneat.errors",
     "FitnessError": "rtneat.errors",
     "CheckpointError": "rtneat.errors",
     "InvalidGenomeError": "rtneat.errors",
@@ -41,6 +46,7 @@ __all__ = [
     "CheckpointError",
     "Config",
     "ConfigError",
+    "ConfigWarning",
     "FitnessError",
     "Genome",
     "InvalidGenomeError",
@@ -52,8 +58,10 @@ __all__ = [
     "RtneatError",
     "Task",
     "__version__",
+    "compile",
     "evolve",
     "load_config",
+    "resume",
     "run",
 ]
 
@@ -62,12 +70,13 @@ if TYPE_CHECKING:
     from rtneat.errors import (
         CheckpointError,
         ConfigError,
+        ConfigWarning,
         FitnessError,
         InvalidGenomeError,
         OutputError,
         RtneatError,
     )
-    from rtneat.experiments.api import Result, evolve, load_config, run
+    from rtneat.experiments.api import Result, compile, evolve, load_config, resume, run
     from rtneat.io.jsonio import Genome
     from rtneat.network.network import Network
     from rtneat.tasks.python import Task

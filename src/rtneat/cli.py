@@ -17,8 +17,8 @@ if PROGRAM:
 import functools
 import importlib
 import os
-import shutil
 import threading
+import warnings
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, NoReturn, Optional, ParamSpec
 
@@ -53,12 +53,11 @@ def note(message: str) -> None:
 
 
 def prepare(config: Config) -> None:
-    """Compile the core for this kind of run, or load it from the cache; on a first run on this
-    machine (minutes on two cores) one line says so, and another how long it took."""
-    from rtneat.experiments.runner import warm_up_core
-    from rtneat.jit import announce_compiling
+    """Compile the core for this kind of run, or load it from the cache; when it compiles, one
+    line says so, and another how long it took (`experiments.compiling`)."""
+    from rtneat.experiments.compiling import prepare as prepare_kind
 
-    announce_compiling(lambda: warm_up_core(config), note)
+    prepare_kind(config, note)
 
 
 def import_in_background(module: str) -> None:
@@ -90,12 +89,15 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
         if threading.current_thread() is threading.main_thread():  # start-up is over (the top)
             signal.signal(signal.SIGINT, signal.default_int_handler)
         try:
-            command(*args, **kwargs)
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_warning
+                command(*args, **kwargs)
         except RtneatError as exc:
             fail(str(exc))
         except OSError as exc:
             where = f"{exc.filename}: " if exc.filename else ""
-            fail(f"{where}{exc.strerror or exc}")
+            notes = "".join(f"; {n}" for n in getattr(exc, "__notes__", ()))
+            fail(f"{where}{exc.strerror or exc}{notes}")
         except MemoryError:
             fail("out of memory (use a smaller population.size or --agents)")
         except RecursionError:
@@ -109,6 +111,20 @@ def environment_errors(command: Callable[P, None]) -> Callable[P, None]:
             raise typer.Exit(130) from None
 
     return guarded
+
+
+def _show_warning(message: Warning | str, category: type[Warning], *args: object,
+                  **kwargs: object) -> None:  # fmt: skip
+    """A warning of rtneat's (a config that may not run as meant) as one line, as errors are."""
+    from rtneat.errors import ConfigWarning
+
+    if issubclass(category, ConfigWarning):
+        note(f"warning: {message}")
+    else:
+        _default_show_warning(message, category, *args, **kwargs)  # type: ignore[arg-type]
+
+
+_default_show_warning = warnings.showwarning
 
 
 def check_seed(seed: int, option: str = "--seed") -> None:
@@ -137,6 +153,24 @@ def list_experiments() -> None:
     width = max(map(len, items))
     for name, description in items.items():
         typer.echo(f"{name:<{width}}  {description}")
+
+
+@app.command("compile")
+@environment_errors
+def compile_core(
+    kinds: Annotated[
+        Optional[list[str]],  # noqa: UP045 - typer needs Optional here
+        typer.Argument(
+            help="Kinds of run: truth-table, recurrent, schedules, eda, python, vector-agents, "
+            "gymnasium, gymnasium-realtime, game (all by default).",
+            show_default=False,
+        ),
+    ] = None,
+) -> None:
+    """Compile the core ahead of time, so that runs of these kinds start at once."""
+    from rtneat.experiments.compiling import compile_kinds
+
+    compile_kinds(kinds or None, note)
 
 
 @app.command()
@@ -174,7 +208,6 @@ def run(
             f"{target} already holds a run ({', '.join(existing)}); "
             f"continue it with `rtneat resume {target}`, or pass --overwrite or another --out"
         )
-    created = not target.exists()
     import_in_background("rtneat.analysis.plots")  # for the plot at the end
     prepare(config)
     try:
@@ -197,10 +230,6 @@ def run(
     except KeyboardInterrupt:
         note(f"interrupted: what was done is saved in {target}; continue: rtneat resume {target}")
         raise typer.Exit(130) from None
-    except (RtneatError, OSError):
-        if created:
-            shutil.rmtree(target, ignore_errors=True)
-        raise
     typer.echo(_summary_line(result.summary(), target))
 
 
@@ -249,7 +278,7 @@ def resume(
     typer.echo(_summary_line(summary, run_dir))
 
 
-@app.command("eval")
+@app.command("eval", context_settings={"ignore_unknown_options": True})  # -0.7 is a value
 @environment_errors
 def eval_genome(
     genome_file: Annotated[Path, typer.Argument(help="A genome JSON file (best.json).")],
@@ -498,7 +527,8 @@ def game(
         _check_gif_memory(config, ticks or 0, gif_every)
     if headless:
         check_output_dir(out_dir or Path("runs") / f"{config.experiment.name}-seed{seed}", "--out")
-    else:
+    prepare(config)
+    if not headless:
         session = EvolvingGame(config, seed=seed, num_agents=agents)
     if headless:
         _run_game_headless(config, seed, agents, ticks or 0, out_dir, gif, gif_every)
@@ -543,9 +573,10 @@ def _run_game_headless(
             "replaced in this run"
         )
     recorder = GifRecorder(gif, every=gif_every) if gif is not None else None
-    created = not target.exists()
     try:
-        with locked(target):  # one writer; temp files a killed game left are removed
+        # One writer; temp files a killed game left are removed; a game that fails leaves no
+        # directory it created (and only one it created and holds the lock of).
+        with locked(target, discard_on_failure=True):
             run_ = run_headless(
                 config,
                 seed=seed,
@@ -559,10 +590,6 @@ def _run_game_headless(
         saved = f" and {gif}" if recorder is not None and recorder.frames else ""
         note(f"interrupted: metrics, summary and the final frame are written to {target}{saved}")
         raise typer.Exit(130) from None
-    except BaseException:
-        if created:  # a game that failed leaves no directory
-            shutil.rmtree(target, ignore_errors=True)
-        raise
     typer.echo(_game_summary_line(run_.summary(), target))
 
 

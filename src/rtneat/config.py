@@ -10,6 +10,7 @@ value and what is allowed (`mutation.add_node_prob: 1.7 is not a probability in 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -17,6 +18,7 @@ import os
 import tomllib
 import types
 import typing
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -25,7 +27,7 @@ from typing import Any, Literal, get_args, get_origin
 
 import tomli_w
 
-from rtneat.errors import ConfigError
+from rtneat.errors import ConfigError, ConfigWarning
 
 Check = Callable[[Any], str | None]  # returns what is allowed when the value is not
 
@@ -34,6 +36,8 @@ Check = Callable[[Any], str | None]  # returns what is allowed when the value is
 # add; a standard deviation or step beyond MAX_DEV overflows float64 sums of squares in eq. 9;
 # worlds beyond MAX_WORLD pixels are frames the renderer cannot allocate.
 MAX_COUNT = 2**62
+# The most a raw fitness may be: any population of these (|P| ≤ MAX_COUNT) sums finitely.
+MAX_FITNESS = 1e100
 MAX_DEV = 1e6
 MAX_WORLD = 10_000.0
 MAX_TICK_RATE = 10_000
@@ -476,6 +480,15 @@ class Config:
         text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def __post_init__(self) -> None:
+        """Every key checked as loading checks it, however the Config is made (`replace`,
+        `dataclasses.replace`, by hand): the compiled core trusts what it is given."""
+        for name, kind in section_types().items():
+            section = getattr(self, name)
+            if not isinstance(section, kind):
+                raise ConfigError(f"{name}: {_describe(section)} is not a {kind.__name__}")
+            _check_section(name, section)
+
     def replace(self, **sections: Any) -> Config:
         return dataclasses.replace(self, **sections)
 
@@ -559,25 +572,40 @@ def _coerce(path: str, value: Any, hint: Any) -> Any:
 
 
 def _build_section(name: str, cls: type, values: Mapping[str, Any]) -> Any:
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for key, value in values.items():
-        path = f"{name}.{key}"
+    """The section of `values`, unknown keys refused (the values are checked by `Config`)."""
+    fields = [f.name for f in dataclasses.fields(cls)]
+    for key in values:
         if key not in fields:
             allowed = ", ".join(fields)
-            raise ConfigError(f"{path}: unknown key (the keys of [{name}] are: {allowed})")
-        coerced = _coerce(path, value, hints[key])
-        check = fields[key].metadata.get("check")
+            raise ConfigError(f"{name}.{key}: unknown key (the keys of [{name}] are: {allowed})")
+    return cls(**values)
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _check_section(name: str, section: Any) -> None:
+    """Each key of `section` of the right type and range, or ConfigError naming its path; an
+    int given for a float is stored as the float (as loading does)."""
+    kind: type = type(section)
+    hints = _hints(kind)
+    for f in dataclasses.fields(section):
+        path = f"{name}.{f.name}"
+        value = getattr(section, f.name)
+        coerced = _coerce(path, value, hints[f.name])
+        check = f.metadata.get("check")
         problem = check(coerced) if check is not None else None
         if problem:
             raise ConfigError(f"{path}: {_describe(value)} {problem}")
-        kwargs[key] = coerced
-    return cls(**kwargs)
+        if coerced is not value:
+            object.__setattr__(section, f.name, coerced)  # the same value, in its own type
 
 
+@functools.cache
 def section_types() -> dict[str, type]:
-    hints = typing.get_type_hints(Config)
+    hints = _hints(Config)
     return {f.name: hints[f.name] for f in dataclasses.fields(Config)}
 
 
@@ -911,5 +939,35 @@ def load_config(
 ) -> Config:
     """Read a TOML experiment file, apply `--set` overrides (text) and `values` (Python values
     by "section.key") and validate everything once."""
-    data = merge_overrides(read_toml(path), overrides or [])
-    return config_from_dict(merge_values(data, values or {}))
+    data = read_toml(path)
+    merged = merge_values(merge_overrides(data, overrides or []), values or {})
+    given = {".".join(parse_override(text)[:2]) for text in overrides or []}
+    return config_from_dict(_retasked(path, data, merged, given | set(map(str, values or {}))))
+
+
+def _retasked(path: Path, data: dict[str, Any], merged: dict[str, Any],
+              given: set[str]) -> dict[str, Any]:  # fmt: skip
+    """`merged` as it runs when the overrides change the file's task type: named for the new
+    task ("xor3-tuned-python"; an `experiment.name` given wins), with a warning when it keeps
+    the file's `run.stop_fitness`, set for the file's own task's scale of fitness."""
+
+    def get(tree: Any, section: str, key: str) -> Any:
+        part = tree.get(section) if isinstance(tree, dict) else None
+        return part.get(key) if isinstance(part, dict) else None
+
+    before, after = get(data, "task", "type") or "truth_table", get(merged, "task", "type")
+    if not isinstance(after, str) or after == before:
+        return merged
+    name = get(data, "experiment", "name") or path.stem
+    experiment = merged.get("experiment", {})
+    if "experiment.name" not in given and isinstance(name, str) and isinstance(experiment, dict):
+        merged = {**merged, "experiment": {**experiment, "name": f"{name}-{after}"[:MAX_NAME]}}
+    stop = get(data, "run", "stop_fitness")
+    if stop is not None and "run.stop_fitness" not in given:
+        warnings.warn(
+            f"task.type: {after!r} replaces {name}'s {before!r}, and run.stop_fitness {stop} is "
+            f"{name}'s, for its own task: set run.stop_fitness for yours",
+            ConfigWarning,
+            stacklevel=5,  # the caller of rtneat.load_config
+        )
+    return merged

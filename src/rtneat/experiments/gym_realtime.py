@@ -18,7 +18,6 @@ very same trajectories.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from rtneat.config import Config, config_from_dict, validate
+from rtneat.errors import FitnessError, RtneatError
 from rtneat.experiments.runfiles import RunFiles, crossed, read_checkpoint
 from rtneat.genome.genome import Genome
 from rtneat.io.checkpoint import refused_as_corrupt
@@ -33,7 +33,7 @@ from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint
 from rtneat.network.network import Network
 from rtneat.tasks.gym import RealtimeEpisodes, Verification, check_env, draw_seeds, solve_return
 from rtneat.tasks.python import transform_fitness
-from rtneat.tasks.realtime import Population
+from rtneat.tasks.realtime import Population, prepare_population
 
 # The population's fields beside `Run`'s layout (`Population.state`).
 REALTIME_KEYS = ("kind", "inputs", "outputs", "dtype", "min_lifetime", "fitness",
@@ -51,21 +51,8 @@ def realtime_checkpoint(path: Path) -> bool:
 
 
 def warm_up_realtime(config: Config) -> None:
-    """Compile (or load) what a real-time run calls: a tiny population ticked past its first
-    replacements, its fitness set from Python as the run sets it (no env is made)."""
-    from rtneat.config import TaskConfig
-
-    small = config.replace(
-        population=dataclasses.replace(
-            config.population, size=4, target_species=1, min_lifetime=1.0
-        ),
-        task=TaskConfig(type="python", inputs=1, outputs=1),
-    )
-    population = Population(small, seed=0)
-    for _ in range(4):
-        population.activate(np.zeros((4, 1)))
-        population.fitness[:] = 0.5
-        population.tick()
+    """Compile (or load) what a real-time run calls (no env is made)."""
+    prepare_population(config)
 
 
 class RealtimeGymRun(RunFiles):
@@ -121,7 +108,19 @@ class RealtimeGymRun(RunFiles):
         return self.population.core
 
     def _step(self, budget: int) -> None:
-        self._tick()
+        """One env step of every brain; what the caller's env raises (or a step that breaks
+        Gymnasium's contract: a wrong observation shape, the old 4-tuple, a None reward) is
+        one line, as in steady state, and the tick it broke is never checkpointed."""
+        try:
+            self._tick()
+        except (RtneatError, KeyboardInterrupt):
+            raise
+        except Exception as exc:
+            self.consistent = False
+            raise FitnessError(
+                f"task.env_id {self.config.task.env_id!r}: a real-time step failed "
+                f"({type(exc).__name__}: {' '.join(str(exc).split())[:300]})"
+            ) from exc
 
     def _tick(self) -> None:
         world, population = self.world, self.population

@@ -16,10 +16,19 @@ import json
 import math
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from rtneat.config import MAX_COUNT, Config, config_from_dict, read_toml, with_added_keys
+from rtneat.config import (
+    MAX_COUNT,
+    MAX_FITNESS,
+    Config,
+    config_from_dict,
+    read_toml,
+    task_shape,
+    with_added_keys,
+)
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.genome.genome import first_hidden_id
 
@@ -96,8 +105,8 @@ def _count(value: Any, where: str, low: int = 0, high: int = MAX_COUNT) -> int:
 
 def _fitness(value: Any, where: str) -> float:
     ok = isinstance(value, int | float) and not isinstance(value, bool)
-    if not ok or not math.isfinite(value) or value < 0:
-        raise _fail(where, value, "is not a finite number ≥ 0")
+    if not ok or not math.isfinite(value) or not 0 <= value <= MAX_FITNESS:
+        raise _fail(where, value, f"is not a finite number in [0, {MAX_FITNESS:g}]")
     return float(value)
 
 
@@ -124,15 +133,29 @@ def validate_checkpoint(data: Any, metrics_fields: Sequence[str] = ()) -> None:
     _field(data, "schedule_rng", dict, "")
     _field(data, "schedule", dict, "")
     population = _field(data, "population", dict, "")
-    reproductions = validate_population(population, size)
-    _validate_problem(_field(data, "problem", dict, ""), config.task, population["genomes"])
+    realtime = data.get("realtime")  # a real-time run's (gym_realtime): eq. 11's m in ticks
+    lifetime = realtime.get("min_lifetime") if isinstance(realtime, dict) else None
+    per_tick = replacements_per_tick(config, _count(lifetime, "realtime.min_lifetime")
+                                     if lifetime is not None else 0)  # fmt: skip
+    reproductions = validate_population(population, size, per_tick)
+    genomes = _genomes(population) + [("best_genome", data["best_genome"])]
+    _validate_problem(_field(data, "problem", dict, ""), config.task, genomes)
     _validate_metrics(_field(data, "metrics", list, ""), metrics_fields, reproductions)
 
 
-def validate_population(population: Any, size: int) -> int:
+def replacements_per_tick(config: Config, min_lifetime: int) -> Fraction:
+    """The most replacements a tick makes: |P|·I/m when eq. 11 makes several a tick (m in
+    ticks), else one (`tasks.realtime.replacement_rate`, which this layer cannot import)."""
+    if min_lifetime <= 0:
+        return Fraction(1)
+    pop = config.population
+    return max(Fraction(1), Fraction(pop.size) * Fraction(pop.ineligible_fraction) / min_lifetime)
+
+
+def validate_population(population: Any, size: int, per_tick: Fraction = Fraction(1)) -> int:
     """The population part of a checkpoint (`evolution.state.core_to_dict`): one genome, raw
     fitness ≥ 0 and age per agent, counters, every slot in exactly one species; its
-    reproductions."""
+    reproductions (at most `per_tick` a tick)."""
     _field(population, "rng", dict, "population")
     for key in ("genomes", "fitness", "age"):
         items = _field(population, key, list, "population")
@@ -148,8 +171,12 @@ def validate_population(population: Any, size: int) -> int:
     reproductions = _count(
         _field(population, "reproductions", int, "population"), "population.reproductions"
     )
-    if reproductions > ticks:
-        raise _fail("population.reproductions", reproductions, f"is more than the {ticks} ticks")
+    most = math.floor(ticks * per_tick)
+    if reproductions > most:
+        allowed = f"is more than the {ticks} ticks" if per_tick == 1 else (
+            f"is more than the {most} replacements eq. 11 makes in the {ticks} ticks"
+        )  # fmt: skip
+        raise _fail("population.reproductions", reproductions, allowed)
     _validate_species(_field(population, "speciation", dict, "population"), size)
     return reproductions
 
@@ -177,9 +204,10 @@ def validate_saved_population(data: Any, *, network_state: bool = True) -> None:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise _fail(f"fitness[{slot}]", value, "is not a number")
     population = _field(data, "population", dict, "")
-    validate_population(population, size)
+    lifetime = _count(data["min_lifetime"], "min_lifetime")
+    validate_population(population, size, replacements_per_tick(config, lifetime))
     _validate_registry(
-        _field(data, "registry", dict, ""), first_hidden_id(inputs, outputs), population["genomes"]
+        _field(data, "registry", dict, ""), first_hidden_id(inputs, outputs), _genomes(population)
     )
     if not network_state:
         return
@@ -219,14 +247,27 @@ def _validate_species(speciation: dict[str, Any], size: int) -> None:
         raise CheckpointError(f"{where}.species: slot {missing[0]} is in no species")
 
 
-def _validate_problem(problem: dict[str, Any], task: Any, genomes: list[Any]) -> None:
-    if task.type != "truth_table":
+def _genomes(population: dict[str, Any]) -> list[tuple[str, Any]]:
+    """Every genome a (validated) population part holds, named: its agents' and its species'
+    representatives (each goes into the store)."""
+    named = [(f"population.genomes[{slot}]", g) for slot, g in enumerate(population["genomes"])]
+    for i, species in enumerate(population["speciation"]["species"]):
+        named.append((f"population.speciation.species[{i}].representative",
+                      species["representative"]))  # fmt: skip
+    return named
+
+
+def _validate_problem(problem: dict[str, Any], task: Any, genomes: list[tuple[str, Any]]) -> None:
+    """The registry of a run of networks (every task but the vector agents') against its
+    genomes; the input and output ids below it where the config gives the shape (a
+    Gymnasium env's spaces give it, and no env is made here)."""
+    if task.type not in ("truth_table", "python", "gymnasium"):
         return
-    fixed = first_hidden_id(len(task.inputs[0]), len(task.outputs[0]))
+    fixed = 0 if task.type == "gymnasium" else first_hidden_id(*task_shape(task))
     _validate_registry(_field(problem, "registry", dict, "problem"), fixed, genomes, "problem.")
 
 
-def _validate_registry(registry: dict[str, Any], fixed: int, genomes: list[Any],
+def _validate_registry(registry: dict[str, Any], fixed: int, genomes: list[tuple[str, Any]],
                        prefix: str = "") -> None:  # fmt: skip
     """Innovation ids in range, and every genome's nodes below the registry's next node id."""
     where = f"{prefix}registry"
@@ -242,23 +283,32 @@ def _validate_registry(registry: dict[str, Any], fixed: int, genomes: list[Any],
             for value in entry[:2]:
                 _count(value, at, 0, next_node - 1)
             _count(entry[2], at, fixed if key == "splits" else 0, top - 1)
-    for slot, genome in enumerate(genomes):
+    for name, genome in genomes:
         for node_id in _node_ids(genome):
             if isinstance(node_id, int) and node_id >= next_node:
+                raise _fail(f"{name} node", node_id, f"is not below {where}.next_node")
+        for innovation in _column(genome, "connections", "innovation"):
+            if isinstance(innovation, int) and not 0 <= innovation < next_innovation:
                 raise _fail(
-                    f"population.genomes[{slot}] node", node_id, f"is not below {where}.next_node"
+                    f"{name} connection innovation",
+                    innovation,
+                    f"is not in [0, {where}.next_innovation)",
                 )
 
 
 def _node_ids(genome: Any) -> list[Any]:
-    """A genome's node ids as written, in rows (version 1) or columns (version 2); what is
-    not an id is left to the genome's own validation."""
-    nodes = genome.get("nodes") if isinstance(genome, dict) else None
-    if isinstance(nodes, dict):
-        ids = nodes.get("id")
-        return ids if isinstance(ids, list) else []
-    if isinstance(nodes, list):
-        return [node.get("id") for node in nodes if isinstance(node, dict)]
+    return _column(genome, "nodes", "id")
+
+
+def _column(genome: Any, genes: str, key: str) -> list[Any]:
+    """One field of a genome's nodes or connections as written, in rows (version 1) or
+    columns (version 2); what is not an id is left to the genome's own validation."""
+    items = genome.get(genes) if isinstance(genome, dict) else None
+    if isinstance(items, dict):
+        values = items.get(key)
+        return values if isinstance(values, list) else []
+    if isinstance(items, list):
+        return [item.get(key) for item in items if isinstance(item, dict)]
     return []
 
 

@@ -21,7 +21,9 @@ the schedules and the world (`Streams`): the world's stream is the caller's.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import sys
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -30,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from rtneat.config import Config, config_from_dict, task_shape
+from rtneat.config import MAX_TASK_WIDTH, Config, TaskConfig, config_from_dict, task_shape
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.evolution.core import replace_due, schedule, tick_ages
 from rtneat.evolution.state import (
@@ -56,7 +58,7 @@ from rtneat.io.jsonio import (
     load_checkpoint,
     save_checkpoint,
 )
-from rtneat.jit import Compiled
+from rtneat.jit import Compiled, compile_notice
 from rtneat.network.population import PopulationNetwork
 from rtneat.tasks.python import check_scores
 from rtneat.version import __version__
@@ -104,6 +106,31 @@ def replacement_rate(size: int, ineligible_fraction: float, min_lifetime: int) -
     return Fraction(size) * Fraction(ineligible_fraction) / Fraction(min_lifetime)
 
 
+_PREPARED: set[tuple[str, ...]] = set()
+
+
+def prepare_population(config: Config, dtype: DTypeLike = np.float64) -> None:
+    """Compile (or load) what a `Population` of `config`'s modes calls, once a process: a tiny
+    population ticked past its first replacements, its fitness set from Python as a world sets
+    it. When it compiles, one line on stderr says so, and another how long it took."""
+    key = (config.network.mode, config.schedule.kind, np.dtype(dtype).str)
+    if key in _PREPARED:
+        return
+    _PREPARED.add(key)
+    small = config.replace(
+        population=dataclasses.replace(
+            config.population, size=4, target_species=1, min_lifetime=1.0
+        ),
+        task=TaskConfig(type="python", inputs=1, outputs=1),
+    )
+    with compile_notice(lambda line: print(line, file=sys.stderr, flush=True)):
+        population = Population(small, seed=0, dtype=dtype)
+        for _ in range(4):
+            population.activate(np.zeros((4, 1)))
+            population.fitness[:] = 0.5
+            population.tick()
+
+
 class Population:
     """rtNEAT in real time over NEAT networks; see the module docstring for one tick.
 
@@ -126,8 +153,25 @@ class Population:
                 'own world: use task.type = "python" with task.inputs and task.outputs (the '
                 "game runs with `rtneat game`)"
             )
+        if config.task.type == "gymnasium" and (inputs is None or outputs is None):
+            raise ConfigError(
+                f"task.type: 'gymnasium' ({config.task.env_id}): the env's spaces give the "
+                "networks' shape, and rtneat.Population makes no env: pass inputs= and outputs= "
+                "(or run the env with `rtneat run`)"
+            )
         shape = task_shape(config.task)
-        k, m = inputs or shape[0], outputs or shape[1]
+        k = shape[0] if inputs is None else inputs
+        m = shape[1] if outputs is None else outputs
+        for key, count in (("inputs", k), ("outputs", m)):
+            if (
+                isinstance(count, bool)
+                or not isinstance(count, int | np.integer)
+                or not (1 <= count <= MAX_TASK_WIDTH)
+            ):
+                raise ConfigError(
+                    f"{key}: {count!r} is not a count of network {key} in [1, {MAX_TASK_WIDTH}]"
+                )
+        k, m = int(k), int(m)
         streams = Streams.from_seed(seed)
         registry = new_registry(first_hidden_id(k, m))
         pop, net = config.population, config.network
@@ -159,6 +203,7 @@ class Population:
                streams: Streams, min_lifetime: int, dtype: DTypeLike) -> None:  # fmt: skip
         if len(genomes) < 2:
             raise ConfigError(f"population.size: {len(genomes)} agents; rtNEAT needs at least 2")
+        prepare_population(config, dtype)
         self.config = config
         self.seed = seed
         self.streams = streams
