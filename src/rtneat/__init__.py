@@ -31,7 +31,7 @@ _EXPORTS = {
     "Replacement": "rtneat.tasks.realtime",
     "Task": "rtneat.tasks.python",
     "Genome": "rtneat.io.jsonio",
-    "Network": "rtneat.network.rownet",
+    "Network": "rtneat.network.network",
     "Config": "rtneat.config",
     "RtneatError": "rtneat.errors",
     "ConfigError": "rtneat.errors",
@@ -78,7 +78,7 @@ if TYPE_CHECKING:
     )
     from rtneat.experiments.api import Result, compile, evolve, load_config, resume, run
     from rtneat.io.jsonio import Genome
-    from rtneat.network.rownet import Network
+    from rtneat.network.network import Network
     from rtneat.tasks.python import Task
     from rtneat.tasks.realtime import Population, Replacement
 

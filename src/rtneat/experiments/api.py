@@ -19,7 +19,7 @@ from rtneat.errors import CheckpointError, ConfigError, ConfigWarning
 from rtneat.experiments.compiling import compile_kinds, prepare
 from rtneat.experiments.runner import AnyRun, Reporter, run_experiment
 from rtneat.io.jsonio import Genome, genome_from_dict
-from rtneat.network.rownet import Network
+from rtneat.network.network import Network
 from rtneat.tasks.python import FunctionTask, SteadyTask, as_task, function_name
 from rtneat.tasks.registry import STEADY_TASKS
 
