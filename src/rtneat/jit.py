@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import inspect
 import os
+import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -77,6 +78,35 @@ def jit(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
     )(fn)
 
 
+def _overload_for(stub: Any, on: int, names: list[str], cls: type, impl: Any) -> None:
+    """`impl` as numba's implementation of `stub` for arguments whose `on`-th is a `cls`: its
+    own Python function, its parameters renamed to the stub's (numba matches an overload's
+    names with its implementation's), compiled inside each caller (inlined at numba's level if
+    `impl` is `jit(inline=True)`), not through a dispatcher of its own and one more library."""
+    from numba.extending import overload
+
+    function = impl.py_func
+    code = function.__code__
+    if code.co_argcount != len(names) or set(names) & set(code.co_varnames[len(names) :]):
+        raise TypeError(f"{function.__qualname__}: its parameters must be those of {stub.__name__}")
+    renamed = types.FunctionType(
+        code.replace(co_varnames=(*names, *code.co_varnames[len(names) :])),
+        function.__globals__,
+        function.__name__,
+        function.__defaults__,
+        function.__closure__,
+    )
+
+    def typing(*args: Any) -> Any:
+        kind = STRUCT_CLASSES.get(type(args[on])) or getattr(args[on], "instance_class", None)
+        return renamed if kind is cls else None
+
+    typing.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
+        [inspect.Parameter(n, _POSITIONAL) for n in names]
+    )
+    overload(stub, inline=impl.targetoptions.get("inline", "never"))(typing)
+
+
 STRUCT_CLASSES: dict[type, type] = {}  # a struct's numba type class -> its class (`structs`)
 
 
@@ -89,6 +119,7 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
 
     def wrap(fn: Callable[..., Any]) -> Any:
         impls: dict[type, Any] = {}
+        names = list(inspect.signature(fn).parameters)
 
         @functools.wraps(fn)
         def stub(*args: Any) -> Any:
@@ -97,35 +128,12 @@ def generic(on: int = 0) -> Callable[[Callable[..., Any]], Any]:
         def register(cls: type) -> Callable[[Any], Any]:
             def add(impl: Any) -> Any:
                 impls[cls] = impl
+                if jit_enabled():
+                    _overload_for(stub, on, names, cls, impl)
                 return impl
 
             return add
 
-        if jit_enabled():
-            from numba.extending import overload
-
-            # numba matches an overload's parameters (names and annotations) with its
-            # implementation's: both take the stub's names, unannotated.
-            names = list(inspect.signature(fn).parameters)
-            plain = inspect.Signature([inspect.Parameter(n, _POSITIONAL) for n in names])
-            adapters: dict[type, Any] = {}
-
-            def typing(*args: Any) -> Any:
-                cls = STRUCT_CLASSES.get(type(args[on])) or getattr(
-                    args[on], "instance_class", None
-                )
-                if cls not in impls:
-                    return None
-                if cls not in adapters:
-                    params = ", ".join(names)
-                    source = f"def adapter({params}):\n    return impl({params})\n"
-                    scope: dict[str, Any] = {"impl": impls[cls]}
-                    exec(source, scope)  # noqa: S102 - a fixed template over the stub's names
-                    adapters[cls] = scope["adapter"]
-                return adapters[cls]
-
-            typing.__signature__ = plain  # type: ignore[attr-defined]
-            overload(stub)(typing)
         stub.register = register  # type: ignore[attr-defined]
         return stub
 
