@@ -24,6 +24,7 @@ $(VENV)/.installed-bench: pyproject.toml | $(BIN)/python
 	touch $@ $(VENV)/.installed-test $(VENV)/.installed
 
 demo: $(VENV)/.installed
+	@echo "rtneat run xor3: the first run on a machine compiles rtneat's core first (about a minute on 2 cores; later runs load it)"
 	$(BIN)/rtneat run xor3 --seed $(SEED) --out runs/demo-xor3 --overwrite
 
 test: $(VENV)/.installed-test

@@ -81,8 +81,9 @@ def jit(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
 def _overload_for(stub: Any, on: int, names: list[str], cls: type, impl: Any) -> None:
     """`impl` as numba's implementation of `stub` for arguments whose `on`-th is a `cls`: its
     own Python function, its parameters renamed to the stub's (numba matches an overload's
-    names with its implementation's), compiled inside each caller (inlined at numba's level if
-    `impl` is `jit(inline=True)`), not through a dispatcher of its own and one more library."""
+    names with its implementation's), compiled for its callers and linked into them (LLVM may
+    inline it), not through an adapter of its own and one more library. (Inlined at numba's
+    level, the small ones made numba warn of a variable out of scope.)"""
     from numba.extending import overload
 
     function = impl.py_func
@@ -104,7 +105,7 @@ def _overload_for(stub: Any, on: int, names: list[str], cls: type, impl: Any) ->
     typing.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
         [inspect.Parameter(n, _POSITIONAL) for n in names]
     )
-    overload(stub, inline=impl.targetoptions.get("inline", "never"))(typing)
+    overload(stub)(typing)
 
 
 STRUCT_CLASSES: dict[type, type] = {}  # a struct's numba type class -> its class (`structs`)

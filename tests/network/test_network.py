@@ -72,3 +72,40 @@ def test_one_row_in_gives_one_row_out_and_a_wrong_width_is_refused() -> None:
         network.activate(np.zeros((2, 4)))
     assert isinstance(network, Network)
     assert "3 inputs, 2 outputs" in repr(network)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 40),
+    mode=st.sampled_from(MODES),
+    at=st.integers(0, 10_000),
+    value=st.integers(-(2**40), 2**40),
+    float_at=st.integers(0, 10_000),
+    number=st.floats(allow_nan=True, allow_infinity=True),
+)
+def test_a_network_from_a_damaged_code_is_refused_or_runs_never_crashes(
+    seed: int, mode: Mode, at: int, value: int, float_at: int, number: float
+) -> None:
+    """Compiled code reads a code unchecked, so Network checks it: one entry changed anywhere
+    gives a ValueError or a network that runs (never a read outside its arrays)."""
+    ints, floats = Network.from_genome(population(seed, mode, mixed=True)[0][-1]).code()
+    ints[at % len(ints)] = value
+    if len(floats):
+        floats[float_at % len(floats)] = number
+    try:
+        net = Network(ints, floats, mode == "recurrent")
+    except ValueError:
+        return
+    rows = np.zeros((2, net.inputs))
+    assert net.activate(rows).shape == (2, net.outputs)
+
+
+def test_a_networks_shape_is_read_only_and_its_code_a_copy() -> None:
+    net = Network.from_genome(population(3, "feedforward", mixed=True)[0][-1])
+    ints, floats = net.code()
+    rebuilt = Network(ints, floats, False)
+    ints[:] = -1  # the network holds its own copy
+    with pytest.raises(AttributeError):
+        rebuilt.inputs = 1  # type: ignore[misc]
+    rows = np.zeros((3, net.inputs))
+    assert np.array_equal(rebuilt.activate(rows), net.activate(rows))

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rtneat.genome.store import GenomeStore, new_store, put_genome
+from rtneat.genome.store import ACTIVATION_CODES, GenomeStore, new_store, put_genome
 from rtneat.jit import Compiled, jit
 from rtneat.network.activations import activate, bounded
 from rtneat.network.layout import Layout, row_layout
@@ -133,6 +133,38 @@ def code_fits(ints: NDArray[np.int64], floats: NDArray[np.float64]) -> bool:
                 and len(floats) == counts[3] + counts[5] + counts[6])  # fmt: skip
 
 
+def check_code(ints: NDArray[np.int64], floats: NDArray[np.float64]) -> None:
+    """Raise `ValueError` unless (ints, floats) is a code `pack` could have written: sizes that
+    add up, every node index within the network, edge ranges within the edges, known
+    activations. (Compiled code reads it unchecked.)"""
+    if ints.ndim != 1 or floats.ndim != 1 or not code_fits(ints, floats):
+        raise ValueError("not a network's code: its sizes do not add up (use Network.code())")
+    counts = ints[:_SIZES].tolist()
+    parts, at = [], _SIZES + 1
+    for n in counts:
+        parts.append(ints[at : at + n])
+        at += n
+    order, level, in_start, src, back_start, back_src, activation, inp, out, bias = parts
+    count, edges, backs = counts[6], counts[3], counts[5]
+    within = (order, src, back_src, inp, out, bias)
+    if (
+        len(level) != count
+        or len(in_start) != count + 1
+        or len(back_start) != count + 1
+        or ints[_SIZES] not in (0, 1)
+        or any(len(p) and (p.min() < 0 or p.max() >= count) for p in within)
+        or (activation.min(initial=0) < 0 or activation.max(initial=0) >= len(ACTIVATION_CODES))
+        or not _ranges(in_start, edges)
+        or not _ranges(back_start, backs)
+        or not np.isfinite(floats).all()
+    ):
+        raise ValueError("not a network's code: an index or a range lies outside the network")
+
+
+def _ranges(start: NDArray[np.int64], total: int) -> bool:
+    return bool(start[0] >= 0 and start[-1] <= total and (np.diff(start) >= 0).all())
+
+
 @jit
 def row_code(store: GenomeStore, row: int, recurrent: bool) -> Any:
     """`pack(row_layout(...))`: the row's network as two flat arrays."""
@@ -166,14 +198,41 @@ class Network:
     truth-table scorer: one fixed order of operations, libm's `exp`.
     """
 
-    __slots__ = ("_ints", "_floats", "inputs", "outputs", "recurrent", "_state")
+    __slots__ = ("_ints", "_floats", "_inputs", "_outputs", "_recurrent", "_state")
 
-    def __init__(self, ints: NDArray[np.int64], floats: NDArray[np.float64], recurrent: bool):
+    def __init__(self, ints: ArrayLike, floats: ArrayLike, recurrent: bool) -> None:
+        """A network from its packed code (`code()`), checked first: compiled code trusts
+        every index in it, so a code `pack` could not have written raises `ValueError`."""
+        ints, floats = np.array(ints, dtype=np.int64), np.array(floats, dtype=np.float64)
+        check_code(ints, floats)
+        self._set(ints, floats, bool(recurrent))
+
+    @classmethod
+    def _trusted(cls, ints: NDArray[np.int64], floats: NDArray[np.float64],
+                 recurrent: bool) -> Network:  # fmt: skip
+        """A network from a code compiled code just packed (every child's, unchecked)."""
+        network = cls.__new__(cls)
+        network._set(ints, floats, recurrent)
+        return network
+
+    def _set(self, ints: NDArray[np.int64], floats: NDArray[np.float64], recurrent: bool) -> None:
         self._ints, self._floats = ints, floats
-        self.inputs = int(ints[7])
-        self.outputs = int(ints[8])
-        self.recurrent = recurrent
+        self._inputs = int(ints[7])
+        self._outputs = int(ints[8])
+        self._recurrent = recurrent
         self._state = np.zeros((0, 0))
+
+    @property
+    def inputs(self) -> int:
+        return self._inputs
+
+    @property
+    def outputs(self) -> int:
+        return self._outputs
+
+    @property
+    def recurrent(self) -> bool:
+        return self._recurrent
 
     @classmethod
     def from_genome(cls, genome: Genome) -> Network:
@@ -183,12 +242,12 @@ class Network:
         ints, floats = _row_code(store, 0, recurrent)
         if code_cyclic(ints):
             raise ValueError("a feed-forward genome whose enabled genes form a cycle")
-        return cls(ints, floats, recurrent)
+        return cls._trusted(ints, floats, recurrent)
 
     @classmethod
     def from_row(cls, store: GenomeStore, row: int, recurrent: bool) -> Network:
         ints, floats = _row_code(store, row, recurrent)
-        return cls(ints, floats, recurrent)
+        return cls._trusted(ints, floats, recurrent)
 
     def activate(self, rows: ArrayLike) -> NDArray[np.float64]:
         """Outputs for each input row: `(n, inputs)` → `(n, outputs)`; one row `(inputs,)` →

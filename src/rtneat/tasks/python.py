@@ -310,7 +310,7 @@ class Evaluator:
 
     def __call__(self, slot: int, ints: NDArray[np.int64], floats: NDArray[np.float64]) -> float:
         try:
-            score = self.task.evaluate(Network(ints, floats, self.recurrent))
+            score = self.task.evaluate(Network._trusted(ints, floats, self.recurrent))
         except BaseException as exc:  # KeyboardInterrupt too: compiled code cannot raise it
             self.error = exc
             self.error_slot = slot
