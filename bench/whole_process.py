@@ -153,6 +153,33 @@ def xor3_whole_run(session: Session) -> list[Row]:
 
 
 @benchmark
+def xor3_long_run(session: Session) -> list[Row]:
+    """`rtneat run xor3` of 100,000 reproductions, checkpoints included, against neat-python's
+    2,000 generations × 50 (issue 19: at most 0.5×)."""
+    long = 100_000
+    medians = interleaved(
+        session,
+        {
+            "rtneat xor3 100k": rtneat_run(
+                session, "xor3", "xor3-long", f"run.reproductions={long}"
+            ),
+            "neat-python 100k": neat_python(long // POPULATION),
+        },
+        session.repeats(1, 3),
+    )
+    return [
+        Row(
+            f"xor3 whole run, {long:,} reproductions (warm cache, checkpoints written)",
+            medians["rtneat xor3 100k"],
+            "s",
+            f"neat-python {long // POPULATION} gen × {POPULATION}",
+            medians["neat-python 100k"],
+            "≤ 0.5×",
+        )
+    ]
+
+
+@benchmark
 def xor3_marginal(session: Session) -> list[Row]:
     """Slope per reproduction (1,000 → 6,000) against neat-python's per evaluation (20 → 120)."""
     medians = interleaved(
