@@ -50,6 +50,7 @@ from rtneat.tasks.steady_state import (
     INVALID,
     NEED_ROOM,
     evolve,
+    evolve_unscheduled,
     metrics_rows,
     new_metrics_log,
     score_all,
@@ -107,6 +108,7 @@ class Run(RunFiles):
         # Scored at birth, the initial agents are fully judged: eligible for removal at once.
         self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
         self._evolve_call = Compiled(evolve)  # typed once: a call then costs µs, not ms
+        self._plain_call = Compiled(evolve_unscheduled)  # a schedule of no passes
         self.metrics: list[dict[str, Any]] = []
         # Building and scoring the initial population count: a run it solves took that, not 0 s.
         self.wall_s = time.perf_counter() - started if fresh else 0.0
@@ -176,12 +178,14 @@ class Run(RunFiles):
         log = new_metrics_log(max(0, until - self.reproductions) // run.metrics_every + 1)
         passes = pass_count(self.core)
         while True:
-            status = self._evolve_call(self.core, self.problem.task, self._best, until,
-                                       self.stop_fitness, run.metrics_every, log, passes)  # fmt: skip
+            args = (self.core, self.problem.task, self._best, until, self.stop_fitness,
+                    run.metrics_every, log)  # fmt: skip
+            status = self._evolve_call(*args, passes) if passes else self._plain_call(*args)
             if status != NEED_ROOM:
                 break
             self.core = self.problem.grow(self.core)
             self._evolve_call.retype()
+            self._plain_call.retype()
         if status == INVALID:
             self.consistent = False  # a replacement is unfinished: never checkpoint this state
             self.problem.raise_error()

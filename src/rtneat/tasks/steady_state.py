@@ -119,17 +119,13 @@ def record(core: Any, log: MetricsLog) -> None:
 def evolve(core: Any, task: Any, best: np.ndarray, until: int, stop: float,
            metrics_every: int, log: MetricsLog, passes: int) -> int:  # fmt: skip
     """Replace and score until `until` reproductions or a best fitness ≥ `stop` (or a reason
-    to stop early, see the codes)."""
+    to stop early, see the codes), the schedule's `passes` mutating and the mutated agents
+    scored again after each replacement."""
     size = core.agents.fitness.shape[0]
-    while core.agents.reproductions[0] < until and not best[0] >= stop and not halted(task):
-        if not has_room(core, passes):
-            return NEED_ROOM
-        slot = reproduce(core)
-        if slot < 0:
-            return NO_BIRTH
-        if not score(core, slot, task):
-            return INVALID
-        track_best(core, slot, best)
+    while _going(core, task, best, until, stop):
+        status = _replace_and_score(core, task, best, passes)
+        if status != DONE:
+            return status
         if passes:
             changed = run_schedule(core)
             scored = np.zeros(size, dtype=np.bool_)
@@ -142,6 +138,39 @@ def evolve(core: Any, task: Any, best: np.ndarray, until: int, stop: float,
                 track_best(core, s, best)
         if core.agents.reproductions[0] % metrics_every == 0:
             record(core, log)
+    return DONE
+
+
+@jit
+def evolve_unscheduled(core: Any, task: Any, best: np.ndarray, until: int, stop: float,
+                       metrics_every: int, log: MetricsLog) -> int:  # fmt: skip
+    """`evolve` for a schedule of no passes: the schedule's code (ranking, the EDA model) is
+    never compiled for such a run (about a sixth of a cold compile)."""
+    while _going(core, task, best, until, stop):
+        status = _replace_and_score(core, task, best, 0)
+        if status != DONE:
+            return status
+        if core.agents.reproductions[0] % metrics_every == 0:
+            record(core, log)
+    return DONE
+
+
+@jit(inline=True)
+def _going(core: Any, task: Any, best: np.ndarray, until: int, stop: float) -> bool:
+    return core.agents.reproductions[0] < until and not best[0] >= stop and not halted(task)
+
+
+@jit(inline=True)
+def _replace_and_score(core: Any, task: Any, best: np.ndarray, passes: int) -> int:
+    """One replacement, its child scored and the best kept: DONE, or why it could not be."""
+    if not has_room(core, passes):
+        return NEED_ROOM
+    slot = reproduce(core)
+    if slot < 0:
+        return NO_BIRTH
+    if not score(core, slot, task):
+        return INVALID
+    track_best(core, slot, best)
     return DONE
 
 
