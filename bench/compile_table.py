@@ -122,9 +122,12 @@ def main() -> None:
         child(sys.argv[sys.argv.index("--") + 1 :], Path(sys.argv[at + 1]))
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("kinds", nargs="*", choices=[*KINDS, []], default=list(KINDS))
+    parser.add_argument("kinds", nargs="*", metavar="KIND", help=f"of {', '.join(KINDS)} (all)")
     parser.add_argument("--top", type=int, default=12, help="functions listed per kind")
     options = parser.parse_args()
+    unknown = [k for k in options.kinds if k not in KINDS]
+    if unknown:
+        parser.error(f"{unknown[0]!r} is not a kind: one of {', '.join(KINDS)}")
     for kind in options.kinds or list(KINDS):
         measure(kind, options.top)
 
