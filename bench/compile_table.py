@@ -35,7 +35,7 @@ KINDS: dict[str, list[str]] = {
     "python": ["run", str(HERE / "compile_python_task.toml")],
     "vector": ["run", "vector-agents", "--set", "run.reproductions=200"],
     "gym": ["run", "gym-cartpole", "--set", "run.reproductions=200"],
-    "gym-realtime": ["run", "gym-cartpole-realtime", "--set", "run.ticks=400"],
+    "gym-realtime": ["run", "gym-cartpole-realtime", "--set", "run.reproductions=200"],
     "game": ["game", "--headless", "--ticks", "200", "--agents", "100"],
 }
 
@@ -48,9 +48,9 @@ def child(args: list[str], report: Path) -> None:
 
     with event.install_recorder("numba:compile") as recorder:
         try:
-            app(args, standalone_mode=False)
-        except SystemExit:
-            pass
+            code = app(args, standalone_mode=False)  # an exit status, or None
+        except SystemExit as exc:
+            code = exc.code
     stack: list[tuple[str, float, float]] = []  # (name, start, time spent in callees)
     own: dict[str, float] = {}
     for stamp, ev in recorder.buffer:
@@ -68,6 +68,8 @@ def child(args: list[str], report: Path) -> None:
                 parent, pstart, pinner = stack[-1]
                 stack[-1] = (parent, pstart, pinner + spent)
     report.write_text(json.dumps(own))
+    if code:
+        sys.exit(code)
 
 
 def cache_size(folder: Path) -> tuple[int, int]:
