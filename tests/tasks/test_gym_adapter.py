@@ -265,3 +265,32 @@ def test_a_candidate_is_named_once_until_its_slot_restarts():
     world.restart(0)
     found = [world.step(lambda rows: pick).tolist() for _ in range(4)]
     assert found == [[], [], [], [0]]
+
+
+class EndlessEnv(gymnasium.Env):
+    """An episode that never ends (no limit registered either)."""
+
+    observation_space = spaces.Box(-1.0, 1.0, (1,))
+    action_space = spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(1, dtype=np.float32), {}
+
+    def step(self, action):
+        return np.zeros(1, dtype=np.float32), 1.0, False, False, {}
+
+
+gymnasium.register("rtneat-test/Endless-v0", entry_point=EndlessEnv)
+
+
+def test_an_episode_that_never_ends_is_cut_at_the_bound_and_said_so(monkeypatch):
+    from rtneat.errors import ConfigWarning
+    from rtneat.tasks import gym as gym_task
+
+    monkeypatch.setattr(gym_task, "MAX_EPISODE_STEPS", 50)
+    actions, _ = check_env("rtneat-test/Endless-v0", {}, "sigmoid")
+    batch = EnvBatch("rtneat-test/Endless-v0", {}, 2, actions)
+    with pytest.warns(ConfigWarning, match="ran 50 steps without ending"):
+        returns, steps = play_episodes(batch, lambda rows: np.zeros((len(rows), 2)), [1, 2])
+    assert returns.tolist() == [50.0, 50.0] and steps == 100

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.errors import CheckpointError, EnvSpaceError, UnknownEnvError
+from rtneat.errors import CheckpointError, ConfigWarning, EnvSpaceError, UnknownEnvError
 from rtneat.tasks.python import Task
 
 # The range of each output activation (`network.activations`), or None where it has none.
@@ -64,6 +65,34 @@ def _one_line(exc: BaseException) -> str:
     return text or type(exc).__name__
 
 
+MAX_EPISODE_STEPS = 100_000  # an env with no limit of its own: its episodes end here
+_UNBOUNDED_SAID: set[str] = set()
+
+
+def _bounded(gym: Any, env: Any, env_id: str) -> Any:
+    """`env`, its episodes truncated at `MAX_EPISODE_STEPS` when it sets no limit of its own:
+    an episode that never ends would hang the run with no word (`EnvBatch.step` says so when
+    one is cut there)."""
+    spec = getattr(env, "spec", None)
+    if spec is not None and spec.max_episode_steps is not None:
+        return env
+    bounded = gym.wrappers.TimeLimit(env, max_episode_steps=MAX_EPISODE_STEPS)
+    bounded.rtneat_cut = env_id  # the id to name when an episode is cut
+    return bounded
+
+
+def _say_cut(env_id: str) -> None:
+    if env_id not in _UNBOUNDED_SAID:
+        _UNBOUNDED_SAID.add(env_id)
+        warnings.warn(
+            f"task.env_id: an episode of {env_id!r} ran {MAX_EPISODE_STEPS:,} steps without "
+            "ending and was cut there (the env sets no limit; pass max_episode_steps in "
+            "task.env_kwargs for another)",
+            ConfigWarning,
+            stacklevel=3,
+        )
+
+
 def make_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Any:
     """`gymnasium.make(env_id, **env_kwargs)`; an unknown id, arguments the env does not take or
     a dependency that is not installed are one clear line (`UnknownEnvError`)."""
@@ -74,7 +103,7 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Any:
         if cwd not in sys.path and "" not in sys.path:
             sys.path.insert(0, cwd)
     try:
-        return gym.make(env_id, **kwargs)
+        return _bounded(gym, gym.make(env_id, **kwargs), env_id)
     except gym.error.DependencyNotInstalled as exc:
         raise UnknownEnvError(
             f"task.env_id: {env_id!r} needs a package that is not installed ({_one_line(exc)})"
@@ -242,6 +271,9 @@ class EnvBatch:
             if terminated or truncated:
                 live[i] = False
                 ended.append(i)
+                cut = getattr(envs[i], "rtneat_cut", None)
+                if truncated and cut and envs[i]._elapsed_steps >= MAX_EPISODE_STEPS:
+                    _say_cut(cut)
             else:
                 observations[i] = observation if self.flat else np.ravel(observation)
         return ended
