@@ -1,9 +1,10 @@
 """Compiling the core before a run, and saying so (issue 19: never silent).
 
 numba compiles each function of the core on its first call and caches it on disk. `prepare`
-makes a run's first call happen on a tiny run of the same kind, inside `jit.compile_notice`, so
-that whatever first compiles the core (the command line, `rtneat.evolve`, `rtneat.run`) says so
-in one line on stderr and then how long it took, instead of a progress bar that sits at zero.
+makes a run's first call happen on a tiny run of the same kind, inside
+`compile_cache.compile_notice`, so that whatever first compiles the core (the command line,
+`rtneat.evolve`, `rtneat.run`) says so in one line on stderr and then how long it took, instead
+of a progress bar that sits at zero.
 `compile_kinds` (`rtneat compile`, `rtneat.compile()`) does it ahead of time.
 """
 

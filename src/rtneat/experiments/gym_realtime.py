@@ -33,7 +33,7 @@ from rtneat.io.jsonio import genome_from_dict, genome_to_dict, load_checkpoint
 from rtneat.network.network import Network
 from rtneat.tasks.gym import RealtimeEpisodes, Verification, check_env, draw_seeds, solve_return
 from rtneat.tasks.python import transform_fitness
-from rtneat.tasks.realtime import Population, prepare_population
+from rtneat.tasks.realtime import Population
 
 # The population's fields beside `Run`'s layout (`Population.state`).
 REALTIME_KEYS = ("kind", "inputs", "outputs", "dtype", "min_lifetime", "fitness",
@@ -48,11 +48,6 @@ def realtime_checkpoint(path: Path) -> bool:
         "gymnasium",
         "realtime",
     )
-
-
-def warm_up_realtime(config: Config) -> None:
-    """Compile (or load) what a real-time run calls (no env is made)."""
-    prepare_population(config)
 
 
 class RealtimeGymRun(RunFiles):

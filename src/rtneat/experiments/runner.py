@@ -252,9 +252,9 @@ def warm_up_core(config: Config) -> None:
         run=dataclasses.replace(config.run, checkpoint_every=0, reproductions=3),
     )
     if config.task.type == "gymnasium" and config.task.mode == "realtime":
-        from rtneat.experiments.gym_realtime import warm_up_realtime
+        from rtneat.tasks.realtime import prepare_population
 
-        warm_up_realtime(config)
+        prepare_population(config)  # what a real-time run calls (no env is made)
     stand_in = None
     if config.task.type in PYTHON_FITNESS_TASKS:
         small = small.replace(
