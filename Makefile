@@ -40,7 +40,7 @@ bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/run.py $(ARGS)
 
 bench-gym: $(VENV)/.installed-bench  # CartPole-v1 over 10 seeds against neat-python 2.0
-	$(BIN)/python bench/gym_cartpole.py $(ARGS)
+	$(BIN)/python bench/gym_solve.py $(ARGS)
 
 bench-process: $(VENV)/.installed-bench  # whole `rtneat` processes against neat-python ones
 	$(BIN)/python bench/whole_process.py $(ARGS)

@@ -531,7 +531,7 @@ Peers' figures, the same protocol:
 
 CartPole-v1 (`gym-cartpole`, the defaults with |P| = 150) was not in the search: it was checked
 on development seeds 101–110, then run on seeds 1–10 beside neat-python 2.0 by
-`python bench/gym_cartpole.py --seeds 10 --no-realtime`; its figures are in `cartpole.md`.
+`python bench/gym_solve.py --seeds 10 --no-realtime`; its figures are in `cartpole.md`.
 
 ## The defaults' unsolved runs
 

@@ -16,6 +16,7 @@ if PROGRAM:
 
 import functools
 import importlib
+import json
 import os
 import threading
 import warnings
@@ -187,6 +188,20 @@ def run(
         bool, typer.Option(help="Replace the files of an earlier run in the output directory.")
     ] = False,
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
+    workers: Annotated[
+        Optional[int],  # noqa: UP045
+        typer.Option(
+            help="Gymnasium steady: worker processes that play the episodes "
+            "(evaluation.workers; also evaluation.batch unless it is set)."
+        ),
+    ] = None,
+    scheduler: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option(
+            help="Gymnasium steady: a Dask scheduler, tcp://HOST:PORT, whose workers "
+            "play the episodes (evaluation.scheduler)."
+        ),
+    ] = None,
 ) -> None:
     """Run an experiment to its budget or stop fitness and write its results."""
     from rtneat.experiments.problems import check_task
@@ -196,7 +211,12 @@ def run(
     from rtneat.tasks.python import FitnessInterrupted
 
     check_seed(seed)
-    config = load_experiment(experiment, set_ or [])
+    overrides = list(set_ or [])
+    if workers is not None:
+        overrides.append(f"evaluation.workers={workers}")
+    if scheduler is not None:
+        overrides.append(f"evaluation.scheduler={json.dumps(scheduler)}")
+    config = load_experiment(experiment, overrides)
     if config.task.type == "game":
         fail(f"{experiment} is a real-time game experiment; run it with `rtneat game {experiment}`")
     check_task(config)

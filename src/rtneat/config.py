@@ -319,11 +319,12 @@ class TaskConfig:
     fitness: str = _setting(
         "", None, 'python: "package.module:function", called as function(network) -> float'
     )
-    fitness_transform: Literal["none", "offset", "softplus"] = _setting(
-        "none",
+    fitness_transform: Literal["auto", "none", "rank", "offset", "softplus"] = _setting(
+        "auto",
         None,
-        "python, gymnasium: raw = score; score + fitness_offset; or s·ln(1 + exp(score / s)), "
-        "s = fitness_scale",
+        "python, gymnasium: raw = score; its rank in the population over |P|; score + "
+        "fitness_offset; or s·ln(1 + exp(score / s)), s = fitness_scale. auto: rank for "
+        "gymnasium (returns of any sign and scale), none otherwise",
     )
     fitness_offset: float = _setting(0.0, _finite_magnitude, "added to the score (offset)")
     fitness_scale: float = _setting(
@@ -375,11 +376,58 @@ class TaskConfig:
         "env", None, 'gymnasium: the mean return that solves; "env": the env\'s reward_threshold'
     )
 
+    def __post_init__(self) -> None:
+        if self.fitness_transform == "auto":  # resolved here: config.toml says which it was
+            resolved = "rank" if self.type == "gymnasium" else "none"
+            object.__setattr__(self, "fitness_transform", resolved)
+
 
 _length = _between(
     0, MAX_WORLD, open_low=True, why=_WORLD_WHY
 )  # pixels: a frame the renderer can draw
 _position = _between(0, MAX_WORLD, why=_WORLD_WHY)
+
+
+MAX_WORKERS = 1024
+
+
+def _scheduler_address(value: Any) -> str | None:
+    if value == "":
+        return None
+    host, _, port = str(value).removeprefix("tcp://").rpartition(":")
+    if not str(value).startswith("tcp://") or not host or not port.isdigit():
+        return 'is not a Dask scheduler address, "tcp://HOST:PORT" (or "": worker processes here)'
+    return None
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """How a task scored in Python is evaluated: K children bred at once from the population as
+    it stands, scored side by side, inserted in child order. The same K gives the same bits with
+    any number of workers, here or on a cluster; K = 1 is one replacement at a time."""
+
+    batch: int = _setting(
+        1,
+        _between(1, MAX_WORKERS),
+        "K, children bred and scored at once (gymnasium, python); given workers and no batch: "
+        "the number of workers",
+    )
+    workers: int = _setting(
+        1,
+        _between(1, MAX_WORKERS),
+        "gymnasium steady: worker processes that play the batch's episodes (1: in the run's "
+        "own process)",
+    )
+    scheduler: str = _setting(
+        "",
+        _scheduler_address,
+        'gymnasium steady: a Dask scheduler, "tcp://HOST:PORT", whose workers play the episodes',
+    )
+
+
+# Keys that say where a run computes, not what: left out of a config's digest (the same run
+# on 1 or 16 workers is the same run).
+EXECUTION_KEYS = {"evaluation": ("workers", "scheduler")}
 
 
 @dataclass(frozen=True)
@@ -432,6 +480,7 @@ ADDED_KEYS: dict[str, dict[str, Any]] = {
         "eval_episodes": 100,
         "solve_return": "env",
     },
+    "evaluation": {"batch": 1},
 }
 
 
@@ -460,6 +509,7 @@ class Config:
     eda: EdaConfig = field(default_factory=EdaConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     game: GameConfig = field(default_factory=GameConfig)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
@@ -477,6 +527,10 @@ class Config:
             for key, earlier in keys.items():
                 if data[section][key] == earlier:
                     del data[section][key]
+        for section, names in EXECUTION_KEYS.items():
+            for key in names:
+                del data[section][key]
+        data = {name: values for name, values in data.items() if values}  # an added section
         text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -663,6 +717,7 @@ def validate(config: Config) -> None:
             f"(task.type is {task.type!r})"
         )
     _validate_transform(task)
+    _validate_evaluation(config.evaluation, task)
     _validate_schedule(config)
     if config.speciation.threshold < config.speciation.threshold_floor:
         raise ConfigError(
@@ -725,6 +780,29 @@ def _validate_transform(task: TaskConfig) -> None:
                 f"task.{key}: {value} is used only with task.fitness_transform = {transform!r} "
                 f"(it is {task.fitness_transform!r})"
             )
+
+
+def _validate_evaluation(evaluation: EvaluationConfig, task: TaskConfig) -> None:
+    """Batches are for tasks scored in Python; workers for Gymnasium's steady runs."""
+    steady_gym = task.type == "gymnasium" and task.mode == "steady"
+    if evaluation.batch > 1 and not (task.type == "python" or steady_gym):
+        raise ConfigError(
+            f"evaluation.batch: {evaluation.batch} applies to tasks scored in Python (task.type "
+            f'"python", or "gymnasium" with task.mode "steady"); this one is {task.type!r}'
+            f"{' in real time' if task.type == 'gymnasium' else ''}: use 1"
+        )
+    for key, value, alone in (("workers", evaluation.workers, 1),
+                              ("scheduler", evaluation.scheduler, "")):  # fmt: skip
+        if value != alone and not steady_gym:
+            raise ConfigError(
+                f"evaluation.{key}: {_describe(value)} applies to gymnasium tasks in steady mode "
+                f"(their episodes are played by workers); use {_describe(alone)}"
+            )
+    if evaluation.scheduler and evaluation.workers > 1:
+        raise ConfigError(
+            f"evaluation.workers: {evaluation.workers} with evaluation.scheduler "
+            f"{evaluation.scheduler!r}: the cluster's workers play the episodes; use 1"
+        )
 
 
 def check_name(name: str) -> None:
@@ -942,6 +1020,9 @@ def load_config(
     data = read_toml(path)
     merged = merge_values(merge_overrides(data, overrides or []), values or {})
     given = {".".join(parse_override(text)[:2]) for text in overrides or []}
+    evaluation = merged.get("evaluation")
+    if isinstance(evaluation, dict) and "workers" in evaluation and "batch" not in evaluation:
+        merged = {**merged, "evaluation": {**evaluation, "batch": evaluation["workers"]}}
     return config_from_dict(_retasked(path, data, merged, given | set(map(str, values or {}))))
 
 

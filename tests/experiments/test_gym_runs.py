@@ -122,11 +122,19 @@ def test_realtime_cartpole_run_writes_the_gym_summary(tmp_path):
 def test_a_box_action_env_with_negative_returns_runs_through_the_softplus_transform():
     config = rtneat.load_config(
         "gym-lunarlander-continuous",
-        {"run.reproductions": 6, "population.size": 6, "task.episodes": 1},
+        {
+            "run.reproductions": 6,
+            "population.size": 6,
+            "task.episodes": 1,
+            "task.fitness_transform": "softplus",
+            "task.fitness_scale": 100.0,
+        },  # fmt: skip
     )
     result = rtneat.run(config, seed=1)
     assert result.reproductions == 6
-    assert all(row["best_fitness"] > 0 for row in result.metrics)
+    # what is written is the return itself: negative here, not its transform (always > 0)
+    assert min(row["mean_fitness"] for row in result.metrics) < 0
+    assert result.best_fitness == max(row["best_fitness"] for row in result.metrics)
 
 
 def test_negative_returns_without_a_transform_are_an_error_naming_the_slot():

@@ -100,11 +100,11 @@ def test_a_key_added_later_is_left_out_of_the_hash_only_at_its_earlier_value():
     gym = {"env_id": "CartPole-v1", "env_kwargs": {"continuous": True}, "mode": "realtime",
            "episodes": 2, "eval_episodes": 50, "solve_return": 100.0}  # fmt: skip
     for section, keys in ADDED_KEYS.items():
-        base = python if section == "task" else thesis
+        base = python if section in ("task", "evaluation") else thesis  # (batches: python)
         for key, earlier in keys.items():
             other = gym[key] if section == "task" and key in gym else {
                 "normal": "uniform", "one": "each", "": "module:f", "none": "softplus"
-            }.get(earlier, 0.5)  # fmt: skip
+            }.get(earlier, 4 if section == "evaluation" else 0.5)  # fmt: skip
             changes = {key: other, **companions.get(key, {})}
             moved = config_from_dict({**base, section: {**base[section], **changes}})
             assert moved.digest() != config_from_dict(base).digest(), (section, key)

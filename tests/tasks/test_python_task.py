@@ -191,7 +191,9 @@ def test_ints_floats_and_numpy_scalars_are_fitness(value) -> None:
 def test_an_offset_makes_a_negative_natural_score_usable_and_is_no_clamp() -> None:
     offset = {**PYTHON_TASK, "task.fitness_transform": "offset", "task.fitness_offset": 0.5}
     shifted = rtneat.evolve(small(**offset), fitness_examples.xor3_shifted, seed=3, progress=False)
-    assert shifted.best_fitness == pytest.approx(fitness_examples.xor3(shifted.best.network()))
+    best = shifted.best.network()  # what is reported is the score itself, not its transform
+    assert shifted.best_fitness == pytest.approx(fitness_examples.xor3_shifted(best))
+    assert shifted.best_fitness < 0.5 < shifted.best_fitness + 0.5
     offset["task.fitness_offset"] = 0.0
     with pytest.raises(FitnessError, match=r"slot 0: fitness -0\.\d+ \(raw -0\.\d+\) is negative"):
         rtneat.evolve(small(**offset), fitness_examples.xor3_minus_one, seed=3, progress=False)

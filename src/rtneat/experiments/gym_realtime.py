@@ -59,7 +59,7 @@ class RealtimeGymRun(RunFiles):
         self.config, self.seed, self.out_dir = config, seed, out_dir
         task = config.task
         actions, env_threshold = check_env(task.env_id, task.env_kwargs, config.network.activation)
-        self.threshold = solve_return(task.solve_return, env_threshold)
+        self.threshold = solve_return(task.solve_return, env_threshold, task.env_id)
         self.population = Population(
             config, seed=seed, inputs=actions.inputs, outputs=actions.outputs
         )

@@ -28,6 +28,7 @@ from rtneat.genome.genome import first_hidden_id, initial_genome, validate_genom
 from rtneat.genome.innovation import new_registry
 from rtneat.genome.store import get_genome, put_genome
 from rtneat.io.jsonio import genome_from_dict, genome_to_dict, row_to_columns
+from rtneat.tasks.batch_loop import BatchLoop
 from rtneat.tasks.python import Evaluator, SteadyTask
 from rtneat.tasks.registry import STEADY_TASKS
 from rtneat.tasks.truth_table import Table, TruthTable
@@ -59,9 +60,6 @@ class Problem(Protocol):
     def watch(self, interrupted: Callable[[], bool]) -> None:
         """Before compiled calls: a Ctrl-C seen while Python code scores stops the loop."""
 
-    def raise_error(self) -> None:
-        """After the loop found a child it could not score: raise what the task recorded."""
-
     def solved(self) -> bool:
         """Whether the task itself says the run is solved (beside `run.stop_fitness`)."""
 
@@ -73,9 +71,6 @@ class CompiledTask:
     """The hooks of a task scored in compiled code: nothing to watch, record or add."""
 
     def watch(self, interrupted: Callable[[], bool]) -> None:
-        pass
-
-    def raise_error(self) -> None:
         pass
 
     def solved(self) -> bool:
@@ -167,22 +162,22 @@ class PythonProblem(NetworkProblem):
                     f"{MAX_TASK_WIDTH}"
                 )
         self.evaluator = Evaluator(task, config.task, config.network.mode == "recurrent")
-        self.evaluator.close_with(self)
-        self.task = self.evaluator.compiled
+        self.loop = BatchLoop(self.evaluator, config.population.size, config.evaluation.batch,
+                              self.grow)  # fmt: skip
+        self.task = None  # scored by the loop, not in compiled code
 
     def state(self, core: Any) -> dict[str, Any]:
-        return {"registry": registry_state(core), "task": self.steady_task.state()}
+        return {"registry": registry_state(core), "task": self.steady_task.state(),
+                "scores": self.loop.state()}  # fmt: skip
 
     def load_state(self, core: Any, data: dict[str, Any]) -> Any:
         self.steady_task.load_state(data.get("task", {}))
+        self.scores = data.get("scores")  # for `loop.restore`, once the population is back
         return with_registry(core, data["registry"])
 
     def watch(self, interrupted: Callable[[], bool]) -> None:
         self.evaluator.interrupted = interrupted
-        self.task.halt[0] = False
-
-    def raise_error(self) -> None:
-        self.evaluator.raise_error()
+        self.loop.halt = False
 
     def solved(self) -> bool:
         return bool(self.steady_task.solved())

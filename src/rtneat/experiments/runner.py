@@ -19,6 +19,7 @@ import numpy as np
 from rtneat.config import (
     PYTHON_FITNESS_TASKS,
     Config,
+    EvaluationConfig,
     TaskConfig,
     check_min_lifetime,
     config_from_dict,
@@ -58,6 +59,7 @@ from rtneat.tasks.steady_state import (
 
 if TYPE_CHECKING:
     from rtneat.experiments.gym_realtime import RealtimeGymRun
+    from rtneat.tasks.batch_loop import BatchLoop
 
 
 def seed_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
@@ -100,10 +102,13 @@ class Run(RunFiles):
         self.core: Any = self.problem.build(init_rng, evo_rng, self.schedule_rng)
         self._best = np.array([-1.0])
         self.consistent = True
-        if fresh:
+        self.loop: BatchLoop | None = getattr(self.problem, "loop", None)  # scored in Python
+        if fresh and self.loop is not None:
+            self._best[0] = -math.inf  # a score may be any number
+            self.loop.score_initial(self.core, self._best)
+        elif fresh:
             bad = score_all(self.core, self.problem.task, self._best)
             if bad >= 0:
-                self.problem.raise_error()
                 raise InvalidGenomeError(f"agent {bad}: its genome cannot be scored")
         # Scored at birth, the initial agents are fully judged: eligible for removal at once.
         self.core.agents.age[:] = math.ceil(config.population.min_lifetime)
@@ -177,6 +182,16 @@ class Run(RunFiles):
         run = self.config.run
         log = new_metrics_log(max(0, until - self.reproductions) // run.metrics_every + 1)
         passes = pass_count(self.core)
+        if self.loop is not None:
+            try:
+                self.core, status = self.loop.evolve(self.core, self._best, until,
+                                                     self.stop_fitness, run.metrics_every, log,
+                                                     passes)  # fmt: skip
+            except BaseException:
+                self.consistent = False  # a batch is unscored: never checkpoint this state
+                raise
+            self.metrics.extend(metrics_rows(log))
+            return
         while True:
             args = (self.core, self.problem.task, self._best, until, self.stop_fitness,
                     run.metrics_every, log)  # fmt: skip
@@ -188,12 +203,19 @@ class Run(RunFiles):
             self._plain_call.retype()
         if status == INVALID:
             self.consistent = False  # a replacement is unfinished: never checkpoint this state
-            self.problem.raise_error()
             raise InvalidGenomeError("the core bred a genome it cannot score")
         self.metrics.extend(metrics_rows(log))
 
     def summary_fields(self) -> dict[str, Any]:
         return dict(self.problem.summary_fields())
+
+    def _record(self) -> None:
+        if self.loop is None:
+            super()._record()
+            return
+        log = new_metrics_log(1)
+        self.loop.record(self.core, log)
+        self.metrics.extend(metrics_rows(log))
 
     # -- files -----------------------------------------------------------------------------
     def _own_state(self) -> dict[str, Any]:
@@ -228,6 +250,8 @@ class Run(RunFiles):
             run._best[0] = float(data["best_fitness"])
             core = put_best(core, data["best_genome"], problem.put)
             run.core = core
+            if run.loop is not None:
+                run.loop.restore(getattr(problem, "scores", None), core)
             run._load_shared(data)
         # The last metrics row may sit off the every-N grid (the end of a run); a continued run
         # would not have written it, so drop it to keep resumed files equal to straight runs.
@@ -259,6 +283,7 @@ def warm_up_core(config: Config) -> None:
     if config.task.type in PYTHON_FITNESS_TASKS:
         small = small.replace(
             task=TaskConfig(type="python", inputs=1, outputs=1),
+            evaluation=EvaluationConfig(),  # (the same compiled code for any batch)
             population=dataclasses.replace(small.population, min_lifetime=1.0),
         )
         stand_in = FunctionTask(lambda network: 0.5, 1, 1)

@@ -30,8 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from rtneat.errors import CheckpointError, ConfigWarning, EnvSpaceError, UnknownEnvError
-from rtneat.tasks.python import Task
+from rtneat.errors import ConfigWarning, EnvSpaceError, UnknownEnvError
 
 # The range of each output activation (`network.activations`), or None where it has none.
 OUTPUT_RANGES: dict[str, tuple[float, float] | None] = {
@@ -352,131 +351,26 @@ class Verification:
         return self.threshold is not None and mean >= self.threshold
 
 
-def solve_return(config_value: float | str, env_threshold: float | None) -> float | None:
-    """The mean return that solves: `task.solve_return`, or the env's reward threshold ("env",
-    None when the env registers none: such a run is never solved, only evolved)."""
-    return env_threshold if config_value == "env" else float(config_value)
+_UNSOLVABLE_SAID: set[str] = set()
 
 
-class GymTask(Task):
-    """Steady state (`task.mode = "steady"`): a child's fitness is its mean return over
-    `task.episodes` seeded episodes, played side by side in an `EnvBatch`.
-
-    A child whose mean return reaches the solve return is a candidate: it is verified on
-    `task.eval_episodes` fresh seeded episodes, and its fitness becomes their mean return, so a
-    raw fitness at the solve return always means a verified genome (and the first one is the
-    run's best). The run is solved when a verification reaches the solve return.
-
-    Seeds come from the run's SeedSequence: one stream for the evolving episodes, one for
-    verifications (both Generators' states are checkpointed, so a resumed run is the same run),
-    and one fixed seed sequence for the final verification of an unsolved run's best genome,
-    which therefore never changes the run's streams.
-    """
-
-    name = "gymnasium"
-
-    def __init__(self, config: Any, seeds: np.random.SeedSequence) -> None:
-        task = config.task
-        self.actions, env_threshold = check_env(
-            task.env_id, task.env_kwargs, config.network.activation
+def solve_return(
+    config_value: float | str, env_threshold: float | None, env_id: str = "the env"
+) -> float | None:
+    """The mean return that solves: `task.solve_return`, or the env's reward threshold ("env";
+    None when the env registers none: such a run is never solved, only evolved, and one
+    warning line says so before any work)."""
+    if config_value != "env":
+        return float(config_value)
+    if env_threshold is None and env_id not in _UNSOLVABLE_SAID:
+        _UNSOLVABLE_SAID.add(env_id)
+        warnings.warn(
+            f'task.solve_return: "env", and {env_id} registers no reward_threshold: this run '
+            "can only end at its budget (set task.solve_return to the mean return that solves)",
+            ConfigWarning,
+            stacklevel=3,
         )
-        super().__init__(self.actions.inputs, self.actions.outputs)
-        self.episodes = task.episodes
-        self.threshold = solve_return(task.solve_return, env_threshold)
-        train, verify, final = seeds.spawn(3)
-        self.train_rng = np.random.default_rng(train)
-        self.verify_rng = np.random.default_rng(verify)
-        self.final_seeds = final
-        self.batch = EnvBatch(task.env_id, task.env_kwargs, task.episodes, self.actions)
-        self.verification = Verification(
-            task.env_id, task.env_kwargs, task.eval_episodes, self.actions, self.threshold
-        )
-        self.env_steps = 0
-        self.eval_mean_return: float | None = None
-        self._solved = False
-        self.recurrent = config.network.mode == "recurrent"
-        self.best_score = -math.inf  # the best genome so far: its score and network code
-        self.best_code: tuple[NDArray[np.int64], NDArray[np.float64]] | None = None
-
-    def evaluate(self, network: Any) -> float:
-        """The mean return over this child's episodes (or, for a candidate, its verification)."""
-        score = self._score(network)
-        if score > self.best_score:  # the run's best genome, by the loop's rule (strictly better)
-            self.best_score, self.best_code = score, network.code()
-        return score
-
-    def _score(self, network: Scored) -> float:
-        _reset(network)
-        returns, steps = play_episodes(
-            self.batch, network.activate, draw_seeds(self.train_rng, self.episodes)
-        )
-        self.env_steps += steps
-        score = float(np.mean(returns))
-        if self.threshold is None or not score >= self.threshold:
-            return score
-        seeds = draw_seeds(self.verify_rng, self.verification.episodes)
-        verified = self.verification.mean_return(network, seeds)
-        self.eval_mean_return = verified
-        self._solved = self.verification.passes(verified)
-        return verified
-
-    def solved(self) -> bool:
-        return self._solved
-
-    def state(self) -> dict[str, Any]:
-        return {
-            "train_rng": self.train_rng.bit_generator.state,
-            "verify_rng": self.verify_rng.bit_generator.state,
-            "env_steps": self.env_steps,
-            "eval_env_steps": self.verification.env_steps,
-            "verifications": self.verification.count,
-            "eval_mean_return": self.eval_mean_return,
-            "solved": self._solved,
-            "best_score": None if self.best_code is None else self.best_score,
-            "best_code": None if self.best_code is None else [c.tolist() for c in self.best_code],
-        }
-
-    def load_state(self, data: Mapping[str, Any]) -> None:
-        self.train_rng.bit_generator.state = data["train_rng"]
-        self.verify_rng.bit_generator.state = data["verify_rng"]
-        self.env_steps = int(data["env_steps"])
-        self.verification.env_steps = int(data["eval_env_steps"])
-        self.verification.count = int(data["verifications"])
-        value = data["eval_mean_return"]
-        self.eval_mean_return = None if value is None else float(value)
-        self._solved = bool(data["solved"])
-        code = data["best_code"]
-        if code is not None:
-            self.best_score = float(data["best_score"])
-            ints, floats = np.array(code[0], dtype=np.int64), np.array(code[1])
-            from rtneat.network.network import code_fits
-
-            if not code_fits(ints, floats):
-                raise CheckpointError(
-                    "best_code: a network code of an older rtneat (before levels were packed): "
-                    "resume this run with that version"
-                )
-            self.best_code = (ints, floats)
-
-    def summary(self) -> dict[str, Any]:
-        """summary.json's Gymnasium fields. An unsolved run's best genome is verified here, on
-        the fixed final seeds (so writing a summary twice gives the same figures)."""
-        from rtneat.network.network import Network
-
-        mean = self.eval_mean_return
-        if not self._solved and self.best_code is not None:
-            best = Network(*self.best_code, self.recurrent)
-            final = np.random.default_rng(self.final_seeds)
-            seeds = draw_seeds(final, self.verification.episodes)
-            mean = self.verification.mean_return(best, seeds, counted=False)
-        return {
-            "eval_mean_return": mean,
-            "eval_episodes": self.verification.episodes,
-            "env_steps": self.env_steps,
-            "eval_env_steps": self.verification.env_steps,
-            "solve_return": self.threshold,
-            "mode": "steady",
-        }
+    return env_threshold
 
 
 class RealtimeEpisodes:
@@ -495,7 +389,7 @@ class RealtimeEpisodes:
         self.actions, env_threshold = check_env(
             task.env_id, task.env_kwargs, config.network.activation
         )
-        self.threshold = solve_return(task.solve_return, env_threshold)
+        self.threshold = solve_return(task.solve_return, env_threshold, task.env_id)
         self.episodes = task.episodes
         self.rng = rng
         self.batch = EnvBatch(task.env_id, task.env_kwargs, size, self.actions)

@@ -1,32 +1,30 @@
-"""Tasks whose fitness is computed in Python: a user's function or task object, scored inside
-the compiled steady-state loop (`tasks.steady_state.evolve`, one evaluation per birth).
+"""Tasks whose fitness is computed in Python: a user's function or task object, scored by
+the steady loop of `tasks.batch_loop` (the core breeds in compiled code, Python scores).
 
-The loop stays compiled. When it scores a child, `_score_python` lays the child's network out
-from its store row (`network.layout`, compiled), then calls back into Python (numba's object
-mode) only for the evaluation: `Evaluator` wraps the two arrays as a `Network`, calls the task's
-`evaluate`, applies the config's fitness transform and checks the result.
+`Evaluator` wraps each child's two code arrays as a `Network`, calls the task's `evaluate` (or
+`evaluate_batch` for a batch at once), and checks the result; the loop applies the config's
+fitness transform.
 
 The fitness rules, stated once (README "Use it from Python"): the loop needs a raw fitness that
 is a finite number ≥ 0, since a parent species is chosen with probability F̄_k / ΣF̄ (thesis
 eq. 12). A score that can be negative (most returns of an environment) goes through a
-documented transform, `task.fitness_transform`: "offset" adds `task.fitness_offset`, "softplus"
-maps every finite score to s·ln(1 + exp(score / s)) > 0 (monotone, ≈ score well above s). There
-is never a silent clamp: a value that is still not finite or negative stops the run with a
+documented transform, `task.fitness_transform`: "rank" makes each agent's raw fitness its rank
+in the population over |P| (recomputed after every batch; eq. 12 then means the same at any
+reward scale or sign: the Gymnasium tasks' default), "offset" adds `task.fitness_offset`,
+"softplus" maps every finite score to s·ln(1 + exp(score / s)) > 0 (monotone, ≈ score well
+above s). What is printed and written is the score itself, never its transform. There is never
+a silent clamp: a value that is still not finite or negative stops the run with a
 `FitnessError` naming the slot and the value. So does a fitness that raises (chained to the
-original exception); Ctrl-C during an evaluation stops the run after that replacement.
+original exception); Ctrl-C during an evaluation stops the run after that batch.
 """
 
 from __future__ import annotations
 
 import importlib
-import itertools
 import math
 import numbers
 import sys
-import warnings
-import weakref
 from collections.abc import Callable
-from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -35,24 +33,7 @@ from numpy.typing import NDArray
 
 from rtneat.config import MAX_FITNESS, Config, TaskConfig, task_shape
 from rtneat.errors import ConfigError, FitnessError
-from rtneat.evolution.core import Core
-from rtneat.jit import jit, jit_enabled
-from rtneat.network.network import Network, code_cyclic, row_code
-from rtneat.structs import Struct, struct
-from rtneat.tasks.steady_state import halted, score, scored
-
-if jit_enabled():
-    from numba import objmode
-    from numba.core.errors import NumbaWarning
-
-    # numba says an object-mode block holds the GIL despite nogil: it must, it runs Python.
-    warnings.filterwarnings(
-        "ignore", "Code running in object mode won't allow parallel", NumbaWarning
-    )
-else:  # plain Python: the "object mode" block is just Python
-
-    def objmode(**types: str) -> Any:  # type: ignore[misc]
-        return nullcontext()
+from rtneat.network.network import Network
 
 
 @runtime_checkable
@@ -192,7 +173,10 @@ def transform_fitness(task: TaskConfig, score: float) -> float:
 
 
 def transform_array(task: TaskConfig, scores: NDArray[np.float64]) -> NDArray[np.float64]:
-    """`transform_fitness` of every entry (the array itself under "none")."""
+    """`transform_fitness` of every entry (the array itself under "none"); "rank" ranks the
+    entries among themselves (`ranks`)."""
+    if task.fitness_transform == "rank":
+        return ranks(scores) if np.all(np.isfinite(scores)) else scores
     if task.fitness_transform == "offset":
         return scores + task.fitness_offset
     if task.fitness_transform == "softplus":
@@ -205,7 +189,7 @@ def _rule(task: TaskConfig) -> str:
     if task.fitness_transform == "none":
         return (
             "raw fitness must be a finite number ≥ 0 (eq. 12); for scores that can be negative "
-            'set task.fitness_transform ("offset" or "softplus")'
+            'set task.fitness_transform ("rank", "offset" or "softplus")'
         )
     return f"raw fitness must be a finite number ≥ 0 (eq. 12) after task.fitness_transform = {task.fitness_transform!r}"  # noqa: E501
 
@@ -264,112 +248,96 @@ def check_scores(task: TaskConfig, scores: NDArray[np.float64]) -> NDArray[np.fl
     return raw
 
 
-# -- the callback --------------------------------------------------------------------------
-
-
-@struct
-class PythonTask(Struct):
-    """A Python task as compiled code sees it: the key of its `Evaluator` and a flag the
-    evaluator raises to stop the loop after the replacement in progress."""
-
-    handle: np.ndarray  # int64[1]
-    halt: np.ndarray  # bool[1]
+# -- the evaluator --------------------------------------------------------------------------
 
 
 class FitnessInterrupted(KeyboardInterrupt):
-    """A KeyboardInterrupt raised inside the user's fitness: the replacement it interrupted is
-    unfinished, so the run's last checkpoint is the state to resume from."""
+    """A KeyboardInterrupt raised inside the user's fitness: the batch it interrupted is
+    unscored, so the run's last checkpoint is the state to resume from."""
 
 
-_EVALUATORS: dict[int, Evaluator] = {}
-_HANDLES = itertools.count(1)
+def ranks(scores: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The "rank" transform of a population's scores: each one's rank among them over |P|,
+    in (0, 1], the best 1, ties sharing their mean rank."""
+    _, which, counts = np.unique(scores, return_inverse=True, return_counts=True)
+    mean_rank = np.cumsum(counts) - (counts - 1) / 2  # of each distinct score, from 1
+    return mean_rank[which] / scores.shape[0]
 
 
 class Evaluator:
-    """The Python side of a Python task's scoring: one per run, found by its handle."""
+    """The Python side of a Python task's scoring (`tasks.batch_loop`): a batch of networks
+    evaluated by the task, each score checked against the fitness rules."""
 
     def __init__(self, task: SteadyTask, config: TaskConfig, recurrent: bool) -> None:
         self.task = task
         self.config = config
         self.recurrent = recurrent
-        self.error: BaseException | None = None
         self.interrupted: Callable[[], bool] = lambda: False
         self.evaluations = 0
-        self.handle = next(_HANDLES)
-        self.compiled = PythonTask(
-            np.array([self.handle], dtype=np.int64), np.zeros(1, dtype=np.bool_)
-        )
-        _EVALUATORS[self.handle] = self
-
-    def close(self) -> None:
-        _EVALUATORS.pop(self.handle, None)
-
-    def close_with(self, owner: object) -> None:
-        """Unregister once `owner` (the run's problem) is garbage."""
-        weakref.finalize(owner, self.close)
-
-    def __call__(self, slot: int, ints: NDArray[np.int64], floats: NDArray[np.float64]) -> float:
-        try:
-            score = self.task.evaluate(Network._trusted(ints, floats, self.recurrent))
-        except BaseException as exc:  # KeyboardInterrupt too: compiled code cannot raise it
-            self.error = exc
-            self.error_slot = slot
-            return math.nan
-        value = as_number(score)
-        if value is None:
-            self.error = FitnessError(
-                f"slot {slot}: {self.name} returned {_shown(score)} ({type(score).__name__}), "
-                "not a number (an int, a float or a numpy scalar)"
-            )
-            return math.nan
-        raw = transform_fitness(self.config, value)
-        problem = fitness_problem(self.config, slot, value, raw)
-        if problem is not None:
-            self.error = FitnessError(f"{problem} (from {self.name})")
-            return math.nan
-        self.evaluations += 1
-        if self.task.solved() or self.interrupted():
-            self.compiled.halt[0] = True
-        return raw
 
     @property
     def name(self) -> str:
         return str(getattr(self.task, "name", type(self.task).__name__))
 
-    def raise_error(self) -> None:
-        """Raise what stopped the last scoring (the loop found a NaN fitness), if anything."""
-        error, self.error = self.error, None
-        if error is None:
-            return
-        if isinstance(error, KeyboardInterrupt):
+    def evaluate_batch(self, slots: list[int],
+                       codes: list[tuple[NDArray[np.int64], NDArray[np.float64]]]) -> list[float]:  # fmt: skip
+        """The natural scores of the slots' networks (each one's two code arrays): the task's
+        `evaluate_batch(networks)` when it has one, else `evaluate(network)` one by one; a
+        score that is not a finite number, or a fitness that raises, is a `FitnessError`
+        naming the slot (Ctrl-C inside it: `FitnessInterrupted`)."""
+        networks = [Network._trusted(ints, floats, self.recurrent) for ints, floats in codes]
+        batch = getattr(self.task, "evaluate_batch", None)
+        if batch is not None:
+            scores = self._call(slots[0], batch, networks)
+            if len(scores) != len(networks):
+                raise FitnessError(
+                    f"{self.name}.evaluate_batch returned {len(scores)} scores for "
+                    f"{len(networks)} networks"
+                )
+        else:
+            scores = [
+                self._call(slot, self.task.evaluate, n)
+                for slot, n in zip(slots, networks, strict=True)
+            ]
+        values = [self._checked(slot, score) for slot, score in zip(slots, scores, strict=True)]
+        self.evaluations += len(values)
+        return values
+
+    def _call(self, slot: int, function: Callable[[Any], Any], argument: Any) -> Any:
+        try:
+            return function(argument)
+        except KeyboardInterrupt:
             raise FitnessInterrupted() from None
-        if isinstance(error, FitnessError):
-            raise error
-        raise FitnessError(
-            f"slot {self.error_slot}: {self.name} raised {type(error).__name__}: {error}"
-        ) from error
+        except FitnessError:
+            raise
+        except Exception as exc:  # the user's code: anything can go wrong in it
+            raise FitnessError(
+                f"slot {slot}: {self.name} raised {type(exc).__name__}: {exc}"
+            ) from exc
 
+    def _checked(self, slot: int, score: Any) -> float:
+        value = as_number(score)
+        if value is None:
+            raise FitnessError(
+                f"slot {slot}: {self.name} returned {_shown(score)} ({type(score).__name__}), "
+                "not a number (an int, a float or a numpy scalar)"
+            )
+        if self.config.fitness_transform == "rank":
+            raw = 1.0 if math.isfinite(value) else math.nan
+        else:
+            raw = transform_fitness(self.config, value)
+        problem = fitness_problem(self.config, slot, value, raw)
+        if problem is not None:
+            raise FitnessError(f"{problem} (from {self.name})")
+        return value
 
-def call_evaluator(handle: int, slot: int, ints: NDArray[np.int64],
-                   floats: NDArray[np.float64]) -> float:  # fmt: skip
-    return _EVALUATORS[int(handle)](int(slot), ints, floats)
+    def raw_fitness(self, natural: NDArray[np.float64], slots: list[int]) -> list[float] | None:
+        """The slots' raw fitness from their natural scores; None under "rank", where every
+        slot's raw fitness changes with each new score (`ranks` of all of them)."""
+        if self.config.fitness_transform == "rank":
+            return None
+        return [transform_fitness(self.config, float(natural[slot])) for slot in slots]
 
-
-@score.register(PythonTask)
-@jit
-def _score_python(core: Core, slot: int, task: PythonTask) -> bool:
-    """The child's network from its row, evaluated in Python; False (NaN) when the evaluator
-    recorded an error, or the row is a cyclic feed-forward genome (a bug upstream)."""
-    ints, floats = row_code(core.pop, slot, core.params.recurrent)
-    if code_cyclic(ints):
-        return False
-    handle = task.handle[0]
-    with objmode(value="float64"):
-        value = call_evaluator(handle, slot, ints, floats)
-    return scored(core, slot, value)
-
-
-@halted.register(PythonTask)
-@jit(inline=True)
-def _python_halted(task: PythonTask) -> bool:
-    return task.halt[0]
+    def halted(self) -> bool:
+        """Whether the loop stops after this batch: the task is solved, or Ctrl-C was seen."""
+        return bool(self.task.solved()) or self.interrupted()

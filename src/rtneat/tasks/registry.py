@@ -12,7 +12,7 @@ from collections.abc import Callable
 import numpy as np
 
 from rtneat.config import Config
-from rtneat.tasks.gym import GymTask
+from rtneat.tasks.gym_steady import GymTask
 from rtneat.tasks.python import SteadyTask, function_task
 
 

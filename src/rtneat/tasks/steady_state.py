@@ -22,6 +22,7 @@ from rtneat.evolution.core import (
 )
 from rtneat.evolution.speciation import copy_genome
 from rtneat.jit import generic, jit
+from rtneat.network.network import code_cyclic, row_code
 from rtneat.structs import Struct, struct
 
 # Why `evolve` returned.
@@ -172,6 +173,47 @@ def _replace_and_score(core: Any, task: Any, best: np.ndarray, passes: int) -> i
         return INVALID
     track_best(core, slot, best)
     return DONE
+
+
+# -- a steady loop driven from Python (`tasks.batch_loop`: fitness computed in Python) -----
+
+
+@jit
+def breed_children(core: Any, passes: int, slots: np.ndarray) -> Any:
+    """Up to `len(slots)` reproductions in a row, each child unscored (fitness 0, age 0) in the
+    freed slot it takes, in `slots`: (the count bred, DONE), or fewer and why (NEED_ROOM:
+    grow the core and call again for the rest; NO_BIRTH: nobody was old enough)."""
+    for j in range(slots.shape[0]):
+        if not has_room(core, passes):
+            return j, NEED_ROOM
+        slot = reproduce(core)
+        if slot < 0:
+            return j, NO_BIRTH
+        slots[j] = slot
+    return slots.shape[0], DONE
+
+
+@jit
+def scheduled(core: Any, passes: int) -> Any:
+    """The schedule's passes once (see `evolve`): the slots they changed, in order, or None
+    when the passes might not fit the stores (grow the core and call again)."""
+    if not has_room(core, passes):
+        return None
+    return run_schedule(core)
+
+
+@jit
+def keep_best(core: Any, slot: int) -> None:
+    """A copy of the slot's genome in row |P|, the best genome so far."""
+    copy_genome(core.pop, slot, core.pop, core.agents.fitness.shape[0])
+
+
+@jit
+def slot_code(core: Any, slot: int) -> Any:
+    """The slot's network as two flat arrays, and whether it is a cyclic feed-forward genome
+    (one the core should never breed)."""
+    ints, floats = row_code(core.pop, slot, core.params.recurrent)
+    return ints, floats, code_cyclic(ints)
 
 
 @jit

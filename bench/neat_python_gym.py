@@ -1,10 +1,12 @@
-"""neat-python 2.0 on Gymnasium's CartPole-v1: the baseline `bench/gym_cartpole.py` runs beside rtneat.
+"""neat-python 2.0 on a Gymnasium env with a Discrete action: the baseline `bench/gym_solve.py`
+runs beside rtneat.
 
-Run as `python bench/neat_python_cartpole.py [--seeds 10]`. |P| = 150, one episode per genome
-(its return is the fitness), actions by argmax of two outputs; the other settings are the
-truth-table baseline's (`neat_python_baseline.py`), its fitness threshold unused (stopped here). Solved as rtneat's gym tasks are:
-as soon as a genome's episode return reaches the env's reward threshold (475) it is verified on 100
-fresh seeded episodes, and the run is solved when their mean return reaches 475. Verification is
+Run as `python bench/neat_python_gym.py [--env CartPole-v1] [--seeds 10]`. |P| = 150, one
+episode per genome (its return is the fitness), actions by argmax of one output per action; the
+other settings are the truth-table baseline's (`neat_python_baseline.py`), its fitness threshold
+unused (stopped here). Solved as rtneat's gym tasks are: as soon as a genome's episode return
+reaches the env's reward threshold (CartPole-v1: 475, Acrobot-v1: -100) it is verified on 100
+fresh seeded episodes, and the run is solved when their mean return reaches it. Verification is
 checked after every genome (not once a generation), so neat-python stops as early as it can.
 
 Counted: env steps of the evolving episodes (not the verification's), and wall time from the
@@ -27,11 +29,14 @@ from neat_python_baseline import neat_config
 
 POPULATION = 150
 GENERATIONS = 100  # a budget of 15,000 episodes
-ENV_ID = "CartPole-v1"
 VERIFY_EPISODES = 100
 
-# The truth-table baseline's settings (neat_python_baseline.py), with CartPole's two outputs.
-NEAT_CONFIG = BASE_CONFIG.replace("num_outputs             = 1", "num_outputs             = 2")
+
+def env_config(inputs: int, outputs: int) -> str:
+    """The truth-table baseline's settings (neat_python_baseline.py), with the env's outputs."""
+    return BASE_CONFIG.replace(
+        "num_outputs             = 1", f"num_outputs             = {outputs}"
+    )
 
 
 @dataclass
@@ -52,7 +57,7 @@ def episode(env: Any, net: Any, seed: int) -> tuple[float, int]:
     observation, _ = env.reset(seed=seed)
     total, steps = 0.0, 0
     while True:
-        outputs = net.activate(observation.tolist())
+        outputs = net.activate(np.ravel(observation).tolist())
         observation, reward, terminated, truncated, _ = env.step(int(np.argmax(outputs)))
         total += float(reward)
         steps += 1
@@ -60,12 +65,14 @@ def episode(env: Any, net: Any, seed: int) -> tuple[float, int]:
             return total, steps
 
 
-def run_seed(seed: int) -> Outcome:
+def run_seed(seed: int, env_id: str = "CartPole-v1") -> Outcome:
     import gymnasium as gym
     import neat
 
-    config = neat_config(NEAT_CONFIG.format(population=POPULATION, inputs=4), seed)
-    env = gym.make(ENV_ID)
+    env = gym.make(env_id)
+    inputs, outputs = int(np.prod(env.observation_space.shape)), int(env.action_space.n)
+    config = neat_config(env_config(inputs, outputs).format(population=POPULATION, inputs=inputs),
+                         seed)  # fmt: skip
     threshold = float(env.spec.reward_threshold)
     train_rng, verify_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2)
@@ -108,10 +115,12 @@ def run_seed(seed: int) -> Outcome:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="CartPole-v1")
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=1)
     args = parser.parse_args()
-    outcomes = [run_seed(s) for s in range(args.first_seed, args.first_seed + args.seeds)]
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    outcomes = [run_seed(s, args.env) for s in seeds]
     for seed, o in enumerate(outcomes, args.first_seed):
         print(
             f"seed {seed}: solved={o.solved} env_steps={o.env_steps} wall={o.wall_s:.3f}s "
