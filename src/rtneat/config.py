@@ -785,12 +785,6 @@ def _validate_transform(task: TaskConfig) -> None:
 def _validate_evaluation(evaluation: EvaluationConfig, task: TaskConfig) -> None:
     """Batches are for tasks scored in Python; workers for Gymnasium's steady runs."""
     steady_gym = task.type == "gymnasium" and task.mode == "steady"
-    if evaluation.batch > 1 and not (task.type == "python" or steady_gym):
-        raise ConfigError(
-            f"evaluation.batch: {evaluation.batch} applies to tasks scored in Python (task.type "
-            f'"python", or "gymnasium" with task.mode "steady"); this one is {task.type!r}'
-            f"{' in real time' if task.type == 'gymnasium' else ''}: use 1"
-        )
     for key, value, alone in (("workers", evaluation.workers, 1),
                               ("scheduler", evaluation.scheduler, "")):  # fmt: skip
         if value != alone and not steady_gym:
@@ -798,6 +792,12 @@ def _validate_evaluation(evaluation: EvaluationConfig, task: TaskConfig) -> None
                 f"evaluation.{key}: {_describe(value)} applies to gymnasium tasks in steady mode "
                 f"(their episodes are played by workers); use {_describe(alone)}"
             )
+    if evaluation.batch > 1 and not (task.type == "python" or steady_gym):
+        raise ConfigError(
+            f"evaluation.batch: {evaluation.batch} applies to tasks scored in Python (task.type "
+            f'"python", or "gymnasium" with task.mode "steady"); this one is {task.type!r}'
+            f"{' in real time' if task.type == 'gymnasium' else ''}: use 1"
+        )
     if evaluation.scheduler and evaluation.workers > 1:
         raise ConfigError(
             f"evaluation.workers: {evaluation.workers} with evaluation.scheduler "

@@ -170,3 +170,19 @@ def test_sweep_on_dask_survives_a_killed_worker_and_records_each_run_once(
         got = {k: getattr(record, k) for k in expected}
         assert got == expected
         assert record.metrics == run.metrics
+
+
+def test_a_gymnasium_run_on_the_cluster_gives_the_bits_of_one_run_here(
+    cluster: tuple[str, list],
+) -> None:
+    """`evaluation.scheduler`: the cluster's workers play the batch's episodes."""
+    pytest.importorskip("gymnasium", reason="a gym task needs the optional rtneat[gym] extra")
+    address, _ = cluster
+    values = {"task.type": "gymnasium", "task.env_id": "CartPole-v1", "population.size": 12,
+              "population.min_lifetime": 4.0, "run.reproductions": 24, "evaluation.batch": 4}  # fmt: skip
+    config = rtneat.load_config("xor2-connected", values)
+    on_cluster = rtneat.load_config("xor2-connected", {**values, "evaluation.scheduler": address})
+    assert config.digest() == on_cluster.digest()  # where it runs is not what it is
+    here, there = rtneat.run(config, seed=3), rtneat.run(on_cluster, seed=3)
+    assert here.metrics == there.metrics and here.best == there.best
+    assert here.reproductions == 24
