@@ -349,6 +349,29 @@ def show(
     typer.echo(str(target))
 
 
+@app.command()
+@environment_errors
+def play(
+    genome_file: Annotated[Path, typer.Argument(help="A genome JSON file (best.json).")],
+    env: Annotated[str, typer.Option("--env", help="A Gymnasium env id, e.g. LunarLander-v3.")],
+    gif: Annotated[Path, typer.Option("--gif", help="The GIF to write.")],
+    seed: Annotated[int, typer.Option(help="The episode's reset seed.")] = 0,
+    every: Annotated[int, typer.Option(help="Keep every N-th frame.", min=1)] = 2,
+) -> None:
+    """Render a genome playing one episode of a Gymnasium env to a GIF."""
+    from rtneat.io.jsonio import load_genome
+    from rtneat.io.rundir import check_output_file
+    from rtneat.tasks.gym_replay import play_to_gif
+
+    check_seed(seed)
+    check_output_file(gif, "--gif", ".gif")
+    genome = load_genome(genome_file)
+    done = play_to_gif(genome, env, gif, seed=seed, every=every)
+    typer.echo(
+        f"{gif}: return {done.episode_return:.1f} in {done.steps} steps ({done.frames} frames)"
+    )
+
+
 class SweepProgressBar(Bar):
     """Progress over a sweep's runs: done / total, and how many solved."""
 

@@ -285,3 +285,27 @@ def test_realtime_env_errors_are_one_line_and_exit_2(tmp_path, monkeypatch, sett
     lines = [line for line in result.output.splitlines() if line.startswith("error: ")]
     assert len(lines) == 1 and words in lines[0], result.output
     assert "Traceback" not in result.output
+
+
+def test_play_renders_the_best_genome_playing_an_episode_to_a_gif(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "run"
+    config = rtneat.load_config("gym-cartpole", {"population.size": 12, "run.reproductions": 12})
+    result = rtneat.run(config, seed=1, out=out)
+    gif = tmp_path / "play.gif"
+    done = CliRunner().invoke(app, ["play", str(out / "best.json"), "--env", "CartPole-v1",
+                                    "--gif", str(gif), "--seed", "3"])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    actions, _ = check_env("CartPole-v1", {}, "sigmoid")  # the same episode, unrendered:
+    returns, steps = play_episodes(EnvBatch("CartPole-v1", {}, 1, actions),
+                                   result.best.network().activate, [3])  # fmt: skip
+    played = float(returns[0])
+    assert f"in {steps} steps" in done.output
+    assert f"return {played:.1f}" in done.output
+    with Image.open(gif) as image:
+        assert image.n_frames > 1 and image.size[0] > 100
+    wrong = CliRunner().invoke(app, ["play", str(out / "best.json"), "--env", "Acrobot-v1",
+                                     "--gif", str(gif)])  # fmt: skip
+    assert wrong.exit_code == 2
+    assert "Acrobot-v1 takes 6 inputs and 3 outputs; the genome has 4 and 2" in wrong.output
