@@ -37,8 +37,11 @@ class Outcome:
     wall_s: float
 
 
+OVERRIDES: list[str] = []  # --set, for the rtneat sides
+
+
 def experiment(name: str, env_id: str) -> Any:
-    return load_experiment(name, [f'task.env_id="{env_id}"'])
+    return load_experiment(name, [f'task.env_id="{env_id}"', *OVERRIDES])
 
 
 def rtneat_steady(name: str, seed: int, env_id: str) -> Outcome:
@@ -76,6 +79,13 @@ def medians(outcomes: list[Outcome]) -> tuple[int, float | None, float | None]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="CartPole-v1")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a config override of the rtneat runs (as rtneat run's --set)",
+    )
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=1)
     parser.add_argument("--steady", default="gym-cartpole")
@@ -83,6 +93,7 @@ def main() -> None:
     parser.add_argument("--no-realtime", action="store_true", help="steady and neat-python only")
     args = parser.parse_args()
     env = args.env
+    OVERRIDES.extend(args.set)
     warm_up_core(experiment(args.steady, env))
     rtneat_steady(args.steady, 0, env)  # the gym path's first calls (and imports) are not timed
     if not args.no_realtime:
