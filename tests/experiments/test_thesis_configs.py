@@ -16,10 +16,13 @@ from rtneat.experiments.registry import load_experiment, shipped
 ROOT = Path(__file__).resolve().parents[2]
 
 # rtneat's own experiments, on its tuned defaults; every other shipped experiment is the thesis's.
-OWN = {"xor2-tuned", "xor3-tuned", "gym-cartpole"}
+# rtneat's own experiments on its defaults (each states only its task, budget and the network's
+# output activation where the action needs one).
+OWN = {"xor2-tuned", "xor3-tuned", "gym-cartpole", "gym-lunarlander", "gym-lunarlander-continuous",
+       "gym-pendulum", "gym-bipedalwalker"}  # fmt: skip
 # rtneat's experiments whose figures (README Results) were measured with the settings they state:
 # they state every key of the sections they use, so no default moves them.
-MEASURED = {"gym-cartpole-realtime", "gym-lunarlander-continuous"}
+MEASURED = {"gym-cartpole-realtime"}
 MEASURED_SECTIONS = ("population", "speciation", "mutation", "network")
 
 # The sections whose defaults are rtneat's own, so a thesis TOML states each of their keys.
