@@ -128,8 +128,10 @@ def test_configs_defaults_are_the_tuned_ones_published_in_docs_results_defaults(
 @pytest.mark.parametrize("name", sorted(OWN))
 def test_rtneats_own_experiments_state_only_their_task_budget_start_and_size(name):
     stated = tomllib.loads(shipped()[name].read_text(encoding="utf-8"))
-    assert set(stated) == {"experiment", "run", "population", "task"}
-    assert set(stated["population"]) <= {"initial_connections", "size"}
+    assert {"experiment", "run", "task"} <= set(stated) <= {"experiment", "run", "population",
+                                                            "task", "network"}  # fmt: skip
+    assert set(stated.get("population", {})) <= {"initial_connections", "size"}
+    assert set(stated.get("network", {})) <= {"activation"}  # a Box action's output range
 
 
 @pytest.mark.parametrize("name", sorted(MEASURED))
