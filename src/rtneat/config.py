@@ -103,9 +103,20 @@ class ExperimentConfig:
     description: str = ""
 
 
+ALGORITHMS = ("rtneat", "neat")
+
+
 @dataclass(frozen=True)
 class RunConfig:
-    reproductions: int = _setting(8000, _count(0), "replacement budget")
+    algorithm: Literal["rtneat", "neat"] = _setting(
+        "rtneat",
+        None,
+        "rtneat: one replacement at a time (thesis §2.9); neat: generational NEAT (Stanley & "
+        "Miikkulainen 2002), settings in [neat]",
+    )
+    reproductions: int = _setting(
+        8000, _count(0), "budget of births (evaluations); neat: whole generations of |P| within it"
+    )
     stop_fitness: float = _setting(0.98, None, "stop once the best raw fitness reaches this")
     checkpoint_every: int = _setting(1000, _count(0), "reproductions between checkpoints")
     metrics_every: int = _setting(10, _count(1), "reproductions between metrics rows")
@@ -277,6 +288,29 @@ class EdaConfig:
 
 
 @dataclass(frozen=True)
+class NeatConfig:
+    """Generational NEAT's own settings (`run.algorithm = "neat"`), each default Stanley &
+    Miikkulainen's (2002, §4.1); the rest (operators, eq. 9, δt, `survival_threshold`,
+    `crossover_prob`) are shared with rtNEAT."""
+
+    elitism_min_size: int = _setting(
+        6,
+        _count(1),
+        "the champion of each species of at least this many members is copied unchanged (2002: "
+        "of more than five networks)",
+    )
+    stagnation: int = _setting(
+        15,
+        _count(0),
+        "a species whose best fitness has not risen for this many generations has no offspring, "
+        "unless it holds the best genome (2002: 15; 0: never)",
+    )
+    interspecies_mating_rate: float = _probability_setting(
+        0.001, "a child's second parent comes from another species with this probability (2002)"
+    )
+
+
+@dataclass(frozen=True)
 class NetworkConfig:
     mode: Literal["feedforward", "recurrent"] = _setting("feedforward")
     activation: Literal["sigmoid", "tanh", "identity", "relu", "gauss"] = _setting("sigmoid")
@@ -415,6 +449,8 @@ _ADDED_MUTATION_KEYS = {"weight_mutation": "one", "weight_gene_prob": 0.8, "weig
 # existed: a config holding it hashes as it did (so `docs/results/` keeps its config hashes and
 # a sweep its finished runs), and a checkpoint saved before the key resumes with it.
 ADDED_KEYS: dict[str, dict[str, Any]] = {
+    "run": {"algorithm": "rtneat"},
+    "neat": {"elitism_min_size": 6, "stagnation": 15, "interspecies_mating_rate": 0.001},
     "population": {"initial_weight_distribution": "normal"},
     "mutation": _ADDED_MUTATION_KEYS,
     "explore_mutation": _ADDED_MUTATION_KEYS,
@@ -433,6 +469,9 @@ ADDED_KEYS: dict[str, dict[str, Any]] = {
         "solve_return": "env",
     },
 }
+
+
+ADDED_SECTIONS = frozenset({"neat"})
 
 
 def with_added_keys(data: Mapping[str, Any]) -> dict[str, Any]:
@@ -458,6 +497,7 @@ class Config:
     explore_mutation: MutationConfig = field(default_factory=MutationConfig)
     exploit_mutation: ExploitMutationConfig = field(default_factory=ExploitMutationConfig)
     eda: EdaConfig = field(default_factory=EdaConfig)
+    neat: NeatConfig = field(default_factory=NeatConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     game: GameConfig = field(default_factory=GameConfig)
@@ -477,6 +517,8 @@ class Config:
             for key, earlier in keys.items():
                 if data[section][key] == earlier:
                     del data[section][key]
+            if section in ADDED_SECTIONS and not data[section]:
+                del data[section]  # a section added later, all its values as before it existed
         text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -664,6 +706,7 @@ def validate(config: Config) -> None:
         )
     _validate_transform(task)
     _validate_schedule(config)
+    _validate_algorithm(config)
     if config.speciation.threshold < config.speciation.threshold_floor:
         raise ConfigError(
             f"speciation.threshold: {config.speciation.threshold} is below "
@@ -756,6 +799,8 @@ def check_min_lifetime(config: Config, budget: int, *, steady: bool = True) -> N
     """
     pop = config.population
     m = pop.min_lifetime
+    if config.run.algorithm == "neat":
+        return  # every genome is scored before it is judged: m protects no one in generations
     if config.task.type == "gymnasium" and config.task.mode == "realtime":
         return  # m counts env steps, and every env step is a tick: the run never idles
     if not steady and config.task.type != "game":
@@ -859,6 +904,20 @@ def check_memory(config: Config, agents: int, key: str = "population.size") -> N
             f"{key}: {agents} agents need about {need / 2**30:.1f} GiB, more than the "
             f"{have / 2**30:.1f} GiB available on this machine (allowed here: at most "
             f"{max(2, agents * have // max(need, 1))} agents)"
+        )
+
+
+# The task types generational NEAT runs (`run.algorithm = "neat"`) so far.
+GENERATIONAL_TASKS = ("truth_table", "python")
+
+
+def _validate_algorithm(config: Config) -> None:
+    task = config.task
+    if config.run.algorithm == "neat" and task.type not in GENERATIONAL_TASKS:
+        raise ConfigError(
+            f"run.algorithm: 'neat' runs truth-table and python tasks so far; task.type is "
+            f"{task.type!r} (allowed: {', '.join(map(repr, GENERATIONAL_TASKS))}, or "
+            f"run.algorithm = 'rtneat')"
         )
 
 

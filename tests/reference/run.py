@@ -85,14 +85,19 @@ class Run:
             return
         loop.set_fitness(replacement.slot, self.problem.evaluate(loop.genomes[replacement.slot]))
         self._track_best([replacement.slot])
+        self._run_hooks()
+        if loop.reproductions % self.config.run.metrics_every == 0:
+            self._record()
+
+    def _run_hooks(self) -> None:
+        """The schedule after a birth, the agents it changed scored again."""
+        loop = self.loop
         hooked: list[int] = []
         for hook in self.hooks:
             hooked.extend(hook(loop, self.schedule_rng))
         for slot in dict.fromkeys(hooked):
             loop.set_fitness(slot, self.problem.evaluate(loop.genomes[slot]))
         self._track_best(hooked)
-        if loop.reproductions % self.config.run.metrics_every == 0:
-            self._record()
 
     def advance(
         self,

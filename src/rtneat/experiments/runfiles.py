@@ -101,6 +101,7 @@ class RunFiles:
     config: Config
     seed: int
     out_dir: Path | None
+    metrics_fields: tuple[str, ...] = METRICS_FIELDS  # the columns of metrics.csv
     metrics: list[dict[str, Any]]
     wall_s: float
     # False once an exception inside a Python fitness left a replacement unfinished: the last
@@ -237,9 +238,9 @@ class RunFiles:
         assert self.out_dir is not None
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(METRICS_FIELDS)
+        writer.writerow(self.metrics_fields)
         for row in self.metrics:
-            writer.writerow([format_value(row[f]) for f in METRICS_FIELDS])
+            writer.writerow([format_value(row[f]) for f in self.metrics_fields])
         write_text(self.out_dir / "metrics.csv", buffer.getvalue())
 
     def write_outputs(self) -> Summary:

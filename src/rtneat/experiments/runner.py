@@ -229,13 +229,20 @@ class Run(RunFiles):
             core = put_best(core, data["best_genome"], problem.put)
             run.core = core
             run._load_shared(data)
-        # The last metrics row may sit off the every-N grid (the end of a run); a continued run
-        # would not have written it, so drop it to keep resumed files equal to straight runs.
-        every = config.run.metrics_every
-        if run.metrics and run.metrics[-1]["reproduction"] % every and len(run.metrics) > 1:
-            if run.metrics[-1]["reproduction"] == run.reproductions and not run.solved:
-                run.metrics.pop()
+            run._load_own(data)
+        run._trim_metrics()
         return run
+
+    def _load_own(self, data: dict[str, Any]) -> None:
+        """What a subclass keeps in the checkpoint beside the core (`_own_state`)."""
+
+    def _trim_metrics(self) -> None:
+        """The last metrics row may sit off the every-N grid (the end of a run); a continued run
+        would not have written it, so drop it to keep resumed files equal to straight runs."""
+        every = self.config.run.metrics_every
+        if self.metrics and self.metrics[-1]["reproduction"] % every and len(self.metrics) > 1:
+            if self.metrics[-1]["reproduction"] == self.reproductions and not self.solved:
+                self.metrics.pop()
 
 
 def _next_multiple(value: int, every: int) -> int:
@@ -272,6 +279,10 @@ def open_run(config: Config, seed: int, out_dir: Path | None = None,
         from rtneat.experiments.gym_realtime import RealtimeGymRun
 
         return RealtimeGymRun(config, seed, out_dir)
+    if config.run.algorithm == "neat":
+        from rtneat.experiments.generational import GenerationalRun
+
+        return GenerationalRun(config, seed, out_dir, task=task)
     return Run(config, seed, out_dir, task=task)
 
 
@@ -284,6 +295,10 @@ def load_run(path: Path, fitness: Any = None) -> AnyRun:
         if fitness is not None:
             raise ConfigError(f"{path}: a real-time Gymnasium run, scored by its env: no fitness")
         return RealtimeGymRun.from_checkpoint(path)
+    from rtneat.experiments.generational import GenerationalRun, generational_checkpoint
+
+    if generational_checkpoint(path):
+        return GenerationalRun.from_checkpoint(path, fitness)
     return Run.from_checkpoint(path, fitness)
 
 
