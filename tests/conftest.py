@@ -76,6 +76,8 @@ def compiled_core() -> None:
         ("xor3-exploit-0-10", []),
         ("xor3-eda-10-30", []),
         ("vector-agents", []),
+        ("xor3", ["run.algorithm=neat"]),
+        ("xor3-combined-2", ["run.algorithm=neat"]),
     ]:
         warm_up_core(load_experiment(name, overrides))
     for name in ("game-circle-100", "game-combined-2", "game-eda-2"):

@@ -21,6 +21,7 @@ from rtneat.errors import ConfigError
 # Each kind of run a user can start, as the shipped experiment (and overrides) that stands for it.
 KINDS: dict[str, tuple[str, dict[str, Any]]] = {
     "truth-table": ("xor3", {}),
+    "generational": ("xor3", {"run.algorithm": "neat"}),
     "recurrent": ("xor3", {"network.mode": "recurrent"}),
     "schedules": ("xor3-combined-1", {}),
     "eda": ("xor3-eda-0-10", {}),
@@ -42,7 +43,7 @@ def kind_of(config: Config) -> tuple[str, ...]:
     """What decides which compiled code a run of `config` calls."""
     task = config.task
     mode = task.mode if task.type == "gymnasium" else ""
-    return (task.type, mode, config.network.mode, config.schedule.kind)
+    return (task.type, mode, config.network.mode, config.schedule.kind, config.run.algorithm)
 
 
 def prepare(config: Config, say: Callable[[str], None] = stderr_line) -> None:

@@ -269,6 +269,11 @@ def warm_up_core(config: Config) -> None:
             population=dataclasses.replace(small.population, min_lifetime=1.0),
         )
         stand_in = FunctionTask(lambda network: 0.5, 1, 1)
+    if config.run.algorithm == "neat":  # two generations of the four
+        from rtneat.experiments.generational import GenerationalRun
+
+        GenerationalRun(small, 0, None, task=stand_in).advance(8)
+        return
     Run(small, 0, None, task=stand_in).advance(3)
 
 

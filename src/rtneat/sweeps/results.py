@@ -106,6 +106,9 @@ def _from_column(name: str, value: Any) -> Any:
 
 
 def _metric_row(run_id: int, index: int, row: Mapping[str, Any]) -> tuple[Any, ...]:
+    # A generational run's rows also number their generation: reproduction / |P|, kept in the
+    # run's config (its `runs` row), so the table keeps one schema for both algorithms.
+    row = {name: value for name, value in row.items() if name != "generation"}
     if set(row) != set(METRIC_TYPES):
         raise CheckpointError(f"a metrics row has fields {sorted(row)}, expected {METRICS_FIELDS}")
     return (run_id, index, *(_to_column(name, row[name]) for name in METRIC_TYPES))
