@@ -116,8 +116,8 @@ def neat_config(text: str, seed: int) -> Any:
     return config
 
 
-def run_generations(generations: int, seed: int, table: str = "xor3") -> float:
-    """Seconds of `Population.run` for `generations` generations (config load not included)."""
+def table_evaluator(table: str) -> Any:
+    """neat-python's `eval_genomes` for the truth table: eq. 13 of each genome's network."""
     import neat
 
     inputs, outputs = TABLES[table]()
@@ -131,6 +131,15 @@ def run_generations(generations: int, seed: int, table: str = "xor3") -> float:
                 total += math.exp(-((want - net.activate(x)[0]) ** 2))
             genome.fitness = total / len(rows)
 
+    return eval_genomes
+
+
+def run_generations(generations: int, seed: int, table: str = "xor3") -> float:
+    """Seconds of `Population.run` for `generations` generations (config load not included)."""
+    import neat
+
+    eval_genomes = table_evaluator(table)
+    inputs = TABLES[table]()[0]
     config = neat_config(NEAT_CONFIG.format(population=POPULATION, inputs=len(inputs[0])), seed)
     population = neat.Population(config)
     start = time.perf_counter()
