@@ -3,13 +3,14 @@ neat-python 2.0's at the same |P|, timed in the same process one after the other
 item 6; the target: at most 10 ms a generation).
 
 Run as `python bench/generation.py [--experiment xor3-tuned] [--population 1000] [--warm 5]
-[--generations 30] [--seed 1]`. Each side first makes `--warm` generations (networks grow, and rtneat's core is compiled or loaded),
-then each of `--generations` generations is timed on its own; the medians are printed with
-their ratio to neat-python's, measured in this same run (the machine's load moves both). The
-rtneat side is `run.algorithm = "neat"` on `--experiment`'s settings (eq. 13 on the thesis's 3-input XOR,
-stop fitness unreachable); neat-python's is its own XOR3 config of `bench/neat_python_baseline`
-with `pop_size = |P|`. rtneat's |P| steady-state replacements (the same births) are timed too,
-and each side's mean genes a genome is printed (the cost follows the networks' size).
+[--generations 30] [--seed 1]`. Each side first makes `--warm` generations (networks grow, and
+rtneat's core is compiled or loaded), then each of `--generations` generations is timed on its
+own; the medians are printed with their ratio to neat-python's, measured in this same run (the
+machine's load moves both). The rtneat side is `run.algorithm = "neat"` on `--experiment`'s
+settings (eq. 13 on the thesis's 3-input XOR, stop fitness unreachable); neat-python's is its
+own XOR3 config of `bench/neat_python_baseline` with `pop_size = |P|`. rtneat's |P|
+steady-state replacements (the same births) are timed too, and each side's mean genes a genome
+is printed (the cost follows the networks' size).
 """
 
 from __future__ import annotations
@@ -21,9 +22,8 @@ import time
 from neat_python_baseline import NEAT_CONFIG, TABLES, neat_config, table_evaluator
 from rtneat.config import Config
 from rtneat.experiments.compiling import prepare
-from rtneat.experiments.generational import GenerationalRun
 from rtneat.experiments.registry import load_experiment
-from rtneat.experiments.runner import Run
+from rtneat.experiments.runner import GenerationalRun, Run
 
 Timed = tuple[list[float], float]  # milliseconds of each round, mean genes a genome after them
 

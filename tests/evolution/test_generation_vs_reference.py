@@ -1,6 +1,7 @@
-"""Whole generational runs of the shipped core (`rtneat.experiments.generational`) are the
-dict-based reference's (`reference.generational`) bit for bit: metrics, genomes, species,
-registry, the lineage records and every Generator's state; also across a checkpoint and resume.
+"""Whole generational runs of the shipped core (`rtneat.experiments.runner.GenerationalRun`)
+are the dict-based reference's (`reference.generational`) bit for bit: metrics, genomes,
+species, registry, the lineage records and every Generator's state; also across a checkpoint
+and resume.
 Stagnation and interspecies mating are exercised where the cases say so."""
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ import pytest
 
 from reference.generational import GenerationalRun as ReferenceRun
 from rtneat.config import Config
-from rtneat.experiments.generational import GenerationalRun
 from rtneat.experiments.registry import load_experiment
+from rtneat.experiments.runner import GenerationalRun
 
 SEEDS = (1, 2)
 

@@ -15,8 +15,8 @@ from fitness_examples import xor3
 from rtneat.cli import app
 from rtneat.errors import ConfigError
 from rtneat.evolution.generation import offspring_counts
-from rtneat.experiments.generational import GENERATION_METRICS_FIELDS, GenerationalRun
 from rtneat.experiments.registry import load_experiment
+from rtneat.experiments.runner import GENERATION_METRICS_FIELDS, GenerationalRun
 
 NEAT = ["--set", "run.algorithm=neat", "--set", "population.size=20", "--quiet"]
 

@@ -10,7 +10,13 @@ from pathlib import Path
 
 import pytest
 
-from rtneat.config import ADDED_KEYS, config_from_dict, section_types, with_added_keys
+from rtneat.config import (
+    ADDED_KEYS,
+    ADDED_SECTIONS,
+    config_from_dict,
+    section_types,
+    with_added_keys,
+)
 from rtneat.experiments.registry import load_experiment, shipped
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -103,14 +109,18 @@ def test_a_key_added_later_is_left_out_of_the_hash_only_at_its_earlier_value():
         base = python if section == "task" else thesis
         for key, earlier in keys.items():
             other = gym[key] if section == "task" and key in gym else {
-                "normal": "uniform", "one": "each", "": "module:f", "none": "softplus"
-            }.get(earlier, 0.5)  # fmt: skip
+                "normal": "uniform", "one": "each", "": "module:f", "none": "softplus",
+                "rtneat": "neat",
+            }.get(earlier, earlier + 1 if type(earlier) is int else 0.5)  # fmt: skip
             changes = {key: other, **companions.get(key, {})}
             moved = config_from_dict({**base, section: {**base[section], **changes}})
             assert moved.digest() != config_from_dict(base).digest(), (section, key)
             saved_before = {**base, section: dict(base[section])}
             del saved_before[section][key]
             assert with_added_keys(saved_before) == base
+    # A section added later ([neat]), absent from a config saved before it, hashes the same.
+    absent = {name: values for name, values in thesis.items() if name not in ADDED_SECTIONS}
+    assert config_from_dict(absent).digest() == config_from_dict(thesis).digest()
 
 
 def test_configs_defaults_are_the_tuned_ones_published_in_docs_results_defaults():

@@ -1,8 +1,8 @@
 """Generational NEAT (Stanley & Miikkulainen 2002, §3.3–§4.1) over `Genome` dicts, readable.
 
-The oracle of `rtneat.evolution.generation` and `rtneat.experiments.generational`: the same
-population, species and operators as the reference rtNEAT (`RtNeat`'s), replaced a whole
-generation at a time; `GenerationalRun.checkpoint_state()` must equal the shipped
+The oracle of `rtneat.evolution.generation` and `experiments.runner.GenerationalRun`:
+the same population, species and operators as the reference rtNEAT (`RtNeat`'s), replaced a
+whole generation at a time; `GenerationalRun.checkpoint_state()` must equal the shipped
 `GenerationalRun`'s, bit for bit.
 """
 

@@ -26,6 +26,13 @@ from rtneat.config import (
     with_added_keys,
 )
 from rtneat.errors import ConfigError, InvalidGenomeError, RtneatError
+from rtneat.evolution.generation_state import (
+    fit_lineage,
+    lineage_to_dict,
+    load_lineage,
+    new_lineage,
+    with_nursery,
+)
 from rtneat.evolution.state import (
     check_core,
     core_to_dict,
@@ -37,14 +44,17 @@ from rtneat.evolution.state import (
 )
 from rtneat.experiments.problems import Problem, make_problem
 from rtneat.experiments.runfiles import (
+    METRICS_FIELDS,
     RUN_FILES,
     Reporter,
     RunFiles,
     read_checkpoint,
 )
 from rtneat.io.checkpoint import refused_as_corrupt
+from rtneat.io.jsonio import load_checkpoint
 from rtneat.io.rundir import RunDirectory
 from rtneat.jit import Compiled, debug_checks
+from rtneat.tasks.generational import evolve_generations, evolve_generations_unscheduled
 from rtneat.tasks.python import FunctionTask, SteadyTask, as_task
 from rtneat.tasks.steady_state import (
     INVALID,
@@ -53,6 +63,7 @@ from rtneat.tasks.steady_state import (
     evolve_unscheduled,
     metrics_rows,
     new_metrics_log,
+    record,
     score_all,
 )
 
@@ -245,6 +256,102 @@ class Run(RunFiles):
                 self.metrics.pop()
 
 
+# -- generational NEAT (`run.algorithm = "neat"`) -------------------------------------------
+# The same run directory, checkpoints and best genome as `Run`; the compiled loop is
+# `tasks.generational.evolve_generations`. The budget `run.reproductions` counts births, as for
+# rtNEAT: a generation is |P| of them, and a run makes the whole generations that fit within it
+# (⌊budget / |P|⌋ from the start). `metrics.csv` has one row a generation, with a `generation`
+# column after `reproduction`.
+
+GENERATION_METRICS_FIELDS = (METRICS_FIELDS[0], "generation", *METRICS_FIELDS[1:])
+STEP_BIRTHS = 250  # a step makes generations of at least this many births in all (or one)
+
+
+def generational_checkpoint(path: Path) -> bool:
+    """Whether the run checkpoint at `path` is a generational run's (its config says)."""
+    data = load_checkpoint(path)
+    run = data.get("config", {}).get("run", {}) if isinstance(data, dict) else {}
+    return isinstance(run, dict) and run.get("algorithm") == "neat"
+
+
+class GenerationalRun(Run):
+    """Generational NEAT on the core (`evolution.generation`): `advance()` evolves whole
+    generations (see above)."""
+
+    metrics_fields = GENERATION_METRICS_FIELDS
+
+    def __init__(self, config: Config, seed: int, out_dir: Path | None, *,
+                 task: SteadyTask | None = None, fresh: bool = True) -> None:  # fmt: skip
+        super().__init__(config, seed, out_dir, task=task, fresh=fresh)
+        self.core = with_nursery(self.core)
+        self.lineage = new_lineage(config, self.core)
+        self._generations_call = Compiled(evolve_generations)
+        self._plain_generations_call = Compiled(evolve_generations_unscheduled)
+
+    def advance(self, budget: int, reporter: Reporter | None = None,
+                on_checkpoint: Any = None) -> None:  # fmt: skip
+        """Whole generations up to `budget` births (see the module's docstring)."""
+        left = max(0, budget - self.reproductions)
+        super().advance(self.reproductions + left // self.size * self.size, reporter,
+                        on_checkpoint)  # fmt: skip
+
+    def _step(self, budget: int) -> None:
+        births = max(1, STEP_BIRTHS // self.size) * self.size
+        self._evolve(min(budget, self.reproductions + births))
+
+    def _evolve(self, until: int) -> None:
+        self._evolve_compiled(until)
+        if debug_checks():
+            check_core(self.core, self.problem.check_row)
+
+    def _evolve_compiled(self, until: int) -> None:
+        generations = max(0, until - self.reproductions) // self.size
+        log = new_metrics_log(generations + 1)
+        passes = pass_count(self.core)
+        while True:
+            args = (self.core, self.lineage, self.problem.task, self._best, until,
+                    self.stop_fitness, log)  # fmt: skip
+            if passes:
+                status = self._generations_call(*args, passes)
+            else:
+                status = self._plain_generations_call(*args)
+            if status != NEED_ROOM:
+                break
+            self.core = self.problem.grow(self.core)
+            self.lineage = fit_lineage(self.lineage, self.core)
+            self._generations_call.retype()
+            self._plain_generations_call.retype()
+        if status == INVALID:
+            self.consistent = False
+            self.problem.raise_error()
+            raise InvalidGenomeError("the core bred a genome it cannot score")
+        self.metrics.extend(self._numbered(metrics_rows(log)))
+
+    def _record(self) -> None:
+        log = new_metrics_log(1)
+        record(self.core, log)
+        self.metrics.extend(self._numbered(metrics_rows(log)))
+
+    def _numbered(self, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        """Metrics rows with their generation (a generation is |P| reproductions)."""
+        numbered = []
+        for row in rows:
+            first, *rest = row.items()
+            numbered.append(dict([first, ("generation", row["reproduction"] // self.size), *rest]))
+        return numbered
+
+    # -- files -----------------------------------------------------------------------------
+    def _own_state(self) -> dict[str, Any]:
+        return {**super()._own_state(), "lineage": lineage_to_dict(self.lineage, self.core)}
+
+    def _load_own(self, data: dict[str, Any]) -> None:
+        self.core = with_nursery(self.core)
+        self.lineage = load_lineage(self.lineage, self.core, data["lineage"])
+
+    def _trim_metrics(self) -> None:
+        pass  # a row every generation: the last is on the grid
+
+
 def _next_multiple(value: int, every: int) -> int:
     return (value // every + 1) * every
 
@@ -270,8 +377,6 @@ def warm_up_core(config: Config) -> None:
         )
         stand_in = FunctionTask(lambda network: 0.5, 1, 1)
     if config.run.algorithm == "neat":  # two generations of the four
-        from rtneat.experiments.generational import GenerationalRun
-
         GenerationalRun(small, 0, None, task=stand_in).advance(8)
         return
     Run(small, 0, None, task=stand_in).advance(3)
@@ -285,8 +390,6 @@ def open_run(config: Config, seed: int, out_dir: Path | None = None,
 
         return RealtimeGymRun(config, seed, out_dir)
     if config.run.algorithm == "neat":
-        from rtneat.experiments.generational import GenerationalRun
-
         return GenerationalRun(config, seed, out_dir, task=task)
     return Run(config, seed, out_dir, task=task)
 
@@ -300,8 +403,6 @@ def load_run(path: Path, fitness: Any = None) -> AnyRun:
         if fitness is not None:
             raise ConfigError(f"{path}: a real-time Gymnasium run, scored by its env: no fitness")
         return RealtimeGymRun.from_checkpoint(path)
-    from rtneat.experiments.generational import GenerationalRun, generational_checkpoint
-
     if generational_checkpoint(path):
         return GenerationalRun.from_checkpoint(path, fitness)
     return Run.from_checkpoint(path, fitness)
