@@ -136,3 +136,19 @@ def test_offspring_fill_the_population_in_proportion_to_summed_adjusted_fitness(
             assert counts[k] == 0
         else:
             assert np.floor(quota[k]) - 1e-9 <= counts[k] <= np.floor(quota[k]) + 1
+
+
+def test_a_sweep_records_a_neat_run_and_reports_it(tmp_path):
+    from rtneat.analysis.report import write_report
+    from rtneat.sweeps.results import RESULTS_FILE, ResultsDB
+    from rtneat.sweeps.sweep import execute_run
+
+    config = load_experiment("xor2-tuned", ["run.algorithm=neat", "run.reproductions=100"])
+    outcome = execute_run(config.to_dict(), 1)
+    with ResultsDB(tmp_path / RESULTS_FILE) as db:
+        key = (config.experiment.name, 1, config.digest())
+        assert db.record(key, config.to_dict(), outcome["summary"], outcome["metrics"], "0")
+        (recorded,) = db.runs()
+    assert [row["reproduction"] for row in recorded.metrics] == [0, 50, 100]
+    write_report(tmp_path)
+    assert (tmp_path / "report.md").is_file()
