@@ -152,3 +152,18 @@ def test_a_sweep_records_a_neat_run_and_reports_it(tmp_path):
     assert [row["reproduction"] for row in recorded.metrics] == [0, 50, 100]
     write_report(tmp_path)
     assert (tmp_path / "report.md").is_file()
+
+
+def test_a_real_time_population_refuses_neat_in_one_line():
+    config = rtneat.load_config(
+        "xor3-tuned",
+        {
+            "run.algorithm": "neat",
+            "task.type": "python",
+            "task.inputs": 2,
+            "task.outputs": 1,
+            "run.stop_fitness": 1.0,
+        },  # fmt: skip
+    )
+    with pytest.raises(ConfigError, match=r"^run\.algorithm: 'neat'; rtneat\.Population"):
+        rtneat.Population(config)

@@ -154,6 +154,12 @@ class Population:
                 'own world: use task.type = "python" with task.inputs and task.outputs (the '
                 "game runs with `rtneat game`)"
             )
+        if config.run.algorithm != "rtneat":
+            raise ConfigError(
+                f"run.algorithm: {config.run.algorithm!r}; rtneat.Population replaces one brain at "
+                "a time as ticks pass (rtNEAT): use run.algorithm = 'rtneat' (generations run "
+                "through rtneat.evolve, rtneat.run and `rtneat run`)"
+            )
         if config.task.type == "gymnasium" and (inputs is None or outputs is None):
             raise ConfigError(
                 f"task.type: 'gymnasium' ({config.task.env_id}): the env's spaces give the "
