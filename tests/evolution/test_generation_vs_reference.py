@@ -91,3 +91,35 @@ def test_a_generational_run_resumed_from_its_checkpoint_is_the_straight_referenc
     assert run_state(resumed) == run_state(partial)
     resumed.advance(800)
     assert_same_run(resumed, straight, run_state)
+
+
+def test_stores_that_grow_between_a_generation_and_its_schedule_lose_nothing(run_state):
+    """Genomes outgrow the rows several times over, once at least while a generation's
+    schedule was still due (it runs first when the loop resumes): each keeps the run exact."""
+    config = config_of(
+        "xor3-explore-40",
+        [
+            "mutation.add_connection_prob=0.9",
+            "mutation.add_node_prob=0.5",
+            "explore_mutation.add_node_prob=0.5",
+            "explore_mutation.add_connection_prob=0.9",
+            "run.stop_fitness=2.0",
+        ],  # fmt: skip
+        600,
+    )
+    reference = ReferenceRun(config, 3, None)
+    reference.advance(600)
+    core = GenerationalRun(config, 3, None)
+    widths, pending = [core.core.pop.gene_capacity], []
+    grow = core.problem.grow
+
+    def counted(state):
+        pending.append(int(core.lineage.pending[0]))
+        grown = grow(state)
+        widths.append(grown.pop.gene_capacity)
+        return grown
+
+    core.problem.grow = counted
+    core.advance(600)
+    assert len(set(widths)) >= 3 and 1 in pending, (widths, pending)
+    assert_same_run(core, reference, run_state)
