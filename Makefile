@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SEED ?= 1
 
-.PHONY: demo test fuzz bench bench-gym lint clean results defaults eda
+.PHONY: demo test fuzz bench bench-gym bench-generation lint clean results defaults eda
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -41,6 +41,9 @@ bench: $(VENV)/.installed-bench
 
 bench-gym: $(VENV)/.installed-bench  # CartPole-v1 over 10 seeds against neat-python 2.0
 	$(BIN)/python bench/gym_cartpole.py $(ARGS)
+
+bench-generation: $(VENV)/.installed-bench  # one XOR3 generation at |P| = 1,000 against neat-python 2.0
+	$(BIN)/python bench/generation.py $(ARGS)
 
 bench-process: $(VENV)/.installed-bench  # whole `rtneat` processes against neat-python ones
 	$(BIN)/python bench/whole_process.py $(ARGS)
