@@ -161,8 +161,8 @@ def compile_core(
     kinds: Annotated[
         Optional[list[str]],  # noqa: UP045 - typer needs Optional here
         typer.Argument(
-            help="Kinds of run: truth-table, generational, recurrent, schedules, eda, python, vector-agents, "
-            "gymnasium, gymnasium-realtime, game (all by default).",
+            help="Kinds of run: truth-table, generational, recurrent, schedules, eda, python, "
+            "vector-agents, gymnasium, gymnasium-realtime, game (all by default).",
             show_default=False,
         ),
     ] = None,
