@@ -103,9 +103,20 @@ class ExperimentConfig:
     description: str = ""
 
 
+ALGORITHMS = ("rtneat", "neat")
+
+
 @dataclass(frozen=True)
 class RunConfig:
-    reproductions: int = _setting(8000, _count(0), "replacement budget")
+    algorithm: Literal["rtneat", "neat"] = _setting(
+        "rtneat",
+        None,
+        "rtneat: one replacement at a time (thesis §2.9); neat: generational NEAT (Stanley & "
+        "Miikkulainen 2002), settings in [neat]",
+    )
+    reproductions: int = _setting(
+        8000, _count(0), "budget of births (evaluations); neat: whole generations of |P| within it"
+    )
     stop_fitness: float = _setting(0.98, None, "stop once the best raw fitness reaches this")
     checkpoint_every: int = _setting(1000, _count(0), "reproductions between checkpoints")
     metrics_every: int = _setting(10, _count(1), "reproductions between metrics rows")
@@ -273,6 +284,29 @@ class EdaConfig:
         1.0,
         "each agent in the range is EDA-mutated with this probability at a replacement (1: every "
         "one, every time, as specified; table 3's mutate_weight_prob 0.05 is another reading)",
+    )
+
+
+@dataclass(frozen=True)
+class NeatConfig:
+    """Generational NEAT's own settings (`run.algorithm = "neat"`), each default Stanley &
+    Miikkulainen's (2002, §4.1); the rest (operators, eq. 9, δt, `survival_threshold`,
+    `crossover_prob`) are shared with rtNEAT."""
+
+    elitism_min_size: int = _setting(
+        6,
+        _count(1),
+        "the champion of each species of at least this many members is copied unchanged (2002: "
+        "of more than five networks)",
+    )
+    stagnation: int = _setting(
+        15,
+        _count(0),
+        "a species whose best fitness has not risen for this many generations has no offspring, "
+        "unless it holds the best genome (2002: 15; 0: never)",
+    )
+    interspecies_mating_rate: float = _probability_setting(
+        0.001, "a child's second parent comes from another species with this probability (2002)"
     )
 
 
@@ -463,6 +497,8 @@ _ADDED_MUTATION_KEYS = {"weight_mutation": "one", "weight_gene_prob": 0.8, "weig
 # existed: a config holding it hashes as it did (so `docs/results/` keeps its config hashes and
 # a sweep its finished runs), and a checkpoint saved before the key resumes with it.
 ADDED_KEYS: dict[str, dict[str, Any]] = {
+    "run": {"algorithm": "rtneat"},
+    "neat": {"elitism_min_size": 6, "stagnation": 15, "interspecies_mating_rate": 0.001},
     "population": {"initial_weight_distribution": "normal"},
     "mutation": _ADDED_MUTATION_KEYS,
     "explore_mutation": _ADDED_MUTATION_KEYS,
@@ -482,6 +518,9 @@ ADDED_KEYS: dict[str, dict[str, Any]] = {
     },
     "evaluation": {"batch": 1},
 }
+
+
+ADDED_SECTIONS = frozenset({"neat", "evaluation"})
 
 
 def with_added_keys(data: Mapping[str, Any]) -> dict[str, Any]:
@@ -507,6 +546,7 @@ class Config:
     explore_mutation: MutationConfig = field(default_factory=MutationConfig)
     exploit_mutation: ExploitMutationConfig = field(default_factory=ExploitMutationConfig)
     eda: EdaConfig = field(default_factory=EdaConfig)
+    neat: NeatConfig = field(default_factory=NeatConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
@@ -530,7 +570,9 @@ class Config:
         for section, names in EXECUTION_KEYS.items():
             for key in names:
                 del data[section][key]
-        data = {name: values for name, values in data.items() if values}  # an added section
+        data = {  # a section added later, all its values as before it existed
+            name: values for name, values in data.items() if values or name not in ADDED_SECTIONS
+        }
         text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -719,6 +761,7 @@ def validate(config: Config) -> None:
     _validate_transform(task)
     _validate_evaluation(config.evaluation, task)
     _validate_schedule(config)
+    _validate_algorithm(config)
     if config.speciation.threshold < config.speciation.threshold_floor:
         raise ConfigError(
             f"speciation.threshold: {config.speciation.threshold} is below "
@@ -834,6 +877,8 @@ def check_min_lifetime(config: Config, budget: int, *, steady: bool = True) -> N
     """
     pop = config.population
     m = pop.min_lifetime
+    if config.run.algorithm == "neat":
+        return  # every genome is scored before it is judged: m protects no one in generations
     if config.task.type == "gymnasium" and config.task.mode == "realtime":
         return  # m counts env steps, and every env step is a tick: the run never idles
     if not steady and config.task.type != "game":
@@ -937,6 +982,25 @@ def check_memory(config: Config, agents: int, key: str = "population.size") -> N
             f"{key}: {agents} agents need about {need / 2**30:.1f} GiB, more than the "
             f"{have / 2**30:.1f} GiB available on this machine (allowed here: at most "
             f"{max(2, agents * have // max(need, 1))} agents)"
+        )
+
+
+# The task types generational NEAT runs (`run.algorithm = "neat"`) so far.
+GENERATIONAL_TASKS = ("truth_table", "python", "gymnasium")
+
+
+def _validate_algorithm(config: Config) -> None:
+    task = config.task
+    if config.run.algorithm == "neat" and task.type == "gymnasium" and task.mode != "steady":
+        raise ConfigError(
+            "run.algorithm: 'neat' replaces the whole population at once, and task.mode "
+            "'realtime' replaces one brain at a time: use task.mode = 'steady'"
+        )
+    if config.run.algorithm == "neat" and task.type not in GENERATIONAL_TASKS:
+        raise ConfigError(
+            f"run.algorithm: 'neat' runs truth-table, python and gymnasium tasks so far; task.type is "
+            f"{task.type!r} (allowed: {', '.join(map(repr, GENERATIONAL_TASKS))}, or "
+            f"run.algorithm = 'rtneat')"
         )
 
 

@@ -162,8 +162,9 @@ class PythonProblem(NetworkProblem):
                     f"{MAX_TASK_WIDTH}"
                 )
         self.evaluator = Evaluator(task, config.task, config.network.mode == "recurrent")
-        self.loop = BatchLoop(self.evaluator, config.population.size, config.evaluation.batch,
-                              self.grow)  # fmt: skip
+        generational = config.run.algorithm == "neat"  # a generation is one batch
+        batch = config.population.size if generational else config.evaluation.batch
+        self.loop = BatchLoop(self.evaluator, config.population.size, batch, self.grow)
         self.task = None  # scored by the loop, not in compiled code
 
     def state(self, core: Any) -> dict[str, Any]:

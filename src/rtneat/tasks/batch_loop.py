@@ -110,13 +110,14 @@ class BatchLoop:
                     return core, status
             self.score(core, slots, best)
             for _ in slots if passes else ():
-                core = self._schedule(core, passes, best)
+                core = self.schedule(core, passes, best)
             after = int(core.agents.reproductions[0])
             if after // metrics_every > before // metrics_every:
                 self.record(core, log)
         return core, DONE
 
-    def _schedule(self, core: Any, passes: int, best: np.ndarray) -> Any:
+    def schedule(self, core: Any, passes: int, best: np.ndarray) -> Any:
+        """The schedule's passes once, the agents they changed scored again (one batch)."""
         changed = scheduled(core, passes)
         while changed is None:
             core = self._grown(core)
