@@ -409,11 +409,22 @@ class TaskConfig:
     solve_return: float | Literal["env"] = _setting(
         "env", None, 'gymnasium: the mean return that solves; "env": the env\'s reward_threshold'
     )
+    rescore: int | Literal["auto"] = _setting(
+        "auto",
+        None,
+        "python, gymnasium steady: the best agents by score scored again after every batch, "
+        "each score the mean of all its evaluations (a random task's leaders lead partly by "
+        "luck; rtNEAT only: a generation scores everyone anew); auto: 1 for gymnasium steady, 0 "
+        "otherwise",
+    )
 
     def __post_init__(self) -> None:
         if self.fitness_transform == "auto":  # resolved here: config.toml says which it was
             resolved = "rank" if self.type == "gymnasium" else "none"
             object.__setattr__(self, "fitness_transform", resolved)
+        if self.rescore == "auto":
+            steady_gym = self.type == "gymnasium" and self.mode == "steady"
+            object.__setattr__(self, "rescore", 1 if steady_gym else 0)
 
 
 _length = _between(
@@ -515,6 +526,7 @@ ADDED_KEYS: dict[str, dict[str, Any]] = {
         "episodes": 1,
         "eval_episodes": 100,
         "solve_return": "env",
+        "rescore": 0,
     },
     "evaluation": {"batch": 1},
 }
@@ -760,6 +772,7 @@ def validate(config: Config) -> None:
         )
     _validate_transform(task)
     _validate_evaluation(config.evaluation, task)
+    _validate_rescore(task, config.population.size)
     _validate_schedule(config)
     _validate_algorithm(config)
     if config.speciation.threshold < config.speciation.threshold_floor:
@@ -803,6 +816,20 @@ def check_fitness_name(name: str) -> None:
         raise ConfigError(
             f'task.fitness: {name!r} is not "package.module:function" (a module Python can '
             "import, a colon, then the function's name in it)"
+        )
+
+
+def _validate_rescore(task: TaskConfig, size: int) -> None:
+    """Scoring again is for tasks scored in Python, in steady state, and at most |P| agents."""
+    rescore = task.rescore
+    assert isinstance(rescore, int)  # (resolved from "auto" when the task was made)
+    if not 0 <= rescore <= size:
+        raise ConfigError(f"task.rescore: {rescore} must be in [0, population.size = {size}]")
+    steady = task.type == "python" or (task.type == "gymnasium" and task.mode == "steady")
+    if rescore and not steady:
+        raise ConfigError(
+            f"task.rescore: {rescore} applies to tasks scored in Python in steady state "
+            f"(task.type {task.type!r}{', realtime' if task.type == 'gymnasium' else ''}): use 0"
         )
 
 

@@ -161,3 +161,45 @@ def test_an_env_without_a_threshold_says_so_once_before_any_work() -> None:
 def test_evaluation_keys_out_of_place_are_refused_by_name(values, message) -> None:
     with pytest.raises(ConfigError, match=message):
         rtneat.load_config("xor2-connected", values)
+
+
+class Noisy(rtneat.Task):
+    """A random task: the network's output on one row plus noise of a seeded Generator."""
+
+    def __init__(self) -> None:
+        super().__init__(2, 1)
+        self.rng = np.random.default_rng(0)
+
+    def evaluate(self, network: rtneat.Network) -> float:
+        return float(network.activate(np.ones((1, 2)))[0, 0] + self.rng.normal(0.0, 0.5))
+
+
+@pytest.mark.parametrize("rescore", [1, 3])
+def test_rescored_leaders_hold_the_mean_of_their_evaluations(rescore: int) -> None:
+    from rtneat.experiments.runner import Run
+
+    config = rtneat.load_config(
+        "xor2-connected",
+        {
+            "task.type": "python",
+            "task.inputs": 2,
+            "task.outputs": 1,
+            "population.size": 12,
+            "population.min_lifetime": 4.0,
+            "task.fitness_transform": "rank",
+            "task.rescore": rescore,
+            "run.stop_fitness": 1e9,
+        },  # fmt: skip
+    )
+    task = Noisy()
+    run = Run(config, 1, None, task=task)
+    run.advance(60)
+    loop = run.loop
+    assert loop is not None and loop.plays.max() > 1  # leaders were scored again
+    assert task.rng.bit_generator.state != Noisy().rng.bit_generator.state
+    assert np.array_equal(run.core.agents.fitness, ranks(loop.natural))
+    assert run.best_fitness >= loop.natural.max()  # nobody alive beats the best kept
+    if loop.kept >= 0:  # the best's agent lives: the best score is its mean, down too
+        assert run.best_fitness == loop.natural[loop.kept]
+    evaluations = 12 + 60 + 60 * rescore  # the initial agents, the children, the leaders again
+    assert run.problem.evaluator.evaluations == evaluations

@@ -164,7 +164,8 @@ class PythonProblem(NetworkProblem):
         self.evaluator = Evaluator(task, config.task, config.network.mode == "recurrent")
         generational = config.run.algorithm == "neat"  # a generation is one batch
         batch = config.population.size if generational else config.evaluation.batch
-        self.loop = BatchLoop(self.evaluator, config.population.size, batch, self.grow)
+        rescore = 0 if generational else int(config.task.rescore)  # ("auto" resolved: an int)
+        self.loop = BatchLoop(self.evaluator, config.population.size, batch, self.grow, rescore)
         self.task = None  # scored by the loop, not in compiled code
 
     def state(self, core: Any) -> dict[str, Any]:

@@ -12,6 +12,13 @@ scored again. K = 1 is one replacement at a time, scored at birth, as the truth 
 The task's natural scores (`natural`, one per slot) are what is printed and written (metrics,
 best fitness); the core selects on their raw fitness, `task.fitness_transform` of them, which
 "rank" computes from the whole population's scores after every batch (`tasks.python`).
+
+A random task (a Gymnasium env's episodes) makes a score one draw, and the population's leaders
+lead partly by luck; in steady state nobody is scored twice, so they would stay. With
+`task.rescore` = r, after every batch the r best agents by score are scored again, and an
+agent's score is the mean of all its evaluations (real time does the same by nature: its brains
+play on). The run's best genome is the best by that mean: when the agent that holds it is
+scored again, the best score follows its mean, down too.
 """
 
 from __future__ import annotations
@@ -42,19 +49,23 @@ class BatchLoop:
     birth might not fit (the caller reads `core` back after each call)."""
 
     def __init__(self, evaluator: Evaluator, size: int, batch: int,
-                 grow: Callable[[Any], Any]) -> None:  # fmt: skip
+                 grow: Callable[[Any], Any], rescore: int = 0) -> None:  # fmt: skip
         self.evaluator = evaluator
         self.batch = batch
         self.grow = grow
+        self.rescore = rescore
         self.natural = np.full(size, -np.inf)  # each slot's score; -inf while unscored
+        self.plays = np.zeros(size, dtype=np.int64)  # evaluations its score is the mean of
+        self.kept = -1  # the slot whose genome is the run's best (row |P|), while it lives
         self.halt = False  # the task is solved, or Ctrl-C was seen during a batch
         self._breed = Compiled(breed_children)
         self._code = Compiled(slot_code)
         self._keep = Compiled(keep_best)
 
     # -- scoring ----------------------------------------------------------------------------
-    def score(self, core: Any, slots: list[int], best: np.ndarray) -> None:
-        """Score `slots` (one batch), their fitness set in order and the best genome kept."""
+    def score(self, core: Any, slots: list[int], best: np.ndarray, *, again: bool = False) -> None:
+        """Score `slots` (one batch; `again`: agents scored before, whose score becomes the mean
+        of all their evaluations), their fitness set in order and the best genome kept."""
         codes = []
         for slot in slots:
             ints, floats, cyclic = self._code(core, slot)
@@ -62,9 +73,15 @@ class BatchLoop:
                 raise InvalidGenomeError(f"agent {slot}: the core bred a cyclic genome")
             codes.append((ints, floats))
         values = self.evaluator.evaluate_batch(slots, codes)
-        natural = self.natural
+        natural, plays = self.natural, self.plays
         for slot, value in zip(slots, values, strict=True):
-            natural[slot] = value
+            if again:
+                natural[slot] = (natural[slot] * plays[slot] + value) / (plays[slot] + 1)
+                plays[slot] += 1
+            else:
+                natural[slot], plays[slot] = value, 1
+                if slot == self.kept:  # a child replaced the best's agent: row |P| keeps it
+                    self.kept = -1
         raw = self.evaluator.raw_fitness(natural, slots)
         fitness, row_fitness = core.agents.fitness, core.pop.fitness
         if raw is None:  # a rank: every agent's raw fitness moves with the new scores
@@ -74,11 +91,20 @@ class BatchLoop:
         else:
             for slot, value in zip(slots, raw, strict=True):
                 fitness[slot] = row_fitness[slot] = value
-        for slot in slots:  # the run's best genome, by its score (strictly better)
+        if self.kept in slots:  # scored again: the best's score is its new mean
+            best[0] = natural[self.kept]
+        for slot, (ints, floats) in zip(slots, codes, strict=True):  # strictly better
             if natural[slot] > best[0]:
-                best[0] = natural[slot]
+                best[0], self.kept = natural[slot], slot
                 self._keep(core, slot)
+                self.evaluator.kept(ints, floats, float(natural[slot]))
         self.halt = self.evaluator.halted()
+
+    def score_again(self, core: Any, best: np.ndarray) -> None:
+        """The `rescore` best agents by score (ties to the lower slot) scored again."""
+        if self.rescore:
+            order = np.argsort(-self.natural, kind="stable")[: self.rescore]
+            self.score(core, order.tolist(), best, again=True)
 
     def score_initial(self, core: Any, best: np.ndarray) -> None:
         """The initial population in slot order, a batch at a time; it stops at the batch
@@ -109,6 +135,8 @@ class BatchLoop:
                         self.score(core, slots, best)
                     return core, status
             self.score(core, slots, best)
+            if not self.halt:
+                self.score_again(core, best)
             for _ in slots if passes else ():
                 core = self.schedule(core, passes, best)
             after = int(core.agents.reproductions[0])
@@ -144,12 +172,22 @@ class BatchLoop:
         log.mean_fitness[k] = np.sum(scored) / scored.shape[0]
 
     # -- checkpoints -------------------------------------------------------------------------
-    def state(self) -> list[float | None]:
-        """The slots' scores as JSON (None: not scored, in a run its first batches solved)."""
-        return [v if np.isfinite(v) else None for v in self.natural.tolist()]
+    def state(self) -> dict[str, Any]:
+        """The slots' scores as JSON (None: not scored, in a run its first batches solved),
+        how many evaluations each is the mean of, and the best's slot."""
+        return {
+            "natural": [v if np.isfinite(v) else None for v in self.natural.tolist()],
+            "plays": self.plays.tolist(),
+            "kept": self.kept,
+        }
 
-    def restore(self, values: list[float | None] | None, core: Any) -> None:
+    def restore(self, data: dict[str, Any] | None, core: Any) -> None:
         """The scores a checkpoint kept, `core` being the population it holds (a checkpoint of
         an older rtneat kept none: the raw fitness stands in, the score under its transform)."""
-        kept = core.agents.fitness if values is None else values
-        self.natural[:] = [-np.inf if v is None else v for v in np.asarray(kept).tolist()]
+        if data is None:
+            self.natural[:] = core.agents.fitness
+            self.plays[:] = 1
+            return
+        self.natural[:] = [-np.inf if v is None else v for v in data["natural"]]
+        self.plays[:] = data["plays"]
+        self.kept = int(data["kept"])

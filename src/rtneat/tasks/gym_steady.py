@@ -62,7 +62,10 @@ class GymTask(Task):
         self.best_code: tuple[NDArray[np.int64], NDArray[np.float64]] | None = None
 
     def evaluate(self, network: Any) -> float:
-        return self.evaluate_batch([network])[0]
+        score = self.evaluate_batch([network])[0]
+        if score > self.best_score:  # (called alone, as a plain task: its own best)
+            self.keep_best(network.code(), score)
+        return score
 
     def evaluate_batch(self, networks: Sequence[Any]) -> list[float]:
         """The mean return of each network over its episodes; a candidate's, its verification."""
@@ -86,10 +89,11 @@ class GymTask(Task):
                 if not self._solved:
                     self.eval_mean_return = scores[i]
                     self._solved = self.verification.passes(scores[i])
-        for code, score in zip(codes, scores, strict=True):  # by the loop's rule: strictly better
-            if score > self.best_score:
-                self.best_score, self.best_code = score, code
         return scores
+
+    def keep_best(self, code: tuple[NDArray[np.int64], NDArray[np.float64]], score: float) -> None:
+        """The run's best genome, as the loop keeps it: the one an unsolved run verifies."""
+        self.best_score, self.best_code = score, code
 
     def _play(self, codes: list[tuple[NDArray[np.int64], NDArray[np.float64]]],
               seeds: list[NDArray[np.int64]]) -> list[Played]:  # fmt: skip

@@ -338,6 +338,13 @@ class Evaluator:
             return None
         return [transform_fitness(self.config, float(natural[slot])) for slot in slots]
 
+    def kept(self, ints: NDArray[np.int64], floats: NDArray[np.float64], score: float) -> None:
+        """The run's best genome changed: a task that verifies it at the end (a Gymnasium
+        task's `keep_best`) is told its network and score."""
+        keep = getattr(self.task, "keep_best", None)
+        if keep is not None:
+            keep((ints, floats), score)
+
     def halted(self) -> bool:
         """Whether the loop stops after this batch: the task is solved, or Ctrl-C was seen."""
         return bool(self.task.solved()) or self.interrupted()
