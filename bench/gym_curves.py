@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import argparse
 import csv
+import multiprocessing
 import statistics
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,6 +70,21 @@ def neat_python_curve(settings: str, env_id: str, seed: int, budget: int) -> Cur
     curve.solved, curve.env_steps, curve.wall_s = outcome.solved, outcome.env_steps, outcome.wall_s
     curve.final_mean = outcome.eval_mean_return
     return curve
+
+
+def one_run(job: tuple[str, int, argparse.Namespace]) -> Curve:
+    kind, seed, args = job
+    env_id = load_experiment(args.experiment, args.set).task.env_id
+    if kind == "neat-python":
+        c = neat_python_curve(args.neat_python, env_id, seed, args.budget)
+    elif kind == "generational":
+        c = rtneat_curve(args.experiment, seed, args.budget, [*args.set, "run.algorithm=neat"])
+        c.side = f"{args.experiment} (run.algorithm = neat)"
+    else:
+        c = rtneat_curve(args.experiment, seed, args.budget, args.set)
+    print(f"seed {seed}: {c.side}: solved={c.solved} {c.env_steps} steps {c.wall_s:.1f} s "
+          f"final {c.final_mean:.1f}", flush=True)  # fmt: skip
+    return c
 
 
 def band(curves: list[Curve], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -130,24 +147,29 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=3_000_000, help="env steps a run")
     parser.add_argument("--neat-python", default="", help="settings: lander-example, baseline")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument(
+        "--generational",
+        action="store_true",
+        help="also the experiment with run.algorithm = neat (rtneat's NEAT)",
+    )
+    parser.add_argument("--jobs", type=int, default=1, help="runs at once (processes)")
     parser.add_argument("--out", type=Path, default=Path("docs/results/gym"))
     args = parser.parse_args()
     config = load_experiment(args.experiment, args.set)
     env_id = config.task.env_id
     warm_up_core(config)
-    curves: dict[str, list[Curve]] = {args.experiment: []}
-    if args.neat_python:
-        curves[f"neat-python ({args.neat_python})"] = []
+    jobs = []
     for seed in range(args.first_seed, args.first_seed + args.seeds):
         if args.neat_python:
-            c = neat_python_curve(args.neat_python, env_id, seed, args.budget)
-            curves[c.side].append(c)
-            print(f"seed {seed}: {c.side}: solved={c.solved} {c.env_steps} steps "
-                  f"{c.wall_s:.1f} s final {c.final_mean:.1f}", flush=True)  # fmt: skip
-        c = rtneat_curve(args.experiment, seed, args.budget, args.set)
-        curves[c.side].append(c)
-        print(f"seed {seed}: {c.side}: solved={c.solved} {c.env_steps} steps {c.wall_s:.1f} s "
-              f"final {c.final_mean:.1f}", flush=True)  # fmt: skip
+            jobs.append(("neat-python", seed))
+        jobs.append(("rtneat", seed))
+        if args.generational:
+            jobs.append(("generational", seed))
+    with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        done = list(pool.map(one_run, [(kind, seed, args) for kind, seed in jobs]))
+    curves: dict[str, list[Curve]] = {}
+    for c in done:
+        curves.setdefault(c.side, []).append(c)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / f"{env_id}.csv").open("w", newline="") as f:
         writer = csv.writer(f, lineterminator="\n")
@@ -162,6 +184,7 @@ def main() -> None:
         [args.experiment, f"--seeds {args.seeds}", f"--budget {args.budget}"]
         + ([f"--neat-python {args.neat_python}"] if args.neat_python else [])
         + [f"--set {s}" for s in args.set]
+        + (["--generational"] if args.generational else [])
     )
     text = table(curves, env_id, command)
     (args.out / f"{env_id}.md").write_text(text)

@@ -460,8 +460,8 @@ class EvaluationConfig:
     workers: int = _setting(
         1,
         _between(1, MAX_WORKERS),
-        "gymnasium steady: worker processes that play the batch's episodes (1: in the run's "
-        "own process)",
+        "gymnasium: steady: worker processes that play the batch's episodes; realtime: the "
+        "sub-envs in subprocesses (Gymnasium's AsyncVectorEnv); 1: in the run's own process",
     )
     scheduler: str = _setting(
         "",
@@ -855,13 +855,16 @@ def _validate_transform(task: TaskConfig) -> None:
 def _validate_evaluation(evaluation: EvaluationConfig, task: TaskConfig) -> None:
     """Batches are for tasks scored in Python; workers for Gymnasium's steady runs."""
     steady_gym = task.type == "gymnasium" and task.mode == "steady"
-    for key, value, alone in (("workers", evaluation.workers, 1),
-                              ("scheduler", evaluation.scheduler, "")):  # fmt: skip
-        if value != alone and not steady_gym:
-            raise ConfigError(
-                f"evaluation.{key}: {_describe(value)} applies to gymnasium tasks in steady mode "
-                f"(their episodes are played by workers); use {_describe(alone)}"
-            )
+    if evaluation.workers != 1 and task.type != "gymnasium":
+        raise ConfigError(
+            f"evaluation.workers: {evaluation.workers} applies to gymnasium tasks (their "
+            "episodes are played by workers); use 1"
+        )
+    if evaluation.scheduler and not steady_gym:
+        raise ConfigError(
+            f"evaluation.scheduler: {evaluation.scheduler!r} applies to gymnasium tasks in "
+            'steady mode (their episodes are played on the cluster); use ""'
+        )
     if evaluation.batch > 1 and not (task.type == "python" or steady_gym):
         raise ConfigError(
             f"evaluation.batch: {evaluation.batch} applies to tasks scored in Python (task.type "
@@ -1111,8 +1114,10 @@ def load_config(
     data = read_toml(path)
     merged = merge_values(merge_overrides(data, overrides or []), values or {})
     given = {".".join(parse_override(text)[:2]) for text in overrides or []}
-    evaluation = merged.get("evaluation")
-    if isinstance(evaluation, dict) and "workers" in evaluation and "batch" not in evaluation:
+    evaluation, task = merged.get("evaluation"), merged.get("task")
+    realtime = isinstance(task, dict) and task.get("mode") == "realtime"  # (no batches there)
+    if (isinstance(evaluation, dict) and "workers" in evaluation and "batch" not in evaluation
+            and not realtime):  # fmt: skip
         merged = {**merged, "evaluation": {**evaluation, "batch": evaluation["workers"]}}
     return config_from_dict(_retasked(path, data, merged, given | set(map(str, values or {}))))
 

@@ -309,3 +309,16 @@ def test_play_renders_the_best_genome_playing_an_episode_to_a_gif(tmp_path):
                                      "--gif", str(gif)])  # fmt: skip
     assert wrong.exit_code == 2
     assert "Acrobot-v1 takes 6 inputs and 3 outputs; the genome has 4 and 2" in wrong.output
+
+
+def test_real_time_in_gymnasiums_async_vector_env_gives_the_same_bits():
+    """`evaluation.workers` in real time: the sub-envs in subprocesses (AsyncVectorEnv)."""
+    values = {"population.size": 10, "population.min_lifetime": 8.0, "run.reproductions": 30,
+              "task.solve_return": 1e9}  # fmt: skip
+    here = rtneat.run(rtneat.load_config("gym-cartpole-realtime", values), seed=3)
+    config = rtneat.load_config("gym-cartpole-realtime", {**values, "evaluation.workers": 2})
+    assert config.evaluation.batch == 1  # (no batches in real time)
+    apart = rtneat.run(config, seed=3)
+    assert here.metrics == apart.metrics and here.best == apart.best
+    assert here.reproductions == 30
+    assert max(row["best_fitness"] for row in here.metrics) > 1  # returns, not their ranks

@@ -144,7 +144,7 @@ def test_an_env_without_a_threshold_says_so_once_before_any_work() -> None:
 @pytest.mark.parametrize(
     ("values", "message"),
     [
-        ({"evaluation.workers": 2}, r"evaluation.workers: 2 applies to gymnasium tasks in steady"),
+        ({"evaluation.workers": 2}, r"evaluation.workers: 2 applies to gymnasium tasks"),
         ({"evaluation.batch": 3}, r"evaluation.batch: 3 applies to tasks scored in Python"),
         (
             {

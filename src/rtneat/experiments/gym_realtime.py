@@ -34,6 +34,7 @@ from rtneat.network.network import Network
 from rtneat.tasks.gym import RealtimeEpisodes, Verification, check_env, draw_seeds, solve_return
 from rtneat.tasks.python import transform_fitness
 from rtneat.tasks.realtime import Population
+from rtneat.tasks.steady_state import metrics_rows, new_metrics_log, record
 
 # The population's fields beside `Run`'s layout (`Population.state`).
 REALTIME_KEYS = ("kind", "inputs", "outputs", "dtype", "min_lifetime", "fitness",
@@ -141,6 +142,16 @@ class RealtimeGymRun(RunFiles):
         every = self.config.run.metrics_every
         if crossed(before, self.reproductions, every) or self._solved:
             self._record()
+
+    def _record(self) -> None:
+        """A metrics row of the population as it is, in the brains' returns (their natural
+        fitness), not their transform."""
+        log = new_metrics_log(1)
+        record(self._core(), log)
+        natural = self.population.fitness
+        log.best_fitness[0] = np.max(natural)
+        log.mean_fitness[0] = np.sum(natural) / natural.shape[0]
+        self.metrics.extend(metrics_rows(log))
 
     def summary_fields(self) -> dict[str, Any]:
         """summary.json's Gymnasium fields; an unsolved run's best genome is verified on the

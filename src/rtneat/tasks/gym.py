@@ -18,6 +18,7 @@ Gymnasium is imported only here and only when an env is made, so every other tas
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time
@@ -282,6 +283,57 @@ class EnvBatch:
             env.close()
 
 
+class VectorEnvBatch:
+    """`n` sub-environments of one env id in Gymnasium's `AsyncVectorEnv`, one subprocess each
+    (started by "spawn"), with its autoreset off: `EnvBatch`'s interface for real time, where
+    every sub-env plays all the time (an episode that ends is restarted at once), so each step
+    steps all of them. The same seeds and actions give `EnvBatch`'s returns to the bit."""
+
+    def __init__(
+        self, env_id: str, env_kwargs: Mapping[str, Any], n: int, actions: ActionMap
+    ) -> None:
+        gym = gymnasium()
+        make = functools.partial(make_env, env_id, dict(env_kwargs))
+        self.vector = gym.vector.AsyncVectorEnv(
+            [make] * n, autoreset_mode=gym.vector.AutoresetMode.DISABLED, context="spawn"
+        )
+        self.actions = actions
+        self.observations = np.zeros((n, actions.inputs))
+        self.live = np.zeros(n, dtype=np.bool_)
+        self._n = n
+
+    @property
+    def size(self) -> int:
+        return self._n
+
+    def reset(self, index: int, seed: int) -> None:
+        """Start a new episode in sub-env `index` from `reset(seed=seed)`."""
+        seeds: list[int | None] = [None] * self._n
+        seeds[index] = int(seed)
+        mask = np.zeros(self._n, dtype=np.bool_)
+        mask[index] = True
+        observations, _ = self.vector.reset(seed=seeds, options={"reset_mask": mask})
+        self.observations[index] = np.ravel(observations[index])
+        self.live[index] = True
+
+    def step(self, outputs: NDArray[np.floating], rewards: NDArray[np.float64]) -> list[int]:
+        """One step of every sub-env (all live: see the class docstring); as `EnvBatch.step`."""
+        if not self.live.all():
+            raise RuntimeError("a vector env steps all its sub-envs: restart every ended one")
+        observations, reward, terminated, truncated, _ = self.vector.step(self.actions.act(outputs))
+        rewards += np.asarray(reward, dtype=np.float64)
+        ended = np.flatnonzero(np.logical_or(terminated, truncated))
+        self.live[ended] = False
+        going = self.live
+        self.observations[going] = np.asarray(observations, dtype=np.float64).reshape(self._n, -1)[
+            going
+        ]
+        return ended.tolist()
+
+    def close(self) -> None:
+        self.vector.close()
+
+
 def play_episodes(
     batch: EnvBatch, act: Activate, seeds: Sequence[int] | NDArray[np.int64]
 ) -> tuple[NDArray[np.float64], int]:
@@ -392,7 +444,10 @@ class RealtimeEpisodes:
         self.threshold = solve_return(task.solve_return, env_threshold, task.env_id)
         self.episodes = task.episodes
         self.rng = rng
-        self.batch = EnvBatch(task.env_id, task.env_kwargs, size, self.actions)
+        vector = config.evaluation.workers > 1  # sub-envs in subprocesses: Gymnasium's own
+        batch = VectorEnvBatch if vector else EnvBatch
+        self.batch: EnvBatch | VectorEnvBatch = batch(task.env_id, task.env_kwargs, size,
+                                                      self.actions)  # fmt: skip
         self.current = np.zeros(size)  # return of the episode in progress
         self.finished = np.zeros(size, dtype=np.int64)  # episodes finished by this brain
         self.total = np.zeros(size)  # sum of their returns

@@ -39,7 +39,8 @@ from rtneat.network.network import Network
 @runtime_checkable
 class SteadyTask(Protocol):
     """What scores a child in steady state: `evaluate(network) -> float` (the natural score,
-    transformed and checked by rtneat). `Task` gives every other method a default."""
+    transformed and checked by rtneat); a task may also have `evaluate_batch(networks) ->
+    scores`, which then scores each batch at once. `Task` gives every other method a default."""
 
     inputs: int
     outputs: int
@@ -56,10 +57,11 @@ class SteadyTask(Protocol):
 
 
 class Task:
-    """A base for task objects: subclass it and write `evaluate`.
+    """A base for task objects: subclass it and write `evaluate` (and, to score a batch of
+    networks at once, `evaluate_batch(networks) -> list of scores`).
 
-    `solved()` is asked after every evaluation; True ends the run after that replacement and
-    marks it solved (beside `run.stop_fitness`). `state()` / `load_state()` carry the task's
+    `solved()` is asked after every batch; True ends the run after that batch and marks it
+    solved (beside `run.stop_fitness`). `state()` / `load_state()` carry the task's
     own state (a seeded Generator's `bit_generator.state`, say) through checkpoints, as JSON.
     `summary()` adds fields to `summary.json`.
     """
