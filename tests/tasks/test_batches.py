@@ -53,7 +53,7 @@ def test_an_env_with_negative_returns_runs_from_its_env_id_alone() -> None:
     result = rtneat.run(config, seed=2)
     means = [row["mean_fitness"] for row in result.metrics]
     assert max(means) < 0  # what is written is the return, not its transform
-    assert result.best_fitness == max(row["best_fitness"] for row in result.metrics) < 0
+    assert result.best_fitness <= max(row["best_fitness"] for row in result.metrics) < 0
 
 
 class SolvedAt(rtneat.Task):

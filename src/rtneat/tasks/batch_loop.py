@@ -15,7 +15,8 @@ best fitness); the core selects on their raw fitness, `task.fitness_transform` o
 
 A random task (a Gymnasium env's episodes) makes a score one draw, and the population's leaders
 lead partly by luck; in steady state nobody is scored twice, so they would stay. With
-`task.rescore` = r, after every batch the r best agents by score are scored again, and an
+`task.rescore` = r, the r best agents by score as the population stands when a batch is bred
+are scored again beside the batch's children (in the same call: the workers play both), and an
 agent's score is the mean of all its evaluations (real time does the same by nature: its brains
 play on). The run's best genome is the best by that mean: when the agent that holds it is
 scored again, the best score follows its mean, down too.
@@ -23,7 +24,7 @@ scored again, the best score follows its mean, down too.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from typing import Any
 
 import numpy as np
@@ -63,9 +64,11 @@ class BatchLoop:
         self._keep = Compiled(keep_best)
 
     # -- scoring ----------------------------------------------------------------------------
-    def score(self, core: Any, slots: list[int], best: np.ndarray, *, again: bool = False) -> None:
-        """Score `slots` (one batch; `again`: agents scored before, whose score becomes the mean
-        of all their evaluations), their fitness set in order and the best genome kept."""
+    def score(self, core: Any, slots: list[int], best: np.ndarray,
+              again: Collection[int] = ()) -> None:  # fmt: skip
+        """Score `slots` (one batch; those in `again` were scored before, and their score
+        becomes the mean of all their evaluations), their fitness set in order and the best
+        genome kept."""
         codes = []
         for slot in slots:
             ints, floats, cyclic = self._code(core, slot)
@@ -75,7 +78,7 @@ class BatchLoop:
         values = self.evaluator.evaluate_batch(slots, codes)
         natural, plays = self.natural, self.plays
         for slot, value in zip(slots, values, strict=True):
-            if again:
+            if slot in again:
                 natural[slot] = (natural[slot] * plays[slot] + value) / (plays[slot] + 1)
                 plays[slot] += 1
             else:
@@ -91,20 +94,23 @@ class BatchLoop:
         else:
             for slot, value in zip(slots, raw, strict=True):
                 fitness[slot] = row_fitness[slot] = value
-        if self.kept in slots:  # scored again: the best's score is its new mean
-            best[0] = natural[self.kept]
-        for slot, (ints, floats) in zip(slots, codes, strict=True):  # strictly better
+        looked = list(zip(slots, codes, strict=True))
+        if self.kept in slots:  # scored again: the best's score is its new mean, and the
+            best[0] = natural[self.kept]  # population's best by score may now beat it
+            top = int(np.argmax(natural))
+            looked.append((top, self._code(core, top)[:2]))
+        for slot, (ints, floats) in looked:  # strictly better
             if natural[slot] > best[0]:
                 best[0], self.kept = natural[slot], slot
                 self._keep(core, slot)
                 self.evaluator.kept(ints, floats, float(natural[slot]))
         self.halt = self.evaluator.halted()
 
-    def score_again(self, core: Any, best: np.ndarray) -> None:
-        """The `rescore` best agents by score (ties to the lower slot) scored again."""
-        if self.rescore:
-            order = np.argsort(-self.natural, kind="stable")[: self.rescore]
-            self.score(core, order.tolist(), best, again=True)
+    def leaders(self) -> list[int]:
+        """The `rescore` best agents by score (ties to the lower slot), to be scored again."""
+        if not self.rescore:
+            return []
+        return np.argsort(-self.natural, kind="stable")[: self.rescore].tolist()
 
     def score_initial(self, core: Any, best: np.ndarray) -> None:
         """The initial population in slot order, a batch at a time; it stops at the batch
@@ -123,6 +129,7 @@ class BatchLoop:
         while core.agents.reproductions[0] < until and not best[0] >= stop and not self.halt:
             before = int(core.agents.reproductions[0])
             wanted = min(self.batch, until - before)
+            leaders = self.leaders()  # chosen from the population as it stands
             slots: list[int] = []
             while len(slots) < wanted:
                 out = np.zeros(wanted - len(slots), dtype=np.int64)
@@ -134,9 +141,8 @@ class BatchLoop:
                     if slots:
                         self.score(core, slots, best)
                     return core, status
-            self.score(core, slots, best)
-            if not self.halt:
-                self.score_again(core, best)
+            again = [slot for slot in leaders if slot not in slots]  # (a leader is never
+            self.score(core, slots + again, best, again)  # removed, but if it were: its child)
             for _ in slots if passes else ():
                 core = self.schedule(core, passes, best)
             after = int(core.agents.reproductions[0])

@@ -16,6 +16,8 @@ from rtneat.tasks.gym import Verification, check_env, draw_seeds, solve_return
 from rtneat.tasks.players import Episodes, Played, players_for
 from rtneat.tasks.python import Task
 
+SCHEDULER_PARTS = 8  # a network's episodes split in up to this many jobs on a Dask cluster
+
 
 class GymTask(Task):
     """A child's fitness is its mean return over `task.episodes` seeded episodes.
@@ -99,11 +101,25 @@ class GymTask(Task):
               seeds: list[NDArray[np.int64]]) -> list[Played]:  # fmt: skip
         if self._players is None:
             self._players = players_for(self.evaluation.workers, self.evaluation.scheduler)
-        jobs = [
-            Episodes(self.env_id, self.env_kwargs, self.actions, self.recurrent, ints, floats, s)
-            for (ints, floats), s in zip(codes, seeds, strict=True)
-        ]
-        return self._players.play(jobs)
+        # A network's episodes are split among the workers (a verification's 100 too): each
+        # episode's return depends on its seed alone, so the parts joined in order are the same.
+        parts = (
+            1
+            if self.evaluation.workers == 1 and not self.evaluation.scheduler
+            else (self.evaluation.workers if not self.evaluation.scheduler else SCHEDULER_PARTS)
+        )
+        jobs, owners = [], []
+        for index, ((ints, floats), s) in enumerate(zip(codes, seeds, strict=True)):
+            for part in np.array_split(s, min(parts, len(s))):
+                jobs.append(Episodes(self.env_id, self.env_kwargs, self.actions, self.recurrent,
+                                     ints, floats, part))  # fmt: skip
+                owners.append(index)
+        played = self._players.play(jobs)
+        joined: list[tuple[list[NDArray[np.float64]], int]] = [([], 0) for _ in codes]
+        for index, (returns, steps) in zip(owners, played, strict=True):
+            joined[index][0].append(returns)
+            joined[index] = (joined[index][0], joined[index][1] + steps)
+        return [(np.concatenate(returns), steps) for returns, steps in joined]
 
     def close(self) -> None:
         """Stop the workers, if any were started."""
