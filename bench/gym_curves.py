@@ -87,6 +87,12 @@ def one_run(job: tuple[str, int, argparse.Namespace]) -> Curve:
     return c
 
 
+def changes(points: list[tuple[int, float]]) -> list[tuple[int, float]]:
+    """The points where the best score changed, and the last: the same step function."""
+    kept = [p for i, p in enumerate(points) if i == 0 or p[1] != points[i - 1][1]]
+    return kept if kept[-1] == points[-1] else [*kept, points[-1]]
+
+
 def band(curves: list[Curve], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per grid point: the quartiles over the seeds of the best score so far (a run that ended
     keeps its last value)."""
@@ -135,7 +141,10 @@ def table(curves: dict[str, list[Curve]], env_id: str, command: str) -> str:
         means = ", ".join(f"{c.final_mean:.1f}" for c in runs)
         lines.append(f"| {side} | {len(won)}/{len(runs)} | {steps} | {wall} | {means} |")
     lines += ["", "Env steps count the evolving episodes (verifications apart); wall time "
-              "excludes verifying. Each run stops when solved or at the env-step budget."]  # fmt: skip
+              "excludes verifying. Each run stops when solved or at the env-step budget. In the "
+              "plot, neat-python's best score is its best fitness ever (a mean over its "
+              "evaluation episodes); rtneat's follows its agent's mean of all its evaluations, "
+              "down too (task.rescore): compare the final 100-episode means."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -176,7 +185,7 @@ def main() -> None:
         writer.writerow(["side", "seed", "env_steps", "best"])
         for runs in curves.values():
             for c in runs:
-                writer.writerows((c.side, c.seed, s, b) for s, b in c.points)
+                writer.writerows((c.side, c.seed, s, b) for s, b in changes(c.points))
     _, threshold = check_env(env_id, config.task.env_kwargs, config.network.activation)
     solve = solve_return(config.task.solve_return, threshold, env_id) or 0.0
     plot(curves, env_id, args.budget, solve, args.out / f"{env_id}.png")
