@@ -71,6 +71,18 @@ results: $(VENV)/.installed
 	cp runs/results-xor3/report.md runs/results-xor3/*.png docs/results/xor3/
 	@echo "docs/results/xor3/report.md"
 
+# Generational NEAT against rtNEAT on the truth tables (issue 22 item 5, its truth-table part):
+# both algorithms on rtneat's defaults, 20 seeds, 5000 births; writes docs/results/neat-vs-rtneat/.
+NVR_TASKS := xor2 xor3 parity3
+neat-vs-rtneat: $(VENV)/.installed
+	for t in $(NVR_TASKS); do \
+	  $(BIN)/rtneat sweep docs/results/neat-vs-rtneat/$$t-rtneat.toml docs/results/neat-vs-rtneat/$$t-neat.toml \
+	    --seeds 20 --out runs/neat-vs-rtneat/$$t && \
+	  $(BIN)/rtneat report runs/neat-vs-rtneat/$$t --baseline $$t-rtneat && \
+	  mkdir -p docs/results/neat-vs-rtneat/$$t && \
+	  cp runs/neat-vs-rtneat/$$t/report.md runs/neat-vs-rtneat/$$t/*.png docs/results/neat-vs-rtneat/$$t/ || exit 1; \
+	done
+
 # rtneat's own defaults (issue 14): a random search and a refinement on the development tasks
 # (tuning seeds), then the defaults against the thesis's parameters on every task over 20 other
 # seeds: writes docs/results/defaults/. Rerunning continues the sweeps in runs/defaults/.
