@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SEED ?= 1
 
-.PHONY: demo test fuzz bench bench-gym bench-generation lint clean results defaults eda
+.PHONY: demo test fuzz bench bench-gym bench-generation lint clean results defaults eda neat-vs-rtneat
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
