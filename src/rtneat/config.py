@@ -451,17 +451,17 @@ class EvaluationConfig:
     it stands, scored side by side, inserted in child order. The same K gives the same bits with
     any number of workers, here or on a cluster; K = 1 is one replacement at a time."""
 
-    batch: int = _setting(
-        1,
-        _between(1, MAX_WORKERS),
-        "K, children bred and scored at once (gymnasium, python); given workers and no batch: "
-        "the number of workers",
-    )
     workers: int = _setting(
         1,
         _between(1, MAX_WORKERS),
         "gymnasium: steady: worker processes that play the batch's episodes; realtime: the "
         "sub-envs in subprocesses (Gymnasium's AsyncVectorEnv); 1: in the run's own process",
+    )
+    batch: int = _setting(
+        1,
+        _between(1, MAX_WORKERS),
+        "K, children bred and scored at once (gymnasium, python); given workers and no batch: "
+        "the number of workers",
     )
     scheduler: str = _setting(
         "",

@@ -203,3 +203,15 @@ def test_rescored_leaders_hold_the_mean_of_their_evaluations(rescore: int) -> No
         assert run.best_fitness == loop.natural[loop.kept]
     evaluations = 12 + 60 + 60 * rescore  # the initial agents, the children, the leaders again
     assert run.problem.evaluator.evaluations == evaluations
+
+
+def test_an_unreachable_scheduler_is_one_clear_error(monkeypatch) -> None:
+    pytest.importorskip("distributed", reason="the scheduler needs the optional rtneat[dask] extra")
+    from rtneat.tasks import players
+    from rtneat.tasks.players import WorkerError
+
+    monkeypatch.setattr(players, "CONNECT_S", 0.5)
+    config = gym_config(**{"task.env_id": "CartPole-v1",
+                           "evaluation.scheduler": "tcp://127.0.0.1:9"})  # fmt: skip
+    with pytest.raises(WorkerError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
+        rtneat.run(config)

@@ -29,6 +29,7 @@ from rtneat.tasks.gym import ActionMap, EnvBatch, play_episodes
 
 Played = tuple[NDArray[np.float64], int]  # the returns of a job's episodes, and its env steps
 RETRIES = 3  # times a job is played again after its worker died, before the run stops
+CONNECT_S = 10.0  # how long a Dask scheduler may take to answer
 
 
 class WorkerError(RtneatError):
@@ -153,7 +154,7 @@ class DaskPlayers:
                 f'evaluation.scheduler: {address!r} needs Dask: pip install "rtneat[dask]"'
             ) from None
         try:
-            self.client = Client(address, timeout=10)
+            self.client = Client(address, timeout=CONNECT_S)
         except OSError as exc:
             raise WorkerError(
                 f"evaluation.scheduler: cannot reach the Dask scheduler at {address} ({exc})"

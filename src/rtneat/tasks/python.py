@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtneat.config import MAX_FITNESS, Config, TaskConfig, task_shape
-from rtneat.errors import ConfigError, FitnessError
+from rtneat.errors import ConfigError, FitnessError, RtneatError
 from rtneat.network.network import Network
 
 
@@ -310,7 +310,7 @@ class Evaluator:
             return function(argument)
         except KeyboardInterrupt:
             raise FitnessInterrupted() from None
-        except FitnessError:
+        except RtneatError:  # rtneat's own one-line errors (a cluster gone, workers dead)
             raise
         except Exception as exc:  # the user's code: anything can go wrong in it
             raise FitnessError(
