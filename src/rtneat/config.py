@@ -1016,7 +1016,7 @@ def check_memory(config: Config, agents: int, key: str = "population.size") -> N
 
 
 # The task types generational NEAT runs (`run.algorithm = "neat"`) so far.
-GENERATIONAL_TASKS = ("truth_table", "python", "gymnasium")
+GENERATIONAL_TASKS = ("truth_table", "python", "gymnasium", "game")
 
 
 def _validate_algorithm(config: Config) -> None:
@@ -1028,7 +1028,7 @@ def _validate_algorithm(config: Config) -> None:
         )
     if config.run.algorithm == "neat" and task.type not in GENERATIONAL_TASKS:
         raise ConfigError(
-            f"run.algorithm: 'neat' runs truth-table, python and gymnasium tasks so far; task.type is "
+            f"run.algorithm: 'neat' runs truth-table, python, gymnasium and game tasks; task.type is "
             f"{task.type!r} (allowed: {', '.join(map(repr, GENERATIONAL_TASKS))}, or "
             f"run.algorithm = 'rtneat')"
         )

@@ -61,12 +61,13 @@ def test_evolve_with_eq_13_in_python_is_the_truth_table_run_bit_for_bit():
 @pytest.mark.parametrize(
     ("experiment", "overrides"),
     [
-        ("game-circle-100", []),
         ("vector-agents", []),
     ],
 )
 def test_neat_refuses_the_tasks_it_does_not_run_yet_in_one_line(experiment, overrides):
-    with pytest.raises(ConfigError, match=r"^run\.algorithm: 'neat' runs truth-table, python and"):
+    with pytest.raises(
+        ConfigError, match=r"^run\.algorithm: 'neat' runs truth-table, python, gymnasium and game"
+    ):
         load_experiment(experiment, ["run.algorithm=neat", *overrides])
     with pytest.raises(ConfigError, match=r"^run\.algorithm: 'neat' replaces the whole population"):
         load_experiment("gym-cartpole-realtime", ["run.algorithm=neat"])
@@ -180,3 +181,17 @@ def test_a_real_time_population_refuses_neat_in_one_line():
     )
     with pytest.raises(ConfigError, match=r"^run\.algorithm: 'neat'; rtneat\.Population"):
         rtneat.Population(config)
+
+
+def test_the_game_in_generations_replaces_every_brain_at_once_every_m_ticks() -> None:
+    from rtneat.tasks.game import run_headless
+    from rtneat.tasks.realtime import min_lifetime_ticks
+
+    config = load_experiment("game-circle-20", ["run.algorithm=neat", "population.size=20"])
+    m = min_lifetime_ticks(config)
+    run = run_headless(config, seed=2, ticks=3 * m, num_agents=20)
+    population = run.game.population
+    assert population.generational and population.ticks == 3 * m  # one tick a tick
+    assert population.reproductions == 3 * 20  # three generations of |P| births
+    rows = run.rows  # bit for bit the same run again
+    assert run_headless(config, seed=2, ticks=3 * m, num_agents=20).rows == rows

@@ -36,6 +36,7 @@ from rtneat.compile_cache import compile_notice
 from rtneat.config import MAX_TASK_WIDTH, Config, TaskConfig, config_from_dict, task_shape
 from rtneat.errors import CheckpointError, ConfigError
 from rtneat.evolution.core import replace_due, schedule, tick_ages
+from rtneat.evolution.generation_state import fit_lineage, new_lineage, with_nursery
 from rtneat.evolution.state import (
     build_core,
     core_to_dict,
@@ -61,6 +62,7 @@ from rtneat.io.jsonio import (
 )
 from rtneat.jit import Compiled
 from rtneat.network.population import PopulationNetwork
+from rtneat.tasks.generational import breed_generation
 from rtneat.tasks.python import check_scores
 from rtneat.version import __version__
 
@@ -114,7 +116,7 @@ def prepare_population(config: Config, dtype: DTypeLike = np.float64) -> None:
     """Compile (or load) what a `Population` of `config`'s modes calls, once a process: a tiny
     population ticked past its first replacements, its fitness set from Python as a world sets
     it. When it compiles, one line on stderr says so, and another how long it took."""
-    key = (config.network.mode, config.schedule.kind, np.dtype(dtype).str)
+    key = (config.network.mode, config.schedule.kind, np.dtype(dtype).str, config.run.algorithm)
     if key in _PREPARED:
         return
     _PREPARED.add(key)
@@ -123,6 +125,7 @@ def prepare_population(config: Config, dtype: DTypeLike = np.float64) -> None:
             config.population, size=4, target_species=1, min_lifetime=1.0
         ),
         task=TaskConfig(type="python", inputs=1, outputs=1),
+        run=dataclasses.replace(config.run, algorithm="rtneat"),
     )
     with compile_notice(lambda line: print(line, file=sys.stderr, flush=True)):
         population = Population(small, seed=0, dtype=dtype)
@@ -130,6 +133,9 @@ def prepare_population(config: Config, dtype: DTypeLike = np.float64) -> None:
             population.activate(np.zeros((4, 1)))
             population.fitness[:] = 0.5
             population.tick()
+        if config.run.algorithm == "neat":  # a generation of the same kind of core
+            core = with_nursery(population.core)
+            breed_generation(core, new_lineage(config, core), pass_count(core))
 
 
 class Population:
@@ -232,6 +238,13 @@ class Population:
         self._tick_ages = Compiled(tick_ages)
         self._replace_due = Compiled(replace_due)
         self._schedule = Compiled(schedule)
+        # Generational NEAT (`run.algorithm = "neat"`, the game's): every m ticks the whole
+        # population is replaced at once (`_generation`), the contrast rtNEAT was made for.
+        self.generational = config.run.algorithm == "neat"
+        if self.generational:
+            self.core = with_nursery(self.core)
+            self.lineage = new_lineage(config, self.core)
+            self._breed_generation = Compiled(breed_generation)
 
     # -- what a world uses ------------------------------------------------------------------
 
@@ -266,7 +279,31 @@ class Population:
     def tick(self) -> list[Replacement]:
         """One tick: the fitness written so far judged, every agent a tick older, eq. 11's
         replacements due now (and after each, the schedule); the brains that changed."""
-        return self._swap_brains(self._replace(self._judge()))
+        due = self._judge()
+        if self.generational:
+            return self._generation()
+        return self._swap_brains(self._replace(due))
+
+    def _generation(self) -> list[Replacement]:
+        """Generational NEAT: at every m-th tick (m = `min_lifetime` ticks, at least 1) the whole
+        population is replaced by its offspring at once (`evolution.generation`), judged on the
+        fitness written so far; then the schedule once. Every agent changes."""
+        if self.ticks % max(1, self.min_lifetime):
+            return []
+        while not self._breed_generation(self.core, self.lineage, self._passes):
+            self.core = grow(self.core)
+            self.lineage = fit_lineage(self.lineage, self.core)
+            for call in (self._tick_ages, self._breed_generation, self._schedule):
+                call.retype()
+        self.core.agents.ticks[0] -= self.size  # (a generation counts |P| ticks: here it is one)
+        changes: list[Replacement] = []
+        for slot in range(self.size):
+            self.brains.set_row(slot, self.core.pop, slot)
+            changes.append(Replacement(slot, "replaced"))
+        changes += self._apply_schedule()
+        for change in changes:
+            self.fitness[change.slot] = 0.0
+        return changes
 
     def genome(self, slot: int) -> Genome:
         """The genome of the agent in `slot` (a copy: changing it changes nothing here), its
