@@ -170,9 +170,10 @@ class BatchLoop:
         """A metrics row of the population as it is, in its natural scores."""
         record(core, log)
         k = int(log.count[0]) - 1
-        natural = self.natural  # (a run its first batches solved has slots not scored)
-        scored = natural if np.isfinite(natural[-1]) else natural[np.isfinite(natural)]
-        if not scored.size:  # (a resumed run's, before its scores are restored)
+        # The scored slots (a run its first batches solved has others; a resumed run, before
+        # `restore`, none).
+        scored = self.natural[np.isfinite(self.natural)]
+        if not scored.size:
             return
         log.best_fitness[k] = np.max(scored)
         log.mean_fitness[k] = np.sum(scored) / scored.shape[0]

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from rtneat.evolution.core import has_room, run_schedule
+from rtneat.evolution.core import has_room
 from rtneat.evolution.generation import Lineage, next_generation
 from rtneat.jit import jit
 from rtneat.tasks.steady_state import (
@@ -23,6 +23,7 @@ from rtneat.tasks.steady_state import (
     MetricsLog,
     halted,
     record,
+    scheduled_and_scored,
     score,
     track_best,
 )
@@ -87,16 +88,7 @@ def _generation_scored(core: Any, lineage: Lineage, task: Any, best: np.ndarray)
 def _scheduled(core: Any, lineage: Lineage, task: Any, best: np.ndarray) -> int:
     """The schedule's passes over the scored generation; the agents they changed scored again."""
     lineage.pending[0] = 0
-    changed = run_schedule(core)
-    done = np.zeros(core.agents.fitness.shape[0], dtype=np.bool_)
-    for s in changed:
-        if not done[s]:
-            done[s] = True
-            if not score(core, s, task):
-                return INVALID
-    for s in changed:
-        track_best(core, s, best)
-    return DONE
+    return DONE if scheduled_and_scored(core, task, best) else INVALID
 
 
 @jit

@@ -103,23 +103,19 @@ class GymTask(Task):
             self._players = players_for(self.evaluation.workers, self.evaluation.scheduler)
         # A network's episodes are split among the workers (a verification's 100 too): each
         # episode's return depends on its seed alone, so the parts joined in order are the same.
-        parts = (
-            1
-            if self.evaluation.workers == 1 and not self.evaluation.scheduler
-            else (self.evaluation.workers if not self.evaluation.scheduler else SCHEDULER_PARTS)
-        )
+        parts = SCHEDULER_PARTS if self.evaluation.scheduler else self.evaluation.workers
         jobs, owners = [], []
         for index, ((ints, floats), s) in enumerate(zip(codes, seeds, strict=True)):
             for part in np.array_split(s, min(parts, len(s))):
                 jobs.append(Episodes(self.env_id, self.env_kwargs, self.actions, self.recurrent,
                                      ints, floats, part))  # fmt: skip
                 owners.append(index)
-        played = self._players.play(jobs)
-        joined: list[tuple[list[NDArray[np.float64]], int]] = [([], 0) for _ in codes]
-        for index, (returns, steps) in zip(owners, played, strict=True):
-            joined[index][0].append(returns)
-            joined[index] = (joined[index][0], joined[index][1] + steps)
-        return [(np.concatenate(returns), steps) for returns, steps in joined]
+        returns: list[list[NDArray[np.float64]]] = [[] for _ in codes]
+        steps = [0] * len(codes)
+        for index, (part_returns, part_steps) in zip(owners, self._players.play(jobs), strict=True):
+            returns[index].append(part_returns)
+            steps[index] += part_steps
+        return [(np.concatenate(r), n) for r, n in zip(returns, steps, strict=True)]
 
     def close(self) -> None:
         """Stop the workers, if any were started."""

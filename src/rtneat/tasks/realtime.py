@@ -291,19 +291,9 @@ class Population:
         if self.ticks % max(1, self.min_lifetime):
             return []
         while not self._breed_generation(self.core, self.lineage, self._passes):
-            self.core = grow(self.core)
-            self.lineage = fit_lineage(self.lineage, self.core)
-            for call in (self._tick_ages, self._breed_generation, self._schedule):
-                call.retype()
+            self._grow()
         self.core.agents.ticks[0] -= self.size  # (a generation counts |P| ticks: here it is one)
-        changes: list[Replacement] = []
-        for slot in range(self.size):
-            self.brains.set_row(slot, self.core.pop, slot)
-            changes.append(Replacement(slot, "replaced"))
-        changes += self._apply_schedule()
-        for change in changes:
-            self.fitness[change.slot] = 0.0
-        return changes
+        return self._swap_brains(list(range(self.size)), schedule_each=False)
 
     def genome(self, slot: int) -> Genome:
         """The genome of the agent in `slot` (a copy: changing it changes nothing here), its
@@ -330,13 +320,16 @@ class Population:
         tick = int(agents.ticks[0])
         return math.floor(tick * self._rate) - math.floor((tick - 1) * self._rate)
 
-    def _swap_brains(self, replaced: list[int]) -> list[Replacement]:
-        """The children's brains swapped in, each followed by its schedule's; every changed
-        agent's fitness restarts at 0."""
+    def _swap_brains(self, replaced: list[int], *, schedule_each: bool = True) -> list[Replacement]:
+        """The children's brains swapped in, each followed by its schedule's (a generation's:
+        the schedule once, after all); every changed agent's fitness restarts at 0."""
         changes: list[Replacement] = []
         for slot in replaced:
             self.brains.set_row(slot, self.core.pop, slot)
             changes.append(Replacement(slot, "replaced"))
+            if schedule_each:
+                changes += self._apply_schedule()
+        if not schedule_each:
             changes += self._apply_schedule()
         for change in changes:
             self.fitness[change.slot] = 0.0
@@ -350,10 +343,19 @@ class Population:
         while done < due:  # one compiled call, unless a store must grow between replacements
             done += self._replace_due(self.core, due - done, self._passes, slots[done:])
             if done < due:
-                self.core = grow(self.core)
-                for call in (self._tick_ages, self._replace_due, self._schedule):
-                    call.retype()
+                self._grow()
         return [int(slot) for slot in slots if slot >= 0]
+
+    def _grow(self) -> None:
+        """The stores grown (a child might not fit), the lineage fitted to them, and every
+        compiled call typed again."""
+        self.core = grow(self.core)
+        calls = [self._tick_ages, self._replace_due, self._schedule]
+        if self.generational:
+            self.lineage = fit_lineage(self.lineage, self.core)
+            calls.append(self._breed_generation)
+        for call in calls:
+            call.retype()
 
     def _apply_schedule(self) -> list[Replacement]:
         """Schedule mutations after a replacement (SPEC §5): each changed brain is re-set and

@@ -122,24 +122,31 @@ def evolve(core: Any, task: Any, best: np.ndarray, until: int, stop: float,
     """Replace and score until `until` reproductions or a best fitness ≥ `stop` (or a reason
     to stop early, see the codes), the schedule's `passes` mutating and the mutated agents
     scored again after each replacement."""
-    size = core.agents.fitness.shape[0]
     while _going(core, task, best, until, stop):
         status = _replace_and_score(core, task, best, passes)
         if status != DONE:
             return status
-        if passes:
-            changed = run_schedule(core)
-            scored = np.zeros(size, dtype=np.bool_)
-            for s in changed:
-                if not scored[s]:
-                    scored[s] = True
-                    if not score(core, s, task):
-                        return INVALID
-            for s in changed:
-                track_best(core, s, best)
+        if passes and not scheduled_and_scored(core, task, best):
+            return INVALID
         if core.agents.reproductions[0] % metrics_every == 0:
             record(core, log)
     return DONE
+
+
+@jit(inline=True)
+def scheduled_and_scored(core: Any, task: Any, best: np.ndarray) -> bool:
+    """The schedule's passes once, each agent they changed scored again (once, however many
+    passes changed it) and the best kept; False if one cannot be scored."""
+    changed = run_schedule(core)
+    scored = np.zeros(core.agents.fitness.shape[0], dtype=np.bool_)
+    for s in changed:
+        if not scored[s]:
+            scored[s] = True
+            if not score(core, s, task):
+                return False
+    for s in changed:
+        track_best(core, s, best)
+    return True
 
 
 @jit
